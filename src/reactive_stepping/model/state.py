@@ -1,0 +1,101 @@
+"""The plain robot state handed to the controller, and its conversion to Pinocchio's layout.
+
+The controller sees only what a real robot has: joint positions and velocities, the floating
+base's pose and twist (from state estimation), and per-foot force sensing. No simulator type
+appears here.
+
+Conventions (one place, tested): quaternions are stored (x, y, z, w) as Pinocchio does; the base
+linear velocity is expressed in the world frame and the angular velocity in the base frame, as a
+MuJoCo free joint reports them. :func:`to_pinocchio` converts to Pinocchio's free-flyer velocity,
+whose linear and angular parts are both in the base (local) frame: ``v_lin_local = Rᵀ v_lin_world``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FootSensing:
+    """A foot's six-axis force/torque reading, ground on sole, expressed in the world frame.
+
+    Attributes:
+        force_in_world_n: ground reaction force on the sole (N), world axes.
+        torque_at_sole_in_world_nm: moment of that reaction about the sole-frame origin (N·m).
+    """
+
+    force_in_world_n: np.ndarray
+    torque_at_sole_in_world_nm: np.ndarray
+
+    @property
+    def normal_force_n(self) -> float:
+        return float(self.force_in_world_n[2])
+
+
+@dataclass(frozen=True)
+class RobotState:
+    """One measured state of the robot.
+
+    Attributes:
+        time_s: time of the measurement.
+        base_position_in_world_m: pelvis (free-joint) origin, world frame.
+        base_orientation_xyzw: pelvis orientation quaternion (x, y, z, w), base -> world.
+        base_linear_velocity_in_world_mps: pelvis origin velocity, world frame.
+        base_angular_velocity_in_base_radps: pelvis angular velocity, pelvis frame.
+        joint_positions_rad: actuated joints, in ``RobotDescription.joint_names`` order.
+        joint_velocities_radps: same order.
+        feet: force sensing per foot, keyed by foot name.
+    """
+
+    time_s: float
+    base_position_in_world_m: np.ndarray
+    base_orientation_xyzw: np.ndarray
+    base_linear_velocity_in_world_mps: np.ndarray
+    base_angular_velocity_in_base_radps: np.ndarray
+    joint_positions_rad: np.ndarray
+    joint_velocities_radps: np.ndarray
+    feet: dict[str, FootSensing]
+
+    def is_finite(self) -> bool:
+        arrays = (
+            self.base_position_in_world_m,
+            self.base_orientation_xyzw,
+            self.base_linear_velocity_in_world_mps,
+            self.base_angular_velocity_in_base_radps,
+            self.joint_positions_rad,
+            self.joint_velocities_radps,
+        )
+        return bool(np.isfinite(self.time_s) and all(np.all(np.isfinite(a)) for a in arrays))
+
+
+def quaternion_xyzw_to_rotation(quat_xyzw: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a (x, y, z, w) quaternion (normalised first)."""
+    x, y, z, w = np.asarray(quat_xyzw, dtype=float) / np.linalg.norm(quat_xyzw)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def to_pinocchio(state: RobotState) -> tuple[np.ndarray, np.ndarray]:
+    """Pinocchio ``(q, v)`` of a free-flyer model whose joints follow the MJCF order.
+
+    ``q = [p_world, quat_xyzw, joints]``; ``v = [Rᵀ v_world, ω_base, joint velocities]``.
+    """
+    quat = np.asarray(state.base_orientation_xyzw, dtype=float)
+    quat = quat / np.linalg.norm(quat)
+    rotation = quaternion_xyzw_to_rotation(quat)
+    q = np.concatenate([state.base_position_in_world_m, quat, state.joint_positions_rad])
+    v = np.concatenate(
+        [
+            rotation.T @ state.base_linear_velocity_in_world_mps,
+            state.base_angular_velocity_in_base_radps,
+            state.joint_velocities_radps,
+        ]
+    )
+    return q, v
