@@ -77,6 +77,9 @@ class RobotDescription:
         torque_limits_nm: joint name -> symmetric torque limit, from the MJCF motors.
         friction_coefficient: Coulomb friction the controller assumes at the soles.
         joint_names: every actuated joint in MJCF order.
+        joint_groups: optional; anatomical joint name -> its hinges in MJCF order (e.g. "left_hip"
+            -> yaw, roll, pitch), from the TOML's ``[joint_groups]`` table. Empty when not given;
+            when given, the groups partition ``joint_names``.
     """
 
     name: str
@@ -89,6 +92,7 @@ class RobotDescription:
     torque_limits_nm: dict[str, float]
     friction_coefficient: float
     joint_names: tuple[str, ...] = field(default=())
+    joint_groups: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
     def foot(self, name: str) -> FootDescription:
         """The foot called ``name``; raises :class:`UnknownNameError` otherwise."""
@@ -116,7 +120,9 @@ def _parse_mjcf_joints_and_motors(mjcf_path: Path) -> tuple[tuple[str, ...], dic
         if j.attrib.get("type", "hinge") in ("hinge", "slide") and "name" in j.attrib
     )
     limits: dict[str, float] = {}
-    for motor in root.iter("motor"):
+    # Only real actuators: a <motor> inside <default> sets class defaults and names no joint.
+    motors = [m for actuator in root.iter("actuator") for m in actuator.iter("motor")]
+    for motor in motors:
         joint = motor.attrib.get("joint")
         rng = motor.attrib.get("ctrlrange")
         gear = float(motor.attrib.get("gear", "1").split()[0])
@@ -166,13 +172,14 @@ def load_robot_file(toml_path: Path) -> RobotDescription:
             name=toml_path.stem,
             mjcf_path=mjcf_path,
             pelvis_body=raw["pelvis_body"],
-            trunk_body=raw["trunk_body"],
+            trunk_body=raw.get("trunk_body", "trunk"),
             feet=feet,
             upper_body_joints=tuple(raw["upper_body_joints"]),
             default_pose_rad={k: float(v) for k, v in raw["default_pose_rad"].items()},
             torque_limits_nm=limits,
-            friction_coefficient=float(raw["friction_coefficient"]),
+            friction_coefficient=float(raw.get("friction_coefficient", 1.0)),
             joint_names=joint_names,
+            joint_groups={k: tuple(v) for k, v in raw.get("joint_groups", {}).items()},
         )
     except KeyError as exc:
         raise RobotDescriptionError(f"{toml_path.name}: missing key {exc}") from exc
@@ -195,3 +202,11 @@ def _validate(d: RobotDescription) -> None:
     no_motor = sorted(known - set(d.torque_limits_nm))
     if no_motor:
         raise RobotDescriptionError(f"{d.name}: joints without a <motor>: {no_motor}")
+    if d.joint_groups:
+        grouped = [j for group in d.joint_groups.values() for j in group]
+        if len(set(grouped)) != len(grouped) or set(grouped) != known:
+            raise RobotDescriptionError(
+                f"{d.name}: [joint_groups] must list every joint exactly once "
+                f"(missing: {sorted(known - set(grouped))}, "
+                f"unknown: {sorted(set(grouped) - known)})"
+            )

@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 
 @dataclass(frozen=True)
@@ -72,14 +73,9 @@ class RobotState:
 
 def quaternion_xyzw_to_rotation(quat_xyzw: np.ndarray) -> np.ndarray:
     """Rotation matrix of a (x, y, z, w) quaternion (normalised first)."""
-    x, y, z, w = np.asarray(quat_xyzw, dtype=float) / np.linalg.norm(quat_xyzw)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    quat = np.asarray(quat_xyzw, dtype=float)
+    # A 4-vector given to pin.Quaternion is read as its coefficients (x, y, z, w).
+    return np.asarray(pin.Quaternion(quat / np.linalg.norm(quat)).toRotationMatrix())
 
 
 def to_pinocchio(state: RobotState) -> tuple[np.ndarray, np.ndarray]:

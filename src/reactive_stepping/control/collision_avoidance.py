@@ -1,0 +1,56 @@
+"""Foot-collision avoidance (paper Sec. III-D, Fig. 7).
+
+An isosceles triangle in the ground plane has its apex at the swing foot's ground projection
+``a``, its axis toward the support foot's centre ``c`` (unit u = (c − a)/|c − a|), height L_d and a
+base of length 2 L_0 centred at a + L_d u. A target stepping point inside it would make the swing
+foot cross the support leg; it is moved to the nearest point of the triangle's boundary, so that
+the foot goes round the support foot. Points outside are returned unchanged.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def triangle_vertices(
+    swing_xy: np.ndarray, support_xy: np.ndarray, height_m: float, half_base_m: float
+) -> np.ndarray:
+    """The triangle (3, 2): apex, then the two base corners."""
+    apex = np.asarray(swing_xy, dtype=float)[:2]
+    axis = np.asarray(support_xy, dtype=float)[:2] - apex
+    norm = float(np.linalg.norm(axis))
+    u = axis / norm if norm > 1e-9 else np.array([0.0, 1.0])
+    n = np.array([-u[1], u[0]])
+    base = apex + height_m * u
+    return np.array([apex, base + half_base_m * n, base - half_base_m * n])
+
+
+def cross2(a: np.ndarray, b: np.ndarray) -> float:
+    """z component of the cross product of two ground-plane vectors."""
+    return float(a[0] * b[1] - a[1] * b[0])
+
+
+def _nearest_on_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    ab = b - a
+    t = float(np.clip(np.dot(p - a, ab) / np.dot(ab, ab), 0.0, 1.0))
+    return a + t * ab
+
+
+def avoid_support_foot(
+    target_xy: np.ndarray,
+    swing_xy: np.ndarray,
+    support_xy: np.ndarray,
+    height_m: float,
+    half_base_m: float,
+) -> tuple[np.ndarray, bool]:
+    """(s'_des, moved): ``target_xy`` projected out of the triangle if it lies inside."""
+    p = np.asarray(target_xy, dtype=float)[:2]
+    tri = triangle_vertices(swing_xy, support_xy, height_m, half_base_m)
+    edges = [(tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0])]
+    crosses = [cross2(b - a, p - a) for a, b in edges]
+    inside = all(c >= 0.0 for c in crosses) or all(c <= 0.0 for c in crosses)
+    if not inside:
+        return p.copy(), False
+    candidates = [_nearest_on_segment(p, a, b) for a, b in edges]
+    nearest = min(candidates, key=lambda q: float(np.linalg.norm(q - p)))
+    return nearest, True

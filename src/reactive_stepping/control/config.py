@@ -1,0 +1,148 @@
+"""The controller's one configuration: every parameter, its unit, and where its value comes from.
+
+Values marked *paper* are those of Choi et al.; the others are this project's choices, with the
+reason next to them. Override any of them with ``--set group.key=value`` or a TOML file whose
+tables mirror the groups (see :mod:`reactive_stepping.config`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class MomentumControllerConfig:
+    """Stages 1-3 of the momentum controller (DESIGN.md §3).
+
+    Attributes:
+        respected_weight: weight of the respected momentum components in the stage-1 least
+            squares, relative to 1 for the sacrificed ones. 1e3 makes the respected part exact to
+            ~1e-6 relative while keeping the problem well conditioned.
+        force_regularization: weight of ‖ρ‖² in stage 1 (N⁻² relative to the wrench residual);
+            spreads the load over the corners so that CoPs stay off the sole edges.
+        friction_margin: the friction pyramid uses μ · margin (pyramid inscribed in the cone).
+        friction_basis_per_corner: edges of the friction pyramid at each sole corner.
+        swing_weight / upper_body_weight / pelvis_weight / posture_weight: stage-2 task weights
+            (momentum and support-foot constraints are hard). Swing foot first, then the trunk
+            kept upright, then the upper-body pose, then a weak whole-body posture term that only
+            removes the null space (legs).
+        acceleration_regularization: ‖v̇‖² weight; keeps the stage-2 KKT system positive definite.
+        swing_kp / swing_kd: swing-foot PD (1/s², 1/s) giving a_sw = Kp (T_d ⊖ T) + Kd (v_d − v).
+        swing_rotation_kp / swing_rotation_kd: same for the swing-foot orientation.
+        pelvis_kp / pelvis_kd: pelvis orientation PD toward upright (1/s², 1/s); not in the paper,
+            whose k_d = 0 damps rotation but does not restore the trunk's attitude after a lean.
+        upper_body_kp / upper_body_kd: θ̈_d^u = Kp (θ_default − θ) − Kd θ̇ (paper: "the upper
+            body maintains the default pose").
+        posture_kp / posture_kd: gains of the weak whole-body posture term.
+    """
+
+    respected_weight: float = 1.0e3
+    force_regularization: float = 1.0e-4
+    friction_margin: float = 0.8
+    friction_basis_per_corner: int = 4
+    swing_weight: float = 10.0
+    pelvis_weight: float = 3.0
+    upper_body_weight: float = 1.0
+    posture_weight: float = 0.05
+    acceleration_regularization: float = 1.0e-6
+    swing_kp: float = 400.0
+    swing_kd: float = 40.0
+    swing_rotation_kp: float = 400.0
+    swing_rotation_kd: float = 40.0
+    pelvis_kp: float = 100.0
+    pelvis_kd: float = 20.0
+    upper_body_kp: float = 100.0
+    upper_body_kd: float = 20.0
+    posture_kp: float = 25.0
+    posture_kd: float = 10.0
+
+
+@dataclass(frozen=True)
+class PosturalConfig:
+    """Postural balance, paper eq. 1-2: l̇_d = Γ_lp m (r_Gd − r_G) + Γ_ld (l_d − l), k̇_d = Γ_kd (k_d − k).
+
+    Gains are diagonal (x, y, z). Γ_lp = 40 s⁻² and Γ_ld = 12.6 s⁻¹ make the CoM a critically
+    damped second-order system (ω_n ≈ 6.3 rad/s); Γ_kd = 10 s⁻¹ damps angular momentum.
+    """
+
+    com_stiffness: Vec3 = (40.0, 40.0, 40.0)
+    com_damping: Vec3 = (12.6, 12.6, 12.6)
+    angular_damping: Vec3 = (10.0, 10.0, 10.0)
+
+
+@dataclass(frozen=True)
+class IndicatorGains:
+    """Gains (d_l, d_k) of a desired-CoP indicator (paper eq. 9-10)."""
+
+    linear: float
+    angular: float
+
+
+@dataclass(frozen=True)
+class IndicatorsConfig:
+    """The three desired-CoP indicators (paper Sec. IV-A; values: paper)."""
+
+    trigger: IndicatorGains = field(default_factory=lambda: IndicatorGains(4.0, 4.0))
+    lift: IndicatorGains = field(default_factory=lambda: IndicatorGains(2.0, 2.0))
+    target: IndicatorGains = field(default_factory=lambda: IndicatorGains(4.0, 25.0))
+
+
+@dataclass(frozen=True)
+class SteppingConfig:
+    """Reactive stepping (paper Sec. III).
+
+    Attributes:
+        alpha_m: CoM shift toward the support foot in the preparatory phase (α of eq. 4). The
+            paper leaves it to experiment; 0.04 m moves the CoM ~45 % of the way to the support
+            foot's centre before the lift (feet 0.18 m apart).
+        lift_polygon_scale: the lift indicator is tested against the support polygon scaled by
+            this factor about its centroid (paper: 70 %).
+        lift_length_factor / land_length_factor: L = factor × |CoM − support foot| (paper: 0.8 and
+            1.0).
+        landing_switch_distance_m: lifting → landing when the swing foot is this close to s_proj
+            (paper: 2 cm).
+        collision_avoidance: foot-collision avoidance on (paper Sec. III-D).
+        collision_half_base_m: L_0, half of the triangle's base (not given in the paper).
+        collision_height_m: L_d, the triangle's height (not given in the paper).
+        com_stiffness / angular_damping: Γ_lp and Γ_kd while stepping (l_d = l makes Γ_ld moot).
+    """
+
+    alpha_m: float = 0.04
+    lift_polygon_scale: float = 0.7
+    lift_length_factor: float = 0.8
+    land_length_factor: float = 1.0
+    landing_switch_distance_m: float = 0.02
+    collision_avoidance: bool = True
+    collision_half_base_m: float = 0.35
+    collision_height_m: float = 0.7
+    com_stiffness: Vec3 = (40.0, 40.0, 40.0)
+    angular_damping: Vec3 = (10.0, 10.0, 10.0)
+
+
+@dataclass(frozen=True)
+class ContactConfig:
+    """Per-foot contact from force sensing, with hysteresis.
+
+    Attributes:
+        touchdown_force_n: a foot is in contact once its normal force exceeds this.
+        liftoff_force_n: and out of contact once it falls below this.
+        ground_height_m: a sole whose lowest corner is this close to the ground counts as on the
+            ground even when unloaded (it still bounds the support polygon).
+    """
+
+    touchdown_force_n: float = 30.0
+    liftoff_force_n: float = 10.0
+    ground_height_m: float = 0.005
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """All controller parameters, grouped as the controller's parts."""
+
+    momentum: MomentumControllerConfig = field(default_factory=MomentumControllerConfig)
+    postural: PosturalConfig = field(default_factory=PosturalConfig)
+    indicators: IndicatorsConfig = field(default_factory=IndicatorsConfig)
+    stepping: SteppingConfig = field(default_factory=SteppingConfig)
+    contact: ContactConfig = field(default_factory=ContactConfig)

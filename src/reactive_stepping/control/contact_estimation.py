@@ -1,0 +1,49 @@
+"""Per-foot contact from force sensing with hysteresis, fused with the sole's height.
+
+*Loaded*: a foot becomes loaded when its measured normal force exceeds ``touchdown_force_n`` and
+unloaded when the force drops below ``liftoff_force_n``; in between it keeps its previous state.
+*On the ground*: loaded, or its sole (from forward kinematics of the measured state) is within
+``ground_height_m`` of the ground. An unloaded foot resting flat on the ground still belongs to
+the support polygon: dropping it when a push shifts all the weight to the other foot would shrink
+the polygon to one sole exactly when the robot needs both. Touchdown is detected from loading.
+This uses what a real robot has (F/T sensors and joint encoders); no simulator contact list.
+"""
+
+from __future__ import annotations
+
+from ..model.state import RobotState
+from .config import ContactConfig
+
+
+class ContactEstimator:
+    """Stateful contact flags, one per foot."""
+
+    def __init__(self, foot_names: tuple[str, ...], config: ContactConfig) -> None:
+        if config.liftoff_force_n > config.touchdown_force_n:
+            raise ValueError(
+                f"contact.liftoff_force_n ({config.liftoff_force_n}) must not exceed "
+                f"contact.touchdown_force_n ({config.touchdown_force_n})"
+            )
+        self.config = config
+        self.foot_names = foot_names
+        self._in_contact = dict.fromkeys(foot_names, True)
+
+    def reset(self, in_contact: bool = True) -> None:
+        self._in_contact = dict.fromkeys(self.foot_names, in_contact)
+
+    def update(self, state: RobotState) -> dict[str, bool]:
+        """Loaded flags after this measurement."""
+        for name in self.foot_names:
+            fz = state.feet[name].normal_force_n
+            if self._in_contact[name]:
+                self._in_contact[name] = fz >= self.config.liftoff_force_n
+            else:
+                self._in_contact[name] = fz > self.config.touchdown_force_n
+        return dict(self._in_contact)
+
+    def on_ground(self, loaded: dict[str, bool], sole_heights_m: dict[str, float]) -> dict[str, bool]:
+        """Per foot: loaded, or flat on the ground within ``ground_height_m``."""
+        return {
+            name: loaded[name] or sole_heights_m[name] <= self.config.ground_height_m
+            for name in self.foot_names
+        }

@@ -1,0 +1,194 @@
+"""The balance controller: plain state in, torques and a record of its decisions out.
+
+Each tick: dynamics quantities (model layer) -> contact flags from force sensing -> supervisor
+(postural balance or a reactive step) -> momentum-controller inputs -> stages 1-3 -> torques.
+Imports no simulator; hand it a :class:`RobotState` and it answers.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ControllerError, InvalidInputError
+from ..model.dynamics import RobotModel
+from ..model.state import RobotState, to_pinocchio
+from .config import ControllerConfig
+from .desired_cop import desired_cop
+from .contact_estimation import ContactEstimator
+from .inputs import MomentumInputs
+from .momentum_controller import MomentumController, MomentumControlResult
+from .postural import postural_inputs
+from .stepping import Phase, ReactiveStep, StepTick
+from .supervisor import needs_step, trigger_indicator
+from .upper_body import UpperBodyPose
+
+CONTROLLER_KINDS = ("postural", "stepping")
+
+
+@dataclass(frozen=True)
+class ControlRecord:
+    """What the controller decided in one tick (all world frame, SI units).
+
+    Attributes:
+        time_s: state time.
+        phase: postural / preparatory / lifting / landing.
+        support_feet: feet the momentum controller supported on.
+        swing_foot: the swing foot, or None.
+        contacts: contact flags from force sensing.
+        com_position_m, com_velocity_mps: CoM state.
+        foot_positions_m: sole-centre position of every foot (3,).
+        foot_rotations: sole orientation of every foot (3, 3), sole -> world.
+        trigger_cop_m, lift_cop_m, target_cop_m: the three desired-CoP indicators (3,).
+        cop_m: the admissible net CoP of stage 1 (3,), or None without support.
+        foot_cops_m: per supporting foot, the stage-1 CoP.
+        target_step_m: s_des (after collision avoidance), or None.
+        swing_target_m: s_proj, or None.
+        avoided: collision avoidance moved s_des.
+        touchdown: a step ended this tick.
+        desired_momentum_rate, admissible_momentum_rate: ḣ_d and ḣ_a (6,).
+        stage_times_us: per stage, plus "dynamics" and "total".
+        saturated: a torque hit its limit.
+        fallback: the momentum controller used its numerical fallback.
+    """
+
+    time_s: float
+    phase: Phase
+    support_feet: tuple[str, ...]
+    swing_foot: str | None
+    contacts: dict[str, bool]
+    com_position_m: np.ndarray
+    com_velocity_mps: np.ndarray
+    foot_positions_m: dict[str, np.ndarray]
+    foot_rotations: dict[str, np.ndarray]
+    trigger_cop_m: np.ndarray
+    lift_cop_m: np.ndarray
+    target_cop_m: np.ndarray
+    cop_m: np.ndarray | None
+    foot_cops_m: dict[str, np.ndarray]
+    target_step_m: np.ndarray | None
+    swing_target_m: np.ndarray | None
+    avoided: bool
+    touchdown: bool
+    desired_momentum_rate: np.ndarray
+    admissible_momentum_rate: np.ndarray
+    stage_times_us: dict[str, float]
+    saturated: bool
+    fallback: bool
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """Torques (in ``RobotDescription.joint_names`` order) and the tick's record."""
+
+    torques_nm: np.ndarray
+    record: ControlRecord
+    momentum: MomentumControlResult
+
+
+class BalanceController:
+    """Postural balance, optionally with trajectory-free reactive stepping."""
+
+    def __init__(
+        self,
+        model: RobotModel,
+        config: ControllerConfig | None = None,
+        kind: str = "stepping",
+    ) -> None:
+        if kind not in CONTROLLER_KINDS:
+            raise InvalidInputError(f"controller must be one of {', '.join(CONTROLLER_KINDS)}, got {kind!r}")
+        self.model = model
+        self.config = config or ControllerConfig()
+        self.kind = kind
+        description = model.description
+        self.corners_in_sole = {f.name: f.sole_corners_in_sole for f in description.feet}
+        self.momentum = MomentumController(model, self.config.momentum)
+        self.upper_body = UpperBodyPose(model, self.config.momentum)
+        self.contacts = ContactEstimator(description.foot_names, self.config.contact)
+        standing = model.compute(model.standing_configuration(), np.zeros(model.nv))
+        self.standing_com_height_m = float(standing.com_position_in_world_m[2])
+        self.step_in_progress: ReactiveStep | None = None
+
+    def reset(self) -> None:
+        """Back to postural balance with both feet assumed in contact."""
+        self.contacts.reset(True)
+        self.step_in_progress = None
+
+    def step(self, state: RobotState) -> ControlOutput:
+        """One control tick."""
+        if not state.is_finite():
+            raise ControllerError(f"state at t={state.time_s} contains NaN or infinite values")
+        t0 = time.perf_counter()
+        q, v = to_pinocchio(state)
+        dynamics = self.model.compute(q, v)
+        t1 = time.perf_counter()
+        contacts = self.contacts.update(state)
+        heights = {
+            f.name: float(np.min((dynamics.feet[f.name].position_in_world_m
+                                  + f.sole_corners_in_sole @ dynamics.feet[f.name].rotation_in_world.T)[:, 2]))
+            for f in self.model.description.feet
+        }
+        on_ground = self.contacts.on_ground(contacts, heights)
+        in_contact = tuple(f for f in self.model.description.foot_names if on_ground[f])
+        upper = self.upper_body.accelerations(dynamics)
+
+        tick: StepTick | None = None
+        if self.step_in_progress is not None:
+            tick = self.step_in_progress.tick(dynamics, contacts, upper)
+            if tick.touchdown:
+                self.step_in_progress = None
+                tick = self._maybe_start_step(dynamics, in_contact, contacts, upper) or tick
+        else:
+            tick = self._maybe_start_step(dynamics, in_contact, contacts, upper)
+
+        if tick is None:
+            inputs: MomentumInputs = postural_inputs(
+                dynamics, in_contact, self.standing_com_height_m, upper, self.config.postural
+            )
+            phase = Phase.POSTURAL
+        else:
+            inputs = tick.inputs
+            phase = tick.phase
+        result = self.momentum.compute(dynamics, inputs)
+        t2 = time.perf_counter()
+        times = dict(result.stage_times_us)
+        times["dynamics"] = (t1 - t0) * 1e6
+        times["total"] = (t2 - t0) * 1e6
+        momentum = dynamics.centroidal_momentum
+        record = ControlRecord(
+            time_s=state.time_s,
+            phase=phase,
+            support_feet=inputs.support_feet,
+            swing_foot=inputs.swing.foot if inputs.swing is not None else None,
+            contacts=contacts,
+            com_position_m=dynamics.com_position_in_world_m,
+            com_velocity_mps=dynamics.com_velocity_in_world_mps,
+            foot_positions_m={f: k.position_in_world_m for f, k in dynamics.feet.items()},
+            foot_rotations={f: k.rotation_in_world for f, k in dynamics.feet.items()},
+            trigger_cop_m=trigger_indicator(dynamics, self.config),
+            lift_cop_m=desired_cop(dynamics.com_position_in_world_m, momentum, dynamics.mass_kg, self.config.indicators.lift),
+            target_cop_m=desired_cop(dynamics.com_position_in_world_m, momentum, dynamics.mass_kg, self.config.indicators.target),
+            cop_m=result.contact.cop_in_world_m,
+            foot_cops_m={f: r.cop_in_world_m for f, r in result.contact.reactions.items()},
+            target_step_m=None if tick is None else tick.target_step_in_world_m,
+            swing_target_m=None if tick is None else tick.swing_target_in_world_m,
+            avoided=False if tick is None else tick.avoided,
+            touchdown=False if tick is None else tick.touchdown,
+            desired_momentum_rate=inputs.momentum_rate,
+            admissible_momentum_rate=result.contact.admissible_momentum_rate,
+            stage_times_us=times,
+            saturated=result.inverse_dynamics.saturated,
+            fallback=result.fallback,
+        )
+        return ControlOutput(result.torques_nm, record, result)
+
+    def _maybe_start_step(self, dynamics, in_contact, contacts, upper) -> StepTick | None:  # type: ignore[no-untyped-def]
+        if self.kind != "stepping" or len(in_contact) < len(self.model.description.feet):
+            return None
+        if not needs_step(dynamics, in_contact, self.corners_in_sole, self.config):
+            return None
+        swing, support = ReactiveStep.choose_swing_foot(dynamics, self.config)
+        self.step_in_progress = ReactiveStep(self.config, self.corners_in_sole, swing, support)
+        return self.step_in_progress.tick(dynamics, contacts, upper)

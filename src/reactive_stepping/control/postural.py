@@ -1,0 +1,49 @@
+"""Postural balance inputs (paper eq. 1-2).
+
+    l̇_d = Γ_lp m (r_Gd − r_G) + Γ_ld (l_d − l),     k̇_d = Γ_kd (k_d − k),
+
+with l_d = k_d = 0 and r_Gd's ground projection midway between the feet, at the standing CoM
+height. The linear momentum is respected: when ḣ_d is not admissible the body leans (the angular
+part gives way), the behaviour of the paper's Fig. 1a.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..model.dynamics import DynamicsSnapshot
+from .config import PosturalConfig
+from .inputs import MomentumInputs, RespectedMomentum
+
+
+def feet_midpoint(dynamics: DynamicsSnapshot, feet: tuple[str, ...] | None = None) -> np.ndarray:
+    """Midpoint of the sole centres of ``feet`` (all feet by default), on the ground (z = 0)."""
+    names = tuple(dynamics.feet) if feet is None else feet
+    mid = np.mean([dynamics.feet[f].position_in_world_m for f in names], axis=0)
+    return np.array([mid[0], mid[1], 0.0])
+
+
+def postural_inputs(
+    dynamics: DynamicsSnapshot,
+    support_feet: tuple[str, ...],
+    com_height_m: float,
+    upper_body_accelerations: np.ndarray,
+    config: PosturalConfig,
+) -> MomentumInputs:
+    """Inputs that hold the CoM above the middle of the feet and damp both momenta."""
+    com_target = feet_midpoint(dynamics)
+    com_target[2] = com_height_m
+    mass = dynamics.mass_kg
+    l, k = dynamics.centroidal_momentum[:3], dynamics.centroidal_momentum[3:]
+    l_rate = np.asarray(config.com_stiffness) * mass * (
+        com_target - dynamics.com_position_in_world_m
+    ) - np.asarray(config.com_damping) * l
+    k_rate = -np.asarray(config.angular_damping) * k
+    return MomentumInputs(
+        linear_momentum_rate_n=l_rate,
+        angular_momentum_rate_nm=k_rate,
+        upper_body_accelerations_radps2=upper_body_accelerations,
+        support_feet=support_feet,
+        swing=None,
+        respected=RespectedMomentum.LINEAR,
+    )

@@ -1,0 +1,205 @@
+"""Trajectory-free reactive stepping (paper Sec. III): one step as three phases.
+
+Only the momentum controller's inputs are set; no CoM or swing-foot trajectory exists anywhere.
+Throughout: k_d = 0, the upper body holds its default pose, l_d = l (the linear momentum the push
+created is accepted, Γ_ld (l_d − l) = 0) and the angular momentum is the respected one.
+
+Preparatory (eq. 3-4): both feet support; r_Gd = r*_Gd + α s_lat with r*_Gd the midpoint of the
+feet at the current CoM height and s_lat the pelvis's lateral unit vector toward the support
+foot. The swing foot is the foot farther from the target stepping point. Lift when the lift
+indicator p_l (d_l = d_k = 2) leaves the support polygon scaled to 70 %.
+
+Lifting (eq. 5-6): the support foot alone supports; r_Gd = r*_Gd, recomputed every tick.
+s_des = target indicator (d_l = 4, d_k = 25), recomputed every tick and moved out of the
+collision triangle (:mod:`.collision_avoidance`). The swing target lies on the ray from the CoM
+r_G toward s_des at the distance L = 0.8 |r_G − p_support|:
+
+    s_proj = r_G + L (s_des − r_G) / |s_des − r_G|,        T_d = (s_proj, level), v_d = 0.
+
+Go to landing once the swing foot is within 2 cm of s_proj.
+
+Landing: as lifting with L = 1.0 |r_G − p_support|; the step ends at touchdown, detected from the
+swing foot's force sensing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from ..model.dynamics import DynamicsSnapshot
+from .collision_avoidance import avoid_support_foot
+from .config import ControllerConfig
+from .desired_cop import desired_cop
+from .inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
+from .joint_accelerations import level_heading_rotation
+from .postural import feet_midpoint
+from .support_polygon import SupportPolygon
+
+
+class Phase(str, Enum):
+    """Controller phase, as recorded in every tick's record."""
+
+    POSTURAL = "postural"
+    PREPARATORY = "preparatory"
+    LIFTING = "lifting"
+    LANDING = "landing"
+
+
+@dataclass(frozen=True)
+class StepTick:
+    """What one stepping tick decided (for the record).
+
+    Attributes:
+        inputs: the momentum-controller inputs.
+        phase: the phase that produced them.
+        target_step_in_world_m: s_des after collision avoidance (None in preparatory).
+        raw_target_step_in_world_m: s_des before collision avoidance.
+        swing_target_in_world_m: s_proj (None in preparatory).
+        avoided: whether collision avoidance moved s_des.
+        touchdown: whether the swing foot touched down this tick (the step is over).
+    """
+
+    inputs: MomentumInputs
+    phase: Phase
+    target_step_in_world_m: np.ndarray | None
+    raw_target_step_in_world_m: np.ndarray | None
+    swing_target_in_world_m: np.ndarray | None
+    avoided: bool
+    touchdown: bool
+
+
+def sole_corners_xy(dynamics: DynamicsSnapshot, corners_in_sole: dict[str, np.ndarray], feet: tuple[str, ...]) -> np.ndarray:
+    """Ground-plane corners of the soles of ``feet`` (4 × len(feet), 2)."""
+    points = [
+        dynamics.feet[f].position_in_world_m + corners_in_sole[f] @ dynamics.feet[f].rotation_in_world.T
+        for f in feet
+    ]
+    return np.vstack(points)[:, :2]
+
+
+class ReactiveStep:
+    """State machine of one reactive step, from trigger to touchdown."""
+
+    def __init__(
+        self,
+        config: ControllerConfig,
+        corners_in_sole: dict[str, np.ndarray],
+        swing_foot: str,
+        support_foot: str,
+    ) -> None:
+        self.config = config
+        self.corners_in_sole = corners_in_sole
+        self.swing_foot = swing_foot
+        self.support_foot = support_foot
+        self.phase = Phase.PREPARATORY
+
+    @staticmethod
+    def choose_swing_foot(dynamics: DynamicsSnapshot, config: ControllerConfig) -> tuple[str, str]:
+        """(swing, support): the swing foot is the foot farther from the target stepping point."""
+        target = desired_cop(
+            dynamics.com_position_in_world_m,
+            dynamics.centroidal_momentum,
+            dynamics.mass_kg,
+            config.indicators.target,
+        )
+        names = sorted(
+            dynamics.feet,
+            key=lambda f: float(np.linalg.norm(dynamics.feet[f].position_in_world_m[:2] - target[:2])),
+        )
+        return names[-1], names[0]
+
+    def _momentum_rates(self, dynamics: DynamicsSnapshot, com_target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. 1-2 with l_d = l and k_d = 0."""
+        cfg = self.config.stepping
+        l_rate = np.asarray(cfg.com_stiffness) * dynamics.mass_kg * (
+            com_target - dynamics.com_position_in_world_m
+        )
+        k_rate = -np.asarray(cfg.angular_damping) * dynamics.centroidal_momentum[3:]
+        return l_rate, k_rate
+
+    def tick(
+        self,
+        dynamics: DynamicsSnapshot,
+        contacts: dict[str, bool],
+        upper_body_accelerations: np.ndarray,
+    ) -> StepTick:
+        """Inputs for this tick; advances the phase when its exit condition holds."""
+        cfg = self.config.stepping
+        com = dynamics.com_position_in_world_m
+        com_star = feet_midpoint(dynamics)
+        com_star[2] = com[2]
+
+        if self.phase is Phase.PREPARATORY:
+            lift = desired_cop(com, dynamics.centroidal_momentum, dynamics.mass_kg, self.config.indicators.lift)
+            polygon = SupportPolygon.from_points(
+                sole_corners_xy(dynamics, self.corners_in_sole, (self.swing_foot, self.support_foot))
+            ).scaled(cfg.lift_polygon_scale)
+            if polygon.contains(lift[:2]):
+                lateral = dynamics.base_rotation_in_world[:, 1].copy()
+                lateral[2] = 0.0
+                lateral /= np.linalg.norm(lateral)
+                to_support = (
+                    dynamics.feet[self.support_foot].position_in_world_m
+                    - dynamics.feet[self.swing_foot].position_in_world_m
+                )
+                if np.dot(lateral, to_support) < 0.0:
+                    lateral = -lateral
+                l_rate, k_rate = self._momentum_rates(dynamics, com_star + cfg.alpha_m * lateral)
+                inputs = MomentumInputs(
+                    l_rate,
+                    k_rate,
+                    upper_body_accelerations,
+                    (self.swing_foot, self.support_foot),
+                    None,
+                    RespectedMomentum.ANGULAR,
+                )
+                return StepTick(inputs, Phase.PREPARATORY, None, None, None, False, False)
+            self.phase = Phase.LIFTING
+
+        if self.phase is Phase.LANDING and contacts.get(self.swing_foot, False):
+            return self._touchdown(dynamics, com_star, upper_body_accelerations)
+
+        raw_target = desired_cop(com, dynamics.centroidal_momentum, dynamics.mass_kg, self.config.indicators.target)
+        target = raw_target.copy()
+        avoided = False
+        support_pos = dynamics.feet[self.support_foot].position_in_world_m
+        swing_pos = dynamics.feet[self.swing_foot].position_in_world_m
+        if cfg.collision_avoidance:
+            xy, avoided = avoid_support_foot(
+                raw_target[:2], swing_pos[:2], support_pos[:2], cfg.collision_height_m, cfg.collision_half_base_m
+            )
+            target[:2] = xy
+        factor = cfg.lift_length_factor if self.phase is Phase.LIFTING else cfg.land_length_factor
+        length = factor * float(np.linalg.norm(com - support_pos))
+        ray = target - com
+        s_proj = com + length * ray / max(float(np.linalg.norm(ray)), 1e-9)
+        if self.phase is Phase.LIFTING and np.linalg.norm(swing_pos - s_proj) < cfg.landing_switch_distance_m:
+            self.phase = Phase.LANDING
+        swing = SwingFootTarget(
+            foot=self.swing_foot,
+            position_in_world_m=s_proj,
+            rotation_in_world=level_heading_rotation([dynamics.feet[self.support_foot].rotation_in_world]),
+            velocity_in_world=np.zeros(6),
+        )
+        l_rate, k_rate = self._momentum_rates(dynamics, com_star)
+        inputs = MomentumInputs(
+            l_rate, k_rate, upper_body_accelerations, (self.support_foot,), swing, RespectedMomentum.ANGULAR
+        )
+        return StepTick(inputs, self.phase, target, raw_target, s_proj, avoided, False)
+
+    def _touchdown(
+        self, dynamics: DynamicsSnapshot, com_star: np.ndarray, upper_body_accelerations: np.ndarray
+    ) -> StepTick:
+        l_rate, k_rate = self._momentum_rates(dynamics, com_star)
+        inputs = MomentumInputs(
+            l_rate,
+            k_rate,
+            upper_body_accelerations,
+            (self.swing_foot, self.support_foot),
+            None,
+            RespectedMomentum.ANGULAR,
+        )
+        return StepTick(inputs, Phase.LANDING, None, None, None, False, True)

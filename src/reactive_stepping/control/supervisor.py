@@ -1,0 +1,39 @@
+"""The supervisor (paper Sec. III, Fig. 3): postural balance or a reactive step.
+
+Stepping is triggered when the trigger indicator (d_l = d_k = 4) leaves the support polygon of
+the feet in contact; after each touchdown the same test decides again, another step or postural
+balance, so that a strong push produces as many steps as it needs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..model.dynamics import DynamicsSnapshot
+from .config import ControllerConfig
+from .desired_cop import desired_cop
+from .stepping import sole_corners_xy
+from .support_polygon import SupportPolygon
+
+
+def trigger_indicator(dynamics: DynamicsSnapshot, config: ControllerConfig) -> np.ndarray:
+    """The trigger desired CoP (3,)."""
+    return desired_cop(
+        dynamics.com_position_in_world_m,
+        dynamics.centroidal_momentum,
+        dynamics.mass_kg,
+        config.indicators.trigger,
+    )
+
+
+def needs_step(
+    dynamics: DynamicsSnapshot,
+    support_feet: tuple[str, ...],
+    corners_in_sole: dict[str, np.ndarray],
+    config: ControllerConfig,
+) -> bool:
+    """Whether the trigger indicator lies outside the support polygon of ``support_feet``."""
+    if not support_feet:
+        return False
+    polygon = SupportPolygon.from_points(sole_corners_xy(dynamics, corners_in_sole, support_feet))
+    return not polygon.contains(trigger_indicator(dynamics, config)[:2])

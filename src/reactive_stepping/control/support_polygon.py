@@ -1,0 +1,58 @@
+"""Support polygon geometry in the ground plane (x, y).
+
+The support polygon is the convex hull of the sole corners of the feet in contact (SciPy's Qhull).
+A polygon *scaled by s* is scaled by s about its vertex centroid (the paper tests the lift
+indicator against the support polygon scaled to 70 %).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import ConvexHull
+
+
+@dataclass(frozen=True)
+class SupportPolygon:
+    """A convex polygon, vertices counter-clockwise (n, 2)."""
+
+    vertices: np.ndarray
+
+    @classmethod
+    def from_points(cls, points_xy: np.ndarray) -> SupportPolygon:
+        """Convex hull of ground points (m, 2 or 3; z ignored)."""
+        pts = np.asarray(points_xy, dtype=float)[:, :2]
+        hull = ConvexHull(pts)
+        return cls(pts[hull.vertices])  # Qhull returns 2-D hull vertices counter-clockwise
+
+    @property
+    def centroid(self) -> np.ndarray:
+        return self.vertices.mean(axis=0)
+
+    def scaled(self, factor: float) -> SupportPolygon:
+        """The polygon scaled by ``factor`` about its vertex centroid."""
+        c = self.centroid
+        return SupportPolygon(c + factor * (self.vertices - c))
+
+    def _edges(self) -> tuple[np.ndarray, np.ndarray]:
+        start = self.vertices
+        end = np.roll(self.vertices, -1, axis=0)
+        return start, end
+
+    def signed_distance(self, point_xy: np.ndarray) -> float:
+        """Distance from the boundary, negative inside, positive outside (m)."""
+        p = np.asarray(point_xy, dtype=float)[:2]
+        start, end = self._edges()
+        edge = end - start
+        length = np.linalg.norm(edge, axis=1)
+        normal_out = np.column_stack([edge[:, 1], -edge[:, 0]]) / length[:, None]
+        offsets = np.einsum("ij,ij->i", p - start, normal_out)
+        t = np.clip(np.einsum("ij,ij->i", p - start, edge) / length**2, 0.0, 1.0)
+        nearest = start + t[:, None] * edge
+        distance = float(np.min(np.linalg.norm(p - nearest, axis=1)))
+        return distance if np.any(offsets > 0.0) else -distance
+
+    def contains(self, point_xy: np.ndarray) -> bool:
+        """Whether the point is inside or on the boundary."""
+        return self.signed_distance(point_xy) <= 0.0

@@ -1,0 +1,1 @@
+"""Experiments: scenarios, the closed loop, metrics and sweeps."""

@@ -1,0 +1,147 @@
+"""The closed loop: simulator state -> controller -> torques -> simulator, at 1 kHz.
+
+Disturbances are the simulator's business (given at construction); observers such as a video
+recorder are hooks called after every physics step, so the loop itself never changes.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from ..config import apply_overrides
+from ..control.config import ControllerConfig
+from ..control.controller import BalanceController, ControlRecord
+from ..model.description import load_robot
+from ..model.dynamics import RobotModel
+from ..sim.mujoco_backend import MujocoSimulation
+from .scenario import Scenario
+
+
+class StepHook(Protocol):
+    """Called after every physics step (e.g. a video recorder grabbing frames)."""
+
+    def on_step(self, sim: MujocoSimulation, record: ControlRecord) -> None: ...
+
+
+@dataclass
+class RunLog:
+    """Per-tick traces of one run (arrays stacked over ticks)."""
+
+    foot_names: tuple[str, ...]
+    time_s: list[float] = field(default_factory=list)
+    records: list[ControlRecord] = field(default_factory=list)
+    torques_nm: list[np.ndarray] = field(default_factory=list)
+    measured_cop_m: list[np.ndarray] = field(default_factory=list)  # (n_feet, 3), NaN off contact
+    foot_normal_force_n: list[np.ndarray] = field(default_factory=list)
+    feet_in_contact: list[np.ndarray] = field(default_factory=list)  # ground truth, (n_feet,)
+    push_force_n: list[np.ndarray] = field(default_factory=list)
+    pelvis_height_m: list[float] = field(default_factory=list)
+    leg_collisions: list[tuple[float, tuple[str, str]]] = field(default_factory=list)
+
+    def array(self, name: str) -> np.ndarray:
+        return np.asarray(getattr(self, name))
+
+    def record_array(self, attr: str) -> np.ndarray:
+        """Stack a record field over ticks (None -> NaN)."""
+        values = [getattr(r, attr) for r in self.records]
+        shape = next((np.shape(v) for v in values if v is not None), (3,))
+        return np.array([np.full(shape, np.nan) if v is None else v for v in values], dtype=float)
+
+
+@dataclass
+class RunOutcome:
+    """What a run produced: the log, plus facts taken at the end."""
+
+    scenario: Scenario
+    log: RunLog
+    fell: bool
+    fall_time_s: float | None
+    total_mass_kg: float
+    torque_limits_nm: np.ndarray
+    sole_half_sizes_m: dict[str, tuple[float, float]]
+    wall_time_s: float
+    controller_config: ControllerConfig
+
+
+def measured_cops(state_feet: dict, foot_names: Sequence[str], min_force_n: float = 1.0) -> np.ndarray:  # type: ignore[type-arg]
+    """Per foot, the CoP from its F/T reading: p = o + (−τ_y, τ_x, 0) / f_z (flat ground)."""
+    out = np.full((len(foot_names), 3), np.nan)
+    for i, name in enumerate(foot_names):
+        sensing = state_feet[name]
+        fz = sensing.normal_force_n
+        if fz > min_force_n:
+            tau = sensing.torque_at_sole_in_world_nm
+            out[i] = np.array([-tau[1] / fz, tau[0] / fz, 0.0])
+    return out
+
+
+def build_controller(scenario: Scenario, config: ControllerConfig | None = None) -> BalanceController:
+    """The scenario's controller on its robot (config: defaults + the scenario's overrides)."""
+    base = config or ControllerConfig()
+    cfg = apply_overrides(base, scenario.config_overrides)
+    model = RobotModel(load_robot(scenario.robot))
+    return BalanceController(model, cfg, kind=scenario.controller)
+
+
+def run_scenario(
+    scenario: Scenario,
+    config: ControllerConfig | None = None,
+    hooks: Sequence[StepHook] = (),
+    controller: BalanceController | None = None,
+) -> RunOutcome:
+    """Simulate ``scenario`` in MuJoCo under the balance controller."""
+    description = load_robot(scenario.robot)
+    ctrl = controller or build_controller(scenario, config)
+    sim = MujocoSimulation(description, pushes=scenario.pushes, boxes=scenario.boxes)
+    state = sim.reset()
+    ctrl.reset()
+    feet = description.foot_names
+    log = RunLog(foot_names=feet)
+    n_steps = int(round(scenario.sim_time_s / sim.timestep_s))
+    fall_time: float | None = None
+    wall0 = time.perf_counter()
+    for _ in range(n_steps):
+        out = ctrl.step(state)
+        sim.step(out.torques_nm)
+        state = sim.read_state()
+        log.time_s.append(state.time_s)
+        log.records.append(out.record)
+        log.torques_nm.append(out.torques_nm)
+        cops = measured_cops(state.feet, feet)
+        positions = sim.sole_positions_in_world_m()
+        for i, name in enumerate(feet):
+            cops[i] += positions[name]
+            cops[i, 2] = 0.0
+        log.measured_cop_m.append(cops)
+        log.foot_normal_force_n.append(np.array([state.feet[f].normal_force_n for f in feet]))
+        contact = sim.feet_in_contact()
+        log.feet_in_contact.append(np.array([contact[f] for f in feet]))
+        log.push_force_n.append(
+            sum((p.force_in_world_n for p in scenario.pushes if p.active(state.time_s)), np.zeros(3))
+        )
+        log.pelvis_height_m.append(float(state.base_position_in_world_m[2]))
+        for pair in sim.leg_collisions():
+            log.leg_collisions.append((state.time_s, pair))
+        for hook in hooks:
+            hook.on_step(sim, out.record)
+        if fall_time is None and sim.fallen():
+            fall_time = state.time_s
+        if fall_time is not None and state.time_s - fall_time >= scenario.stop_on_fall_s:
+            break
+    wall = time.perf_counter() - wall0
+    return RunOutcome(
+        scenario=scenario,
+        log=log,
+        fell=fall_time is not None,
+        fall_time_s=fall_time,
+        total_mass_kg=sim.total_mass_kg,
+        torque_limits_nm=ctrl.model.torque_limits_nm,
+        sole_half_sizes_m={f.name: (f.sole_half_length_m, f.sole_half_width_m) for f in description.feet},
+        wall_time_s=wall,
+        controller_config=ctrl.config,
+    )

@@ -1,0 +1,331 @@
+"""Rigid-body dynamics of a described robot, computed with Pinocchio.
+
+:class:`RobotModel` loads the MJCF of a :class:`~.description.RobotDescription` with
+``pinocchio.buildModelFromMJCF`` and, once per control tick, :meth:`RobotModel.compute` returns a
+:class:`DynamicsSnapshot`: everything the momentum controller needs at one state.
+
+Layout (Pinocchio's): ``q = [p_base_in_world, quat_xyzw, θ]`` (nq = 7 + n) and
+``v = [v_base_local, ω_base_local, θ̇]`` (nv = 6 + n), with ``θ`` in
+``RobotDescription.joint_names`` order (the MJCF's document order). :func:`.state.to_pinocchio`
+builds ``(q, v)`` from a measured :class:`~.state.RobotState`.
+
+Quantities (world frame unless said otherwise):
+
+- centroidal momentum ``h = [l; k] = A_G(q) v``, about the CoM, world axes; its rate is
+  ``ḣ = A_G v̇ + Ȧ_G v``, and ``centroidal_bias`` is ``Ȧ_G v`` (the rate at ``v̇ = 0``);
+- joint-space dynamics ``M(q) v̇ + b(q, v) = Sᵀ τ + Σ J_iᵀ F_i`` with ``b = C(q, v) v + g(q)``;
+  ``M`` includes the joints' armature (reflected rotor inertia), as MuJoCo's does;
+- per foot, the sole frame (an MJCF site, x forward, z up) and, in ``LOCAL_WORLD_ALIGNED``
+  (origin at the sole, world axes): its twist ``J v``, Jacobian ``J`` and classical acceleration at
+  ``v̇ = 0``, ``J̇ v``, so that the sole's classical acceleration is ``J v̇ + J̇ v``.
+
+MJCF bodies carrying several hinges (a 3-DoF hip, a 2-DoF ankle) become one
+``JointModelComposite`` in Pinocchio named ``"Composite_<first hinge>"``; the constructor checks
+the joint layout against the MJCF body by body, so ``v[6 + k]`` is ``joint_names[k]``.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InvalidInputError, RobotDescriptionError, UnknownNameError
+from .description import RobotDescription
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_COMPOSITE_PREFIX = "Composite_"
+# Soles closer than this to flat/level count as lying flat on the ground.
+_FLAT_TOLERANCE = 1e-9
+BASE_NQ = 7
+BASE_NV = 6
+
+
+@dataclass(frozen=True)
+class FootKinematics:
+    """One foot's sole frame at one state.
+
+    Attributes:
+        position_in_world_m: (3,) sole-frame origin (centre of the sole's bottom face).
+        rotation_in_world: (3, 3) sole frame -> world.
+        velocity_in_world: (6,) ``[linear; angular]`` velocity of the sole frame origin, world axes
+            (Pinocchio's LOCAL_WORLD_ALIGNED).
+        jacobian: (6, nv) LOCAL_WORLD_ALIGNED Jacobian at the sole origin, rows ``[linear; angular]``:
+            ``velocity_in_world = jacobian @ v``.
+        bias_acceleration: (6,) classical acceleration of the sole frame at ``v̇ = 0`` (``J̇ v``),
+            same frame and rows; the sole's classical acceleration is ``J v̇ + J̇ v``.
+    """
+
+    position_in_world_m: np.ndarray
+    rotation_in_world: np.ndarray
+    velocity_in_world: np.ndarray
+    jacobian: np.ndarray
+    bias_acceleration: np.ndarray
+
+
+@dataclass(frozen=True)
+class DynamicsSnapshot:
+    """Everything the controller needs at one state ``(q, v)`` (Pinocchio layout).
+
+    Attributes:
+        q: (nq,) configuration.
+        v: (nv,) velocity.
+        mass_kg: total mass.
+        com_position_in_world_m: (3,) centre of mass.
+        com_velocity_in_world_mps: (3,) its velocity (``l / m``).
+        centroidal_momentum: (6,) ``h = [l; k] = A_G v``, about the CoM, world axes.
+        centroidal_matrix: (6, nv) ``A_G``.
+        centroidal_bias: (6,) ``Ȧ_G v``, so that ``ḣ = A_G v̇ + Ȧ_G v``.
+        mass_matrix: (nv, nv) full symmetric joint-space inertia ``M`` (armature included).
+        nonlinear_effects: (nv,) ``b = C(q, v) v + g(q)``.
+        base_rotation_in_world: (3, 3) pelvis -> world.
+        feet: sole-frame kinematics keyed by foot name, in the description's foot order.
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    mass_kg: float
+    com_position_in_world_m: np.ndarray
+    com_velocity_in_world_mps: np.ndarray
+    centroidal_momentum: np.ndarray
+    centroidal_matrix: np.ndarray
+    centroidal_bias: np.ndarray
+    mass_matrix: np.ndarray
+    nonlinear_effects: np.ndarray
+    base_rotation_in_world: np.ndarray
+    feet: dict[str, FootKinematics]
+
+
+def _mjcf_hinge_groups(mjcf_path: Path) -> list[tuple[str, ...]]:
+    """Hinge/slide joints of each MJCF body that has any, bodies in document order."""
+    root = ET.parse(mjcf_path).getroot()
+    groups = []
+    for body in root.iter("body"):
+        names = tuple(
+            j.attrib["name"]
+            for j in body.findall("joint")
+            if j.attrib.get("type", "hinge") in ("hinge", "slide") and "name" in j.attrib
+        )
+        if names:
+            groups.append(names)
+    return groups
+
+
+def _load_pinocchio_model(description: RobotDescription) -> pin.Model:
+    """The MJCF as a Pinocchio model whose joint 1 is a free flyer carrying the pelvis."""
+    path = str(description.mjcf_path)
+    try:
+        model = pin.buildModelFromMJCF(path)
+        if model.njoints < 2 or model.joints[1].shortname() != "JointModelFreeFlyer":
+            # No <freejoint> on the root body: let Pinocchio add the free flyer.
+            model = pin.buildModelFromMJCF(path, pin.JointModelFreeFlyer(), "root")
+    except (ValueError, RuntimeError) as exc:
+        raise RobotDescriptionError(
+            f"{description.name}: Pinocchio cannot load {description.mjcf_path.name}: {exc}"
+        ) from exc
+    pelvis = description.pelvis_body
+    if not model.existFrame(pelvis) or model.frames[model.getFrameId(pelvis)].parentJoint != 1:
+        raise RobotDescriptionError(
+            f"{description.name}: the free joint must sit on the pelvis body {pelvis!r} "
+            f"(the MJCF's root body must be {pelvis!r})"
+        )
+    return model
+
+
+def _check_joint_layout(model: pin.Model, description: RobotDescription) -> None:
+    """Raise unless Pinocchio's joints after the free flyer are the MJCF's hinges, in order."""
+    groups = _mjcf_hinge_groups(description.mjcf_path)
+    flat = tuple(j for group in groups for j in group)
+    if flat != description.joint_names:
+        raise RobotDescriptionError(
+            f"{description.name}: MJCF hinge order {flat} differs from the description's "
+            f"joint_names {description.joint_names}"
+        )
+    pin_joints = list(range(2, model.njoints))
+    if len(pin_joints) != len(groups):
+        raise RobotDescriptionError(
+            f"{description.name}: Pinocchio made {len(pin_joints)} joints after the free flyer "
+            f"from {len(groups)} jointed MJCF bodies"
+        )
+    offset = 0
+    for jid, group in zip(pin_joints, groups):
+        name = model.names[jid]
+        allowed_names = {group[0]} if len(group) == 1 else {group[0], _COMPOSITE_PREFIX + group[0]}
+        layout_ok = (
+            name in allowed_names
+            and model.nvs[jid] == len(group)
+            and model.nqs[jid] == len(group)
+            and model.idx_vs[jid] == BASE_NV + offset
+            and model.idx_qs[jid] == BASE_NQ + offset
+        )
+        if not layout_ok:
+            raise RobotDescriptionError(
+                f"{description.name}: Pinocchio joint {name!r} (nv={model.nvs[jid]}, "
+                f"idx_v={model.idx_vs[jid]}) does not match the MJCF body with hinges {group} "
+                f"at velocity index {BASE_NV + offset}"
+            )
+        offset += len(group)
+
+
+class RobotModel:
+    """Pinocchio model of a :class:`RobotDescription`, with the quantities the controller needs.
+
+    Attributes:
+        description: the robot description.
+        nq: configuration size (7 + number of joints).
+        nv: velocity size (6 + number of joints).
+        mass_kg: total mass.
+        joint_names: actuated joints; ``q[7 + k]`` and ``v[6 + k]`` belong to ``joint_names[k]``.
+        torque_limits_nm: (nv - 6,) symmetric torque limits, joint order.
+        joint_position_limits_rad: ``(lower, upper)``, each (nv - 6,), joint order.
+    """
+
+    def __init__(self, description: RobotDescription) -> None:
+        self.description = description
+        model = _load_pinocchio_model(description)
+        _check_joint_layout(model, description)
+        self._model = model
+        self._data = model.createData()
+        self.nq: int = model.nq
+        self.nv: int = model.nv
+        self.mass_kg: float = float(pin.computeTotalMass(model))
+        self.joint_names: tuple[str, ...] = description.joint_names
+        self._joint_index = {name: k for k, name in enumerate(self.joint_names)}
+        self.torque_limits_nm = np.array(
+            [description.torque_limits_nm[j] for j in self.joint_names], dtype=float
+        )
+        self.joint_position_limits_rad: tuple[np.ndarray, np.ndarray] = (
+            model.lowerPositionLimit[BASE_NQ:].copy(),
+            model.upperPositionLimit[BASE_NQ:].copy(),
+        )
+        self._sole_frames: list[tuple[str, int]] = []
+        for foot in description.feet:
+            if not model.existFrame(foot.sole_site):
+                raise RobotDescriptionError(
+                    f"{description.name}: foot {foot.name!r}: no site {foot.sole_site!r} in the "
+                    f"MJCF (add <site name={foot.sole_site!r}> at the sole centre)"
+                )
+            self._sole_frames.append((foot.name, model.getFrameId(foot.sole_site)))
+        self._zero_acceleration = np.zeros(self.nv)
+        self._strictly_lower = np.tri(self.nv, dtype=bool, k=-1)
+        self._check_default_pose()
+        self._standing_q = self._solve_standing_configuration()
+
+    # ----------------------------------------------------------------------------------- indices
+    @property
+    def pinocchio_model(self) -> pin.Model:
+        """The underlying Pinocchio model (read-only use: integrate, neutral, frames)."""
+        return self._model
+
+    def joint_velocity_index(self, joint: str) -> int:
+        """Index of ``joint`` in ``v`` (``6 + k``); its configuration index is one more."""
+        try:
+            return BASE_NV + self._joint_index[joint]
+        except KeyError:
+            raise UnknownNameError("joint", joint, self.joint_names) from None
+
+    def velocity_indices(self, joints: Sequence[str]) -> np.ndarray:
+        """Indices in ``v`` of ``joints``, in the order given."""
+        return np.array([self.joint_velocity_index(j) for j in joints], dtype=np.intp)
+
+    # ------------------------------------------------------------------------------------ poses
+    def default_joint_positions(self) -> np.ndarray:
+        """The default standing pose in joint order (0 for joints it does not list)."""
+        pose = self.description.default_pose_rad
+        return np.array([pose.get(j, 0.0) for j in self.joint_names], dtype=float)
+
+    def standing_configuration(self) -> np.ndarray:
+        """Pinocchio ``q`` of the default pose standing: identity base orientation, both soles
+        flat at z = 0 and the midpoint of the sole centres at the world origin (x = y = 0)."""
+        return self._standing_q.copy()
+
+    def _check_default_pose(self) -> None:
+        lower, upper = self.joint_position_limits_rad
+        pose = self.default_joint_positions()
+        outside = [
+            f"{j}={x:.3f} not in [{lo:.3f}, {hi:.3f}]"
+            for j, x, lo, hi in zip(self.joint_names, pose, lower, upper)
+            if not lo <= x <= hi
+        ]
+        if outside:
+            raise RobotDescriptionError(
+                f"{self.description.name}: default_pose_rad outside the joint ranges: {outside}"
+            )
+
+    def _solve_standing_configuration(self) -> np.ndarray:
+        model = self._model
+        data = model.createData()
+        q = pin.neutral(model)
+        q[BASE_NQ:] = self.default_joint_positions()
+        pin.framesForwardKinematics(model, data, q)
+        placements = [data.oMf[fid] for _, fid in self._sole_frames]
+        for (name, _), placement in zip(self._sole_frames, placements):
+            tilt = float(np.linalg.norm(placement.rotation[:, 2] - np.array([0.0, 0.0, 1.0])))
+            if tilt > _FLAT_TOLERANCE:
+                raise RobotDescriptionError(
+                    f"{self.description.name}: the default pose tilts the {name} sole by "
+                    f"{tilt:.2e} rad; choose default_pose_rad so that each sole is flat with an "
+                    f"upright pelvis (e.g. hip pitch + knee + ankle pitch = 0)"
+                )
+        heights = np.array([p.translation[2] for p in placements])
+        if np.ptp(heights) > _FLAT_TOLERANCE:
+            raise RobotDescriptionError(
+                f"{self.description.name}: the default pose puts the soles at different heights "
+                f"{heights.round(6).tolist()} m with an upright pelvis; make the legs symmetric"
+            )
+        midpoint = np.mean([p.translation for p in placements], axis=0)
+        q[:3] = -midpoint
+        return q
+
+    # ---------------------------------------------------------------------------------- compute
+    def compute(self, q: np.ndarray, v: np.ndarray) -> DynamicsSnapshot:
+        """All dynamics quantities at ``(q, v)`` (Pinocchio layout, see the module docstring)."""
+        q = np.asarray(q, dtype=float)
+        v = np.asarray(v, dtype=float)
+        if q.shape != (self.nq,) or v.shape != (self.nv,):
+            raise InvalidInputError(
+                f"q and v must have shapes ({self.nq},) and ({self.nv},), "
+                f"got {q.shape} and {v.shape}"
+            )
+        model, data = self._model, self._data
+        # One pass: kinematics, M (upper triangle), b, joint Jacobians, CoM, A_G (ccrba).
+        pin.computeAllTerms(model, data, q, v)
+        # Second-order kinematics at v̇ = 0: data.a, and dhg = Ȧ_G v.
+        centroidal_bias = pin.computeCentroidalMomentumTimeVariation(
+            model, data, q, v, self._zero_acceleration
+        ).vector.copy()
+        # Pinocchio fills only the upper triangle of M; mirror it (the mask is precomputed).
+        mass_matrix = np.where(self._strictly_lower, data.M.T, data.M)
+        centroidal_matrix = data.Ag.copy()
+        momentum = centroidal_matrix @ v
+        feet = {}
+        for name, fid in self._sole_frames:
+            placement = pin.updateFramePlacement(model, data, fid)
+            jacobian = pin.getFrameJacobian(model, data, fid, _LWA)
+            feet[name] = FootKinematics(
+                position_in_world_m=placement.translation.copy(),
+                rotation_in_world=placement.rotation.copy(),
+                velocity_in_world=jacobian @ v,
+                jacobian=jacobian,
+                bias_acceleration=pin.getFrameClassicalAcceleration(
+                    model, data, fid, _LWA
+                ).vector.copy(),
+            )
+        return DynamicsSnapshot(
+            q=q.copy(),
+            v=v.copy(),
+            mass_kg=self.mass_kg,
+            com_position_in_world_m=data.com[0].copy(),
+            com_velocity_in_world_mps=momentum[:3] / self.mass_kg,
+            centroidal_momentum=momentum,
+            centroidal_matrix=centroidal_matrix,
+            centroidal_bias=centroidal_bias,
+            mass_matrix=mass_matrix,
+            nonlinear_effects=data.nle.copy(),
+            base_rotation_in_world=data.oMi[1].rotation.copy(),
+            feet=feet,
+        )

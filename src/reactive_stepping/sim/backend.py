@@ -1,0 +1,95 @@
+"""The interface between the closed loop and a physics engine.
+
+Any simulator (MuJoCo first) implements :class:`SimulationBackend`. The closed loop only ever
+talks to this interface: it resets, reads a :class:`~reactive_stepping.model.state.RobotState`
+(what a real robot would measure), hands joint torques to :meth:`SimulationBackend.step`, and
+asks a few ground-truth questions for metrics (contacts, whether the robot fell, sole poses).
+Disturbances (pushes, thrown boxes) are given to the backend at construction and applied by
+it at their scheduled times, so the control loop never has to know about them.
+
+Contract:
+
+- Units SI, world frame z up with the ground at z = 0 (DESIGN §1).
+- ``step`` advances exactly one physics step of ``timestep_s`` with the given torques held
+  constant; torques are in ``description.joint_names`` order and are clipped to the motor limits.
+  Wrong shapes or non-finite values raise instead of being simulated.
+- ``read_state`` returns the state after the last step; the feet's force sensing is what the
+  sensors measured during that step.
+- Same construction + same torque sequence => bit-identical results (no hidden randomness).
+- Contact queries describe the contacts of the last step (the ones the reported forces came
+  from).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from ..model.description import RobotDescription
+from ..model.state import RobotState
+
+
+@runtime_checkable
+class SimulationBackend(Protocol):
+    """A physics engine simulating one robot on flat ground, with scheduled disturbances."""
+
+    @property
+    def description(self) -> RobotDescription:
+        """The robot being simulated."""
+        ...
+
+    @property
+    def timestep_s(self) -> float:
+        """Physics step (s)."""
+        ...
+
+    @property
+    def time_s(self) -> float:
+        """Current simulation time (s); 0 after :meth:`reset`."""
+        ...
+
+    @property
+    def total_mass_kg(self) -> float:
+        """Mass of the robot alone (thrown boxes excluded)."""
+        ...
+
+    def reset(self) -> RobotState:
+        """Stand the robot in its default pose, soles flat on the ground, at rest; time 0."""
+        ...
+
+    def read_state(self) -> RobotState:
+        """What the robot measures now (joint, base and foot force/torque sensing)."""
+        ...
+
+    def step(self, joint_torques_nm: np.ndarray) -> None:
+        """Advance one physics step with these joint torques (``description.joint_names`` order)."""
+        ...
+
+    def foot_contact_bodies(self) -> frozenset[str]:
+        """Names of the robot bodies touching the floor (normally only the sole bodies)."""
+        ...
+
+    def feet_in_contact(self) -> dict[str, bool]:
+        """Per foot name: whether its sole touches the floor."""
+        ...
+
+    def fallen(self) -> bool:
+        """Whether the robot counts as fallen now (DESIGN §1); callers latch it if needed."""
+        ...
+
+    def leg_collisions(self) -> list[tuple[str, str]]:
+        """Active contacts between a left-leg geom and a right-leg geom, as geom-name pairs."""
+        ...
+
+    def sole_positions_in_world_m(self) -> dict[str, np.ndarray]:
+        """Per foot name: the sole frame origin (3,) in the world frame."""
+        ...
+
+    def com_position_in_world_m(self) -> np.ndarray:
+        """The robot's centre of mass (3,), world frame (ground truth)."""
+        ...
+
+    def com_velocity_in_world_mps(self) -> np.ndarray:
+        """The robot's centre-of-mass velocity (3,), world frame (ground truth)."""
+        ...

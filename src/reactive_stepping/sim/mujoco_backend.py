@@ -1,0 +1,669 @@
+"""MuJoCo implementation of :class:`~reactive_stepping.sim.backend.SimulationBackend`.
+
+The model is the robot's MJCF, loaded with :class:`mujoco.MjSpec`, plus one free cube per
+:class:`~reactive_stepping.sim.disturbances.BoxThrow` (parked far away, resting on the floor,
+until its launch). Everything is addressed by name (joint -> qpos/qvel address, joint -> motor,
+sensor -> sensordata address), never by position in the MJCF.
+
+Stepping uses MuJoCo's two-phase split so that, after :meth:`MujocoSimulation.step`, every
+position- and velocity-dependent quantity (body poses, CoM, contacts) describes the *new* state,
+while the force/torque readings are those computed during the step just taken (what a real
+sensor sampled at the end of the step reports; the forces at the new instant depend on the
+torques not yet chosen):
+
+    step1 has run at the current state (invariant)
+    step(τ): ctrl <- τ; launch due boxes (then step1 again); xfrc_applied <- pushes;
+             mj_step2 (forces, sensors, integration); read foot sensors; mj_step1 (new state)
+
+``mj_step1`` + ``mj_step2`` is exactly ``mj_step`` for the single-step integrators (Euler,
+implicit, implicitfast).
+
+Foot force/torque sensing: MuJoCo's ``force``/``torque`` sensors report, in the site frame, the
+interaction wrench between the sole plate (the site's body) and its parent, about the site. The
+sign convention, measured in ``tests/sim/test_mujoco_backend.py``: for a robot standing still
+the force sensor's z reads ``-(W/2 - m_plate·g)`` in the sole frame, i.e. the sensor gives the
+force the *parent exerts on the plate*. The ground reaction on the sole therefore is
+``F_grf = -R·f_sensor - m_plate·g`` and its moment about the sole site
+``τ_grf = -R·τ_sensor - (c_plate - p_site) × m_plate·g`` (static compensation of the plate's
+weight; the plate's inertial forces are neglected, as a real F/T sensor's would be).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ..errors import ControllerError, InvalidInputError, RobotDescriptionError, UnknownNameError
+from ..model.description import RobotDescription
+from ..model.state import FootSensing, RobotState
+from .disturbances import BoxThrow, Push
+
+#: Standing-height fraction below which the pelvis counts as fallen (DESIGN §1).
+FALL_HEIGHT_FRACTION = 0.5
+#: Penetration of the lowest sole point at reset (m); 0 puts it exactly on the ground. A hair
+#: of penetration makes the contacts exist from the first step and settles with less bounce.
+INITIAL_SOLE_PENETRATION_M = 5e-4
+#: Parking spot of the first thrown box and spacing between boxes (m), far from the robot.
+BOX_PARKING_XY_M = (60.0, 60.0)
+BOX_PARKING_SPACING_M = 2.0
+#: Collision bits of thrown boxes: they collide with the floor and every robot group.
+BOX_CONTYPE = 1
+BOX_CONAFFINITY = 15
+BOX_RGBA = (0.85, 0.55, 0.2, 1.0)
+
+_STEP_INTEGRATORS = (
+    mujoco.mjtIntegrator.mjINT_EULER,
+    mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+)
+
+
+@dataclass(frozen=True)
+class _FootIndex:
+    """MuJoCo indices of one foot."""
+
+    name: str
+    site_id: int
+    plate_body_id: int
+    force_adr: int
+    torque_adr: int
+    sole_geom_ids: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class _BoxIndex:
+    throw: BoxThrow
+    body_id: int
+    geom_id: int
+    qpos_adr: int
+    qvel_adr: int
+    target_body_id: int
+    parking_position_m: tuple[float, float, float]
+
+
+class MujocoSimulation:
+    """One robot on flat ground in MuJoCo, with scheduled pushes and thrown boxes.
+
+    Args:
+        description: the robot (its MJCF is ``description.mjcf_path``).
+        pushes: forces applied at body CoMs at their scheduled times.
+        boxes: cubes thrown at the robot at their scheduled times.
+        timestep_s: physics step (s), overrides the MJCF's.
+
+    The simulation is reset on construction.
+    """
+
+    def __init__(
+        self,
+        description: RobotDescription,
+        pushes: Sequence[Push] = (),
+        boxes: Sequence[BoxThrow] = (),
+        timestep_s: float = 0.001,
+    ) -> None:
+        timestep_s = float(timestep_s)
+        if not np.isfinite(timestep_s) or timestep_s <= 0.0 or timestep_s > 0.05:
+            raise InvalidInputError(f"timestep_s must be in (0, 0.05] s, got {timestep_s!r}")
+        self._description = description
+        self._pushes = tuple(pushes)
+        for push in self._pushes:
+            if not isinstance(push, Push):
+                raise InvalidInputError(f"pushes must be Push values, got {push!r}")
+        box_throws = tuple(boxes)
+        for box in box_throws:
+            if not isinstance(box, BoxThrow):
+                raise InvalidInputError(f"boxes must be BoxThrow values, got {box!r}")
+
+        spec = mujoco.MjSpec.from_file(str(description.mjcf_path))
+        spec.option.timestep = timestep_s
+        parking = [self._parking_position(i, b) for i, b in enumerate(box_throws)]
+        for i, (box, park) in enumerate(zip(box_throws, parking, strict=True)):
+            half = box.size_m / 2.0
+            body = spec.worldbody.add_body(name=f"thrown_box_{i}", pos=list(park))
+            body.add_freejoint(name=f"thrown_box_{i}_free")
+            body.add_geom(
+                name=f"thrown_box_{i}_geom",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[half, half, half],
+                mass=box.mass_kg,
+                contype=BOX_CONTYPE,
+                conaffinity=BOX_CONAFFINITY,
+                rgba=list(BOX_RGBA),
+            )
+        try:
+            self._model = spec.compile()
+        except ValueError as exc:  # pragma: no cover - the shipped models compile
+            raise RobotDescriptionError(f"{description.mjcf_path.name}: {exc}") from exc
+        self._spec = spec
+        self._data = mujoco.MjData(self._model)
+        model = self._model
+        if model.opt.integrator not in _STEP_INTEGRATORS:
+            raise RobotDescriptionError(
+                f"{description.mjcf_path.name}: integrator must be Euler, implicit or "
+                "implicitfast (RK4 cannot be split into mj_step1/mj_step2)"
+            )
+
+        # --- robot root, joints, motors -------------------------------------------------
+        self._pelvis_id = self._body_id(description.pelvis_body)
+        root_joints = [
+            j
+            for j in range(model.njnt)
+            if model.jnt_bodyid[j] == self._pelvis_id
+            and model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE
+        ]
+        if len(root_joints) != 1:
+            raise RobotDescriptionError(
+                f"{description.name}: body {description.pelvis_body!r} must carry one free joint"
+            )
+        self._root_qpos = int(model.jnt_qposadr[root_joints[0]])
+        self._root_dof = int(model.jnt_dofadr[root_joints[0]])
+
+        names = description.joint_names
+        joint_ids = [self._named_id(mujoco.mjtObj.mjOBJ_JOINT, n, "joint") for n in names]
+        self._joint_ids = np.array(joint_ids, dtype=int)
+        self._joint_qpos = np.array([model.jnt_qposadr[j] for j in joint_ids], dtype=int)
+        self._joint_dof = np.array([model.jnt_dofadr[j] for j in joint_ids], dtype=int)
+        self.joint_qpos_address = dict(zip(names, self._joint_qpos.tolist(), strict=True))
+        self.joint_dof_address = dict(zip(names, self._joint_dof.tolist(), strict=True))
+
+        actuator_of_joint: dict[int, int] = {}
+        for a in range(model.nu):
+            if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:
+                actuator_of_joint[int(model.actuator_trnid[a, 0])] = a
+        missing = [n for n, j in zip(names, joint_ids, strict=True) if j not in actuator_of_joint]
+        if missing:
+            raise RobotDescriptionError(f"{description.name}: joints without a motor: {missing}")
+        self._actuator_ids = np.array([actuator_of_joint[j] for j in joint_ids], dtype=int)
+        self._gear = model.actuator_gear[self._actuator_ids, 0].copy()
+        self._ctrl_low = model.actuator_ctrlrange[self._actuator_ids, 0].copy()
+        self._ctrl_high = model.actuator_ctrlrange[self._actuator_ids, 1].copy()
+        self.actuator_of_joint = dict(zip(names, self._actuator_ids.tolist(), strict=True))
+
+        self._default_qpos = model.qpos0.copy()
+        for joint, angle in description.default_pose_rad.items():
+            self._default_qpos[self.joint_qpos_address[joint]] = angle
+
+        # --- bodies, geoms ------------------------------------------------------------
+        self._robot_body_mask = model.body_rootid == self._pelvis_id
+        self._robot_geom_mask = self._robot_body_mask[model.geom_bodyid]
+        self._total_mass = float(model.body_subtreemass[self._pelvis_id])
+        self._floor_geom_mask = self._find_floor(model)
+
+        feet: list[_FootIndex] = []
+        self._sole_geom_mask = np.zeros(model.ngeom, dtype=bool)
+        for foot in description.feet:
+            site_id = self._named_id(mujoco.mjtObj.mjOBJ_SITE, foot.sole_site, "site")
+            plate = int(model.site_bodyid[site_id])
+            sole_geoms = tuple(int(g) for g in np.flatnonzero(model.geom_bodyid == plate))
+            if not sole_geoms:
+                raise RobotDescriptionError(
+                    f"{description.name}: the body of site {foot.sole_site!r} carries no geom"
+                )
+            self._sole_geom_mask[list(sole_geoms)] = True
+            feet.append(
+                _FootIndex(
+                    name=foot.name,
+                    site_id=site_id,
+                    plate_body_id=plate,
+                    force_adr=self._sensor_adr(foot.force_sensor, mujoco.mjtSensor.mjSENS_FORCE),
+                    torque_adr=self._sensor_adr(foot.torque_sensor, mujoco.mjtSensor.mjSENS_TORQUE),
+                    sole_geom_ids=sole_geoms,
+                )
+            )
+        self._feet = tuple(feet)
+        self._leg_geom_masks = [self._leg_geom_mask(foot.leg_joints) for foot in description.feet]
+
+        # --- disturbances -----------------------------------------------------------
+        self._push_body_ids = tuple(self._body_id(p.body) for p in self._pushes)
+        self._push_rows = np.array(sorted(set(self._push_body_ids)), dtype=int)
+        box_index: list[_BoxIndex] = []
+        for i, (box, park) in enumerate(zip(box_throws, parking, strict=True)):
+            body_id = model.body(f"thrown_box_{i}").id
+            joint_id = model.joint(f"thrown_box_{i}_free").id
+            box_index.append(
+                _BoxIndex(
+                    throw=box,
+                    body_id=int(body_id),
+                    geom_id=int(model.geom(f"thrown_box_{i}_geom").id),
+                    qpos_adr=int(model.jnt_qposadr[joint_id]),
+                    qvel_adr=int(model.jnt_dofadr[joint_id]),
+                    target_body_id=self._body_id(box.target_body),
+                    parking_position_m=park,
+                )
+            )
+        self._boxes = tuple(box_index)
+        self._box_launched = [False] * len(self._boxes)
+
+        self._foot_site_ids = np.array([f.site_id for f in self._feet], dtype=int)
+        self._foot_plate_ids = np.array([f.plate_body_id for f in self._feet], dtype=int)
+        self._foot_force_adr = np.array([f.force_adr + np.arange(3) for f in self._feet])
+        self._foot_torque_adr = np.array([f.torque_adr + np.arange(3) for f in self._feet])
+        self._plate_weights = np.outer(
+            model.body_subtreemass[self._foot_plate_ids], model.opt.gravity
+        )
+        self._sensor_snapshot: tuple[np.ndarray, ...] = ()
+        self._foot_sensing_cache: dict[str, FootSensing] = {}
+        self._foot_sensing_valid = False
+        self._standing_pelvis_height_m = float("nan")
+        self.reset()
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def description(self) -> RobotDescription:
+        return self._description
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The compiled MuJoCo model (read it; changing physics fields breaks determinism)."""
+        return self._model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """The MuJoCo data (read it; write only through this class)."""
+        return self._data
+
+    @property
+    def timestep_s(self) -> float:
+        return float(self._model.opt.timestep)
+
+    @property
+    def time_s(self) -> float:
+        return float(self._data.time)
+
+    @property
+    def total_mass_kg(self) -> float:
+        return self._total_mass
+
+    @property
+    def pushes(self) -> tuple[Push, ...]:
+        return self._pushes
+
+    @property
+    def boxes(self) -> tuple[BoxThrow, ...]:
+        return tuple(b.throw for b in self._boxes)
+
+    @property
+    def standing_pelvis_height_m(self) -> float:
+        """Pelvis origin height right after :meth:`reset`."""
+        return self._standing_pelvis_height_m
+
+    # ------------------------------------------------------------------ reset / state
+    def reset(self) -> RobotState:
+        """Default pose, identity base orientation, soles flat on the ground, at rest, t = 0.
+
+        The base position comes from MuJoCo's own kinematics: the lowest sole-geom point is put
+        at ``z = -INITIAL_SOLE_PENETRATION_M`` and the midpoint of the sole sites at x = y = 0.
+        """
+        model, data = self._model, self._data
+        mujoco.mj_resetData(model, data)
+        qpos = self._default_qpos.copy()
+        qpos[self._root_qpos : self._root_qpos + 3] = 0.0
+        qpos[self._root_qpos + 3 : self._root_qpos + 7] = (1.0, 0.0, 0.0, 0.0)
+        for box in self._boxes:
+            qpos[box.qpos_adr : box.qpos_adr + 3] = box.parking_position_m
+            qpos[box.qpos_adr + 3 : box.qpos_adr + 7] = (1.0, 0.0, 0.0, 0.0)
+        data.qpos[:] = qpos
+        mujoco.mj_kinematics(model, data)
+        lowest = min(self._lowest_point_z(g) for f in self._feet for g in f.sole_geom_ids)
+        middle = np.mean([data.site_xpos[f.site_id] for f in self._feet], axis=0)
+        data.qpos[self._root_qpos : self._root_qpos + 3] = (
+            -middle[0],
+            -middle[1],
+            -lowest - INITIAL_SOLE_PENETRATION_M,
+        )
+        data.qvel[:] = 0.0
+        data.ctrl[:] = 0.0
+        data.xfrc_applied[:] = 0.0
+        self._box_launched = [False] * len(self._boxes)
+        mujoco.mj_forward(model, data)
+        self._standing_pelvis_height_m = float(data.xpos[self._pelvis_id, 2])
+        self._read_foot_sensors()
+        return self.read_state()
+
+    def read_state(self) -> RobotState:
+        """What the robot measures now (see the module docstring for the foot sensing)."""
+        data = self._data
+        r, d = self._root_qpos, self._root_dof
+        quat_wxyz = data.qpos[r + 3 : r + 7]
+        return RobotState(
+            time_s=float(data.time),
+            base_position_in_world_m=data.qpos[r : r + 3].copy(),
+            base_orientation_xyzw=np.array(
+                [quat_wxyz[1], quat_wxyz[2], quat_wxyz[3], quat_wxyz[0]]
+            ),
+            base_linear_velocity_in_world_mps=data.qvel[d : d + 3].copy(),
+            base_angular_velocity_in_base_radps=data.qvel[d + 3 : d + 6].copy(),
+            joint_positions_rad=data.qpos[self._joint_qpos].copy(),
+            joint_velocities_radps=data.qvel[self._joint_dof].copy(),
+            feet=dict(self._foot_sensing()),
+        )
+
+    def set_state(self, state: RobotState) -> None:
+        """Put the robot in ``state`` (pose, velocities, time); boxes and pushes keep schedule.
+
+        The foot sensing is recomputed at the new state with zero joint torques.
+        """
+        if not state.is_finite():
+            raise InvalidInputError("set_state: the state has non-finite values")
+        n = len(self._description.joint_names)
+        if state.joint_positions_rad.shape != (n,) or state.joint_velocities_radps.shape != (n,):
+            raise InvalidInputError(f"set_state: joint arrays must have shape ({n},)")
+        data = self._data
+        r, d = self._root_qpos, self._root_dof
+        x, y, z, w = np.asarray(state.base_orientation_xyzw, dtype=float)
+        quat = np.array([w, x, y, z])
+        data.qpos[r : r + 3] = state.base_position_in_world_m
+        data.qpos[r + 3 : r + 7] = quat / np.linalg.norm(quat)
+        data.qvel[d : d + 3] = state.base_linear_velocity_in_world_mps
+        data.qvel[d + 3 : d + 6] = state.base_angular_velocity_in_base_radps
+        data.qpos[self._joint_qpos] = state.joint_positions_rad
+        data.qvel[self._joint_dof] = state.joint_velocities_radps
+        data.time = float(state.time_s)
+        data.ctrl[:] = 0.0
+        data.xfrc_applied[:] = 0.0
+        mujoco.mj_forward(self._model, data)
+        self._read_foot_sensors()
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, joint_torques_nm: np.ndarray) -> None:
+        """One physics step with these joint torques (``description.joint_names`` order).
+
+        Raises:
+            InvalidInputError: the torques do not have one value per joint.
+            ControllerError: a torque is NaN or infinite.
+        """
+        tau = np.asarray(joint_torques_nm, dtype=float)
+        n = self._joint_ids.size
+        if tau.shape != (n,):
+            raise InvalidInputError(
+                f"joint_torques_nm must have shape ({n},) in description.joint_names order, "
+                f"got shape {tau.shape}"
+            )
+        if not np.all(np.isfinite(tau)):
+            bad = [self._description.joint_names[i] for i in np.flatnonzero(~np.isfinite(tau))]
+            raise ControllerError(f"non-finite joint torques for {bad}")
+        model, data = self._model, self._data
+        data.ctrl[self._actuator_ids] = np.clip(tau / self._gear, self._ctrl_low, self._ctrl_high)
+
+        t0 = float(data.time)
+        if self._launch_due_boxes(t0):
+            mujoco.mj_step1(model, data)  # the boxes moved: redo the position/velocity stages
+        if self._pushes:
+            data.xfrc_applied[self._push_rows] = 0.0
+            t1 = t0 + self.timestep_s
+            for push, body_id in zip(self._pushes, self._push_body_ids, strict=True):
+                data.xfrc_applied[body_id, :3] += push.mean_force_over(t0, t1)
+        mujoco.mj_step2(model, data)
+        self._read_foot_sensors()
+        mujoco.mj_step1(model, data)
+
+    def _launch_due_boxes(self, t_s: float) -> bool:
+        launched_any = False
+        data = self._data
+        for i, box in enumerate(self._boxes):
+            if self._box_launched[i] or not box.throw.launched(t_s):
+                continue
+            target = data.xipos[box.target_body_id]
+            data.qpos[box.qpos_adr : box.qpos_adr + 3] = box.throw.launch_position_in_world_m(
+                target
+            )
+            data.qpos[box.qpos_adr + 3 : box.qpos_adr + 7] = (1.0, 0.0, 0.0, 0.0)
+            data.qvel[box.qvel_adr : box.qvel_adr + 3] = box.throw.velocity_in_world_mps
+            data.qvel[box.qvel_adr + 3 : box.qvel_adr + 6] = 0.0
+            self._box_launched[i] = True
+            launched_any = True
+        return launched_any
+
+    def _read_foot_sensors(self) -> None:
+        """Snapshot what the foot sensing needs; it is evaluated lazily by :meth:`read_state`."""
+        data = self._data
+        self._sensor_snapshot = (
+            data.sensordata[self._foot_force_adr].copy(),
+            data.sensordata[self._foot_torque_adr].copy(),
+            data.site_xmat[self._foot_site_ids].copy(),
+            data.site_xpos[self._foot_site_ids].copy(),
+            data.subtree_com[self._foot_plate_ids].copy(),
+        )
+        self._foot_sensing_valid = False
+
+    def _foot_sensing(self) -> dict[str, FootSensing]:
+        """Ground reaction on each sole, from its F/T sensor, in world axes (see module doc)."""
+        if self._foot_sensing_valid:
+            return self._foot_sensing_cache
+        force_site, torque_site, xmat, site_pos, plate_com = self._sensor_snapshot
+        rotations = xmat.reshape(-1, 3, 3)
+        force_sensor = np.einsum("fij,fj->fi", rotations, force_site)
+        torque_sensor = np.einsum("fij,fj->fi", rotations, torque_site)
+        weight = self._plate_weights  # (n_feet, 3), m_plate * g
+        lever = plate_com - site_pos
+        moment_of_weight = np.stack(
+            [
+                lever[:, 1] * weight[:, 2] - lever[:, 2] * weight[:, 1],
+                lever[:, 2] * weight[:, 0] - lever[:, 0] * weight[:, 2],
+                lever[:, 0] * weight[:, 1] - lever[:, 1] * weight[:, 0],
+            ],
+            axis=1,
+        )
+        grf = -force_sensor - weight
+        moment = -torque_sensor - moment_of_weight
+        self._foot_sensing_cache = {
+            foot.name: FootSensing(force_in_world_n=grf[i], torque_at_sole_in_world_nm=moment[i])
+            for i, foot in enumerate(self._feet)
+        }
+        self._foot_sensing_valid = True
+        return self._foot_sensing_cache
+
+    # ------------------------------------------------------------------ queries
+    def _touching_contacts(self) -> np.ndarray:
+        """Geom pairs (k, 2) of the current contacts that touch (distance <= 0)."""
+        data = self._data
+        if data.ncon == 0:
+            return np.zeros((0, 2), dtype=int)
+        geoms = np.asarray(data.contact.geom)
+        return geoms[np.asarray(data.contact.dist) <= 0.0]
+
+    def _robot_floor_geoms(self) -> np.ndarray:
+        """Robot geoms currently touching the floor."""
+        pairs = self._touching_contacts()
+        floor = self._floor_geom_mask
+        robot = self._robot_geom_mask
+        first = pairs[floor[pairs[:, 1]] & robot[pairs[:, 0]], 0]
+        second = pairs[floor[pairs[:, 0]] & robot[pairs[:, 1]], 1]
+        return np.concatenate([first, second])
+
+    def foot_contact_bodies(self) -> frozenset[str]:
+        """Names of the robot bodies touching the floor (normally only the sole bodies)."""
+        model = self._model
+        bodies = {int(model.geom_bodyid[g]) for g in self._robot_floor_geoms()}
+        return frozenset(model.body(b).name for b in bodies)
+
+    def feet_in_contact(self) -> dict[str, bool]:
+        """Per foot name: whether one of its sole geoms touches the floor."""
+        touching = set(self._robot_floor_geoms().tolist())
+        return {f.name: any(g in touching for g in f.sole_geom_ids) for f in self._feet}
+
+    def non_sole_floor_contacts(self) -> list[str]:
+        """Names of the robot geoms other than soles that touch the floor."""
+        geoms = [g for g in self._robot_floor_geoms().tolist() if not self._sole_geom_mask[g]]
+        return [self._geom_name(g) for g in sorted(set(geoms))]
+
+    def pelvis_height_m(self) -> float:
+        return float(self._data.xpos[self._pelvis_id, 2])
+
+    def fallen(self) -> bool:
+        """Pelvis below 50 % of its standing height, or a non-sole robot geom on the floor."""
+        if self.pelvis_height_m() < FALL_HEIGHT_FRACTION * self._standing_pelvis_height_m:
+            return True
+        geoms = self._robot_floor_geoms()
+        return bool(np.any(~self._sole_geom_mask[geoms]))
+
+    def leg_collisions(self) -> list[tuple[str, str]]:
+        """Active contacts between a geom of the first foot's leg and one of the second's.
+
+        Each pair is (geom of ``feet[0]``'s leg, geom of ``feet[1]``'s leg). Empty if the
+        robot's collision bits exclude leg-leg contacts.
+        """
+        if len(self._leg_geom_masks) < 2:
+            return []
+        first, second = self._leg_geom_masks[0], self._leg_geom_masks[1]
+        found: list[tuple[str, str]] = []
+        for g1, g2 in self._touching_contacts().tolist():
+            if first[g1] and second[g2]:
+                found.append((self._geom_name(g1), self._geom_name(g2)))
+            elif first[g2] and second[g1]:
+                found.append((self._geom_name(g2), self._geom_name(g1)))
+        return found
+
+    def sole_positions_in_world_m(self) -> dict[str, np.ndarray]:
+        """Per foot name: the sole site (centre of the sole's bottom face), world frame."""
+        return {f.name: self._data.site_xpos[f.site_id].copy() for f in self._feet}
+
+    def sole_rotations_in_world(self) -> dict[str, np.ndarray]:
+        """Per foot name: the sole frame's rotation (3, 3), sole -> world."""
+        return {f.name: self._data.site_xmat[f.site_id].reshape(3, 3).copy() for f in self._feet}
+
+    def sole_corners_in_world_m(self, foot_name: str) -> np.ndarray:
+        """The four corners (4, 3) of a sole rectangle (from the description), world frame."""
+        foot = self._foot_index(foot_name)
+        corners = self._description.foot(foot_name).sole_corners_in_sole
+        rotation = self._data.site_xmat[foot.site_id].reshape(3, 3)
+        return self._data.site_xpos[foot.site_id] + corners @ rotation.T
+
+    def com_position_in_world_m(self) -> np.ndarray:
+        """The robot's centre of mass (thrown boxes excluded), world frame."""
+        return self._data.subtree_com[self._pelvis_id].copy()
+
+    def com_velocity_in_world_mps(self) -> np.ndarray:
+        """The robot's centre-of-mass velocity, world frame."""
+        mujoco.mj_subtreeVel(self._model, self._data)
+        return self._data.subtree_linvel[self._pelvis_id].copy()
+
+    def body_com_in_world_m(self, body: str) -> np.ndarray:
+        """A body's centre of mass, world frame."""
+        return self._data.xipos[self._body_id(body)].copy()
+
+    def box_positions_in_world_m(self) -> list[np.ndarray]:
+        """Centre of each thrown box, in construction order."""
+        return [self._data.xpos[b.body_id].copy() for b in self._boxes]
+
+    def box_velocities_in_world_mps(self) -> list[np.ndarray]:
+        """Linear velocity of each thrown box, in construction order."""
+        return [self._data.qvel[b.qvel_adr : b.qvel_adr + 3].copy() for b in self._boxes]
+
+    def box_robot_contacts(self) -> list[tuple[int, str]]:
+        """(box index, robot body name) of every box touching the robot now."""
+        model = self._model
+        geom_to_box = {b.geom_id: i for i, b in enumerate(self._boxes)}
+        found: list[tuple[int, str]] = []
+        for g1, g2 in self._touching_contacts().tolist():
+            for box_geom, other in ((g1, g2), (g2, g1)):
+                if box_geom in geom_to_box and self._robot_geom_mask[other]:
+                    body = model.body(int(model.geom_bodyid[other])).name
+                    found.append((geom_to_box[box_geom], body))
+        return found
+
+    def active_pushes(self) -> list[tuple[Push, np.ndarray]]:
+        """Pushes acting now, each with its point of application (body CoM, world frame)."""
+        t = self.time_s
+        return [
+            (push, self._data.xipos[body_id].copy())
+            for push, body_id in zip(self._pushes, self._push_body_ids, strict=True)
+            if push.active(t)
+        ]
+
+    # ------------------------------------------------------------------ helpers
+    def _named_id(self, kind: mujoco.mjtObj, name: str, label: str) -> int:
+        index = int(mujoco.mj_name2id(self._model, kind, name))
+        if index < 0:
+            raise UnknownNameError(label, name, self._names(kind))
+        return index
+
+    def _names(self, kind: mujoco.mjtObj) -> list[str]:
+        counts = {
+            mujoco.mjtObj.mjOBJ_BODY: self._model.nbody,
+            mujoco.mjtObj.mjOBJ_JOINT: self._model.njnt,
+            mujoco.mjtObj.mjOBJ_SITE: self._model.nsite,
+            mujoco.mjtObj.mjOBJ_SENSOR: self._model.nsensor,
+            mujoco.mjtObj.mjOBJ_GEOM: self._model.ngeom,
+        }
+        found = (mujoco.mj_id2name(self._model, kind, i) for i in range(counts[kind]))
+        return [n for n in found if n]
+
+    def _body_id(self, name: str) -> int:
+        return self._named_id(mujoco.mjtObj.mjOBJ_BODY, name, "body")
+
+    def _sensor_adr(self, name: str, kind: mujoco.mjtSensor) -> int:
+        sensor = self._named_id(mujoco.mjtObj.mjOBJ_SENSOR, name, "sensor")
+        if self._model.sensor_type[sensor] != kind or self._model.sensor_dim[sensor] != 3:
+            raise RobotDescriptionError(
+                f"{self._description.name}: sensor {name!r} must be a 3-axis {kind.name}"
+            )
+        return int(self._model.sensor_adr[sensor])
+
+    def _geom_name(self, geom_id: int) -> str:
+        name = mujoco.mj_id2name(self._model, mujoco.mjtObj.mjOBJ_GEOM, geom_id)
+        if name:
+            return str(name)
+        body = self._model.body(int(self._model.geom_bodyid[geom_id])).name
+        return f"{body}/geom{geom_id}"
+
+    def _foot_index(self, name: str) -> _FootIndex:
+        for foot in self._feet:
+            if foot.name == name:
+                return foot
+        raise UnknownNameError("foot", name, [f.name for f in self._feet])
+
+    def _find_floor(self, model: mujoco.MjModel) -> np.ndarray:
+        mask = np.zeros(model.ngeom, dtype=bool)
+        floor = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor"))
+        if floor >= 0:
+            mask[floor] = True
+        else:
+            ground_types = (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_HFIELD)
+            mask[:] = (model.geom_bodyid == 0) & np.isin(model.geom_type, ground_types)
+        if not mask.any():
+            raise RobotDescriptionError(
+                f"{self._description.name}: no floor (a geom named 'floor' or a world plane)"
+            )
+        return mask
+
+    def _leg_geom_mask(self, leg_joints: tuple[str, ...]) -> np.ndarray:
+        """Geoms on the bodies moved by these joints (the leg's subtree)."""
+        model = self._model
+        roots = {int(model.jnt_bodyid[model.joint(j).id]) for j in leg_joints}
+        in_leg = np.zeros(model.nbody, dtype=bool)
+        for body in range(model.nbody):  # parents come before children in MuJoCo
+            in_leg[body] = body in roots or (body > 0 and in_leg[model.body_parentid[body]])
+        return in_leg[model.geom_bodyid]
+
+    def _lowest_point_z(self, geom_id: int) -> float:
+        """Lowest world z of a geom (box, sphere, capsule, cylinder, ellipsoid)."""
+        model, data = self._model, self._data
+        kind = model.geom_type[geom_id]
+        size = model.geom_size[geom_id]
+        centre = data.geom_xpos[geom_id]
+        rotation = data.geom_xmat[geom_id].reshape(3, 3)
+        if kind == mujoco.mjtGeom.mjGEOM_BOX:
+            signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+            corners = centre + (signs * size) @ rotation.T
+            return float(corners[:, 2].min())
+        if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+            return float(centre[2] - size[0])
+        if kind in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER):
+            axis_z = abs(rotation[2, 2]) * size[1]
+            radial = size[0] * (
+                1.0 if kind == mujoco.mjtGeom.mjGEOM_CAPSULE else np.hypot(*rotation[2, :2])
+            )
+            return float(centre[2] - axis_z - radial)
+        if kind == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+            return float(centre[2] - np.linalg.norm(rotation[2, :] * size))
+        raise RobotDescriptionError(
+            f"{self._description.name}: unsupported sole geom type {mujoco.mjtGeom(kind).name}"
+        )
+
+    @staticmethod
+    def _parking_position(index: int, box: BoxThrow) -> tuple[float, float, float]:
+        x, y = BOX_PARKING_XY_M
+        return (x + BOX_PARKING_SPACING_M * index, y, box.size_m / 2.0)

@@ -1,0 +1,1 @@
+"""Faces of the project: plots and videos. Nothing below this layer imports it."""

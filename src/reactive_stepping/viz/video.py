@@ -1,0 +1,198 @@
+"""MP4 videos of a MuJoCo run, with the active pushes drawn as red arrows.
+
+Usage::
+
+    with VideoRecorder(sim, "run.mp4") as video:
+        for _ in range(n_steps):
+            sim.step(controller(sim.read_state()))
+            video.capture()  # grabs a frame only when one is due (by sim time)
+
+Rendering is offscreen through OSMesa by default (``MUJOCO_GL=osmesa``; set before MuJoCo is
+first imported, which :mod:`reactive_stepping.sim` also does). About 0.1 s per 320×240 frame
+on a plain CPU, so keep videos short or small.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "osmesa")
+
+from pathlib import Path  # noqa: E402
+from types import TracebackType  # noqa: E402
+from typing import Any  # noqa: E402
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..errors import InvalidInputError, ReactiveSteppingError, UnknownNameError  # noqa: E402
+from ..sim.mujoco_backend import MujocoSimulation  # noqa: E402
+
+#: Arrow length per newton of push force (m/N): 170 N draws a 0.6 m arrow.
+ARROW_LENGTH_M_PER_N = 0.6 / 170.0
+ARROW_WIDTH_M = 0.025
+#: The arrow's tip stops this far short of the CoM, so that the body does not hide its head.
+ARROW_GAP_M = 0.12
+ARROW_RGBA = np.array([0.9, 0.05, 0.05, 1.0], dtype=np.float32)
+
+
+class RenderingUnavailableError(ReactiveSteppingError):
+    """Offscreen rendering cannot start (no OpenGL backend); the message says how to fix it."""
+
+
+class VideoRecorder:
+    """Record frames of a :class:`MujocoSimulation` into an H.264 MP4 (yuv420p).
+
+    Args:
+        sim: the simulation to film.
+        path: the MP4 file to write (parent directories are created).
+        fps: frames per second of sim time.
+        width, height: frame size in pixels (even numbers; the model's offscreen buffer is
+            enlarged if needed).
+        camera: name of an MJCF camera.
+
+    Use as a context manager; :meth:`capture` after every physics step. On an exception the
+    partial file is removed.
+    """
+
+    def __init__(
+        self,
+        sim: MujocoSimulation,
+        path: str | os.PathLike[str],
+        fps: int = 30,
+        width: int = 640,
+        height: int = 480,
+        camera: str = "track",
+    ) -> None:
+        if not (isinstance(fps, int | float) and np.isfinite(fps) and 1 <= fps <= 240):
+            raise InvalidInputError(f"fps must be a number in [1, 240], got {fps!r}")
+        for label, value in (("width", width), ("height", height)):
+            if not isinstance(value, int) or value < 16 or value % 2:
+                raise InvalidInputError(f"{label} must be an even integer >= 16, got {value!r}")
+        camera_id = int(mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_CAMERA, camera))
+        if camera_id < 0:
+            cameras = [sim.model.camera(i).name for i in range(sim.model.ncam)]
+            raise UnknownNameError("camera", camera, cameras)
+        self._sim = sim
+        self._path = Path(path)
+        self._fps = float(fps)
+        self._width = width
+        self._height = height
+        self._camera_id = camera_id
+        self._renderer: mujoco.Renderer | None = None
+        self._writer: Any = None
+        self._frames = 0
+        self._first_time_s = 0.0
+
+    @property
+    def path(self) -> Path:
+        return self._path
+
+    @property
+    def frames_written(self) -> int:
+        return self._frames
+
+    # ------------------------------------------------------------------ lifecycle
+    def open(self) -> VideoRecorder:
+        """Start the renderer and the MP4 writer (done by ``with``)."""
+        if self._renderer is not None:
+            return self
+        import imageio.v2 as imageio
+
+        model = self._sim.model
+        model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), self._width)
+        model.vis.global_.offheight = max(int(model.vis.global_.offheight), self._height)
+        try:
+            self._renderer = mujoco.Renderer(model, height=self._height, width=self._width)
+        except Exception as exc:  # the GL backends raise assorted error types
+            raise RenderingUnavailableError(
+                f"offscreen rendering failed ({type(exc).__name__}: {exc}); set MUJOCO_GL=osmesa "
+                "(needs libosmesa6) or MUJOCO_GL=egl before importing mujoco"
+            ) from exc
+        self._path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self._writer = imageio.get_writer(
+                str(self._path),
+                format="FFMPEG",  # type: ignore[arg-type]
+                mode="I",
+                fps=self._fps,
+                codec="libx264",
+                pixelformat="yuv420p",
+                macro_block_size=2,
+                ffmpeg_log_level="error",
+            )
+        except Exception:
+            self._close_renderer()
+            raise
+        self._frames = 0
+        self._first_time_s = self._sim.time_s
+        return self
+
+    def close(self) -> None:
+        """Finish the MP4 and free the renderer."""
+        try:
+            if self._writer is not None:
+                writer, self._writer = self._writer, None
+                writer.close()
+        finally:
+            self._close_renderer()
+
+    def _close_renderer(self) -> None:
+        if self._renderer is not None:
+            renderer, self._renderer = self._renderer, None
+            renderer.close()
+
+    def __enter__(self) -> VideoRecorder:
+        return self.open()
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        try:
+            self.close()
+        finally:
+            if exc_type is not None:
+                self._path.unlink(missing_ok=True)
+
+    # ------------------------------------------------------------------ frames
+    def capture(self) -> bool:
+        """Grab a frame if one is due at the current sim time; returns whether it did."""
+        if self._renderer is None:
+            raise ReactiveSteppingError("VideoRecorder.capture() before open() / 'with'")
+        due_s = self._first_time_s + self._frames / self._fps
+        if self._sim.time_s < due_s - 1e-9:
+            return False
+        self._writer.append_data(self.render())
+        self._frames += 1
+        return True
+
+    def render(self) -> np.ndarray:
+        """The current view (height, width, 3) uint8, with push arrows."""
+        renderer = self._renderer
+        if renderer is None:
+            raise ReactiveSteppingError("VideoRecorder.render() before open() / 'with'")
+        renderer.update_scene(self._sim.data, camera=self._camera_id)
+        self._draw_pushes(renderer.scene)
+        return np.asarray(renderer.render())
+
+    def _draw_pushes(self, scene: mujoco.MjvScene) -> None:
+        """Add one red arrow per active push, pointing at the body's CoM along the force."""
+        for push, point in self._sim.active_pushes():
+            if push.force_n <= 0.0 or scene.ngeom >= scene.maxgeom:
+                continue
+            tip = point - ARROW_GAP_M * push.direction_in_world
+            tail = tip - ARROW_LENGTH_M_PER_N * push.force_in_world_n
+            geom = scene.geoms[scene.ngeom]
+            mujoco.mjv_initGeom(
+                geom,
+                mujoco.mjtGeom.mjGEOM_ARROW,
+                np.zeros(3),
+                np.zeros(3),
+                np.eye(3).ravel(),
+                ARROW_RGBA,
+            )
+            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_ARROW, ARROW_WIDTH_M, tail, tip)
+            scene.ngeom += 1

@@ -1,0 +1,85 @@
+"""Support polygon, desired-CoP indicator and collision-triangle geometry (no simulator)."""
+
+import numpy as np
+import pytest
+
+from reactive_stepping.control.collision_avoidance import (
+    avoid_support_foot,
+    cross2,
+    triangle_vertices,
+)
+from reactive_stepping.control.config import IndicatorGains
+from reactive_stepping.control.desired_cop import STANDARD_GRAVITY, desired_cop
+from reactive_stepping.control.support_polygon import SupportPolygon
+
+SQUARE = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0], [0.2, 0.1]])
+
+
+def test_hull_drops_interior_points_and_is_counter_clockwise():
+    poly = SupportPolygon.from_points(SQUARE)
+    assert len(poly.vertices) == 4
+    v = poly.vertices
+    area2 = np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1])
+    assert area2 > 0
+
+
+@pytest.mark.parametrize(
+    ("point", "distance"),
+    [((0.0, 0.0), -1.0), ((0.5, 0.0), -0.5), ((2.0, 0.0), 1.0), ((2.0, 2.0), np.sqrt(2.0))],
+)
+def test_signed_distance(point, distance):
+    assert SupportPolygon.from_points(SQUARE).signed_distance(np.array(point)) == pytest.approx(distance)
+
+
+def test_scaled_polygon_about_centroid():
+    poly = SupportPolygon.from_points(SQUARE + 3.0).scaled(0.7)
+    assert poly.contains(np.array([3.69, 3.0]))
+    assert not poly.contains(np.array([3.71, 3.0]))
+
+
+def test_desired_cop_is_capture_point_for_omega_gain():
+    mass, height, vx, vy = 56.0, 0.8, 0.4, -0.2
+    omega = np.sqrt(STANDARD_GRAVITY / height)
+    com = np.array([0.1, 0.05, height])
+    momentum = np.array([mass * vx, mass * vy, 0.0, 3.0, -2.0, 1.0])
+    p = desired_cop(com, momentum, mass, IndicatorGains(omega, 0.0))
+    np.testing.assert_allclose(p[:2], com[:2] + np.array([vx, vy]) / omega, atol=1e-12)
+    assert p[2] == 0.0
+
+
+def test_desired_cop_angular_terms_follow_z_up_convention():
+    # k_y > 0 (pitching forward) moves the desired CoP forward; k_x > 0 (rolling left) moves it right.
+    mass = 50.0
+    com = np.array([0.0, 0.0, 1.0])
+    gains = IndicatorGains(0.0, 10.0)
+    p = desired_cop(com, np.array([0, 0, 0, 0, 5.0, 0]), mass, gains)
+    assert p[0] == pytest.approx(10.0 * 5.0 / (mass * STANDARD_GRAVITY)) and p[1] == 0.0
+    p = desired_cop(com, np.array([0, 0, 0, 5.0, 0, 0]), mass, gains)
+    assert p[1] == pytest.approx(-10.0 * 5.0 / (mass * STANDARD_GRAVITY)) and p[0] == 0.0
+
+
+def test_triangle_shape():
+    tri = triangle_vertices(np.array([0.0, -0.1]), np.array([0.0, 0.1]), 0.6, 0.3)
+    np.testing.assert_allclose(tri, [[0.0, -0.1], [-0.3, 0.5], [0.3, 0.5]], atol=1e-12)
+
+
+def test_target_behind_support_foot_is_moved_around_it():
+    swing, support = np.array([0.0, -0.09]), np.array([0.0, 0.09])
+    target = np.array([0.02, 0.35])
+    moved, changed = avoid_support_foot(target, swing, support, 0.7, 0.35)
+    assert changed
+    tri = triangle_vertices(swing, support, 0.7, 0.35)
+    # On the boundary, on the same side as the target, farther from the support foot's axis.
+    assert moved[0] > target[0]
+    edge = tri[1] - tri[0]
+    on_left = abs(cross2(edge, moved - tri[0])) < 1e-9
+    on_right = abs(cross2(tri[0] - tri[2], moved - tri[2])) < 1e-9
+    assert on_left or on_right
+
+
+def test_target_outside_triangle_is_unchanged():
+    moved, changed = avoid_support_foot(
+        np.array([0.4, 0.0]), np.array([0.0, -0.09]), np.array([0.0, 0.09]), 0.7, 0.35
+    )
+    assert not changed
+    np.testing.assert_array_equal(moved, [0.4, 0.0])
