@@ -83,3 +83,15 @@ def test_target_outside_triangle_is_unchanged():
     )
     assert not changed
     np.testing.assert_array_equal(moved, [0.4, 0.0])
+
+
+def test_scaling_uses_area_centroid_not_vertex_mean():
+    # Two soles side by side, one 0.5 mm behind: Qhull keeps near-collinear inner corners,
+    # bunching vertices on one side. The scaled polygon must stay centred.
+    left = np.array([[0.11, 0.145], [-0.11, 0.145], [-0.11, 0.035], [0.11, 0.035]])
+    right = left * [1, -1] + [0.0005, 0.0]
+    poly = SupportPolygon.from_points(np.vstack([left, right]))
+    np.testing.assert_allclose(poly.centroid, [0.00025, 0.0], atol=1e-4)
+    scaled = poly.scaled(0.7)
+    assert scaled.contains(np.array([0.075, 0.0]))
+    assert not scaled.contains(np.array([0.080, 0.0]))

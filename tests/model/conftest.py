@@ -28,4 +28,3 @@ def mj_model(description: RobotDescription) -> mujoco.MjModel:
 @pytest.fixture()
 def mj_data(mj_model: mujoco.MjModel) -> mujoco.MjData:
     return mujoco.MjData(mj_model)
-

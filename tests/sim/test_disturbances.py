@@ -64,9 +64,7 @@ def test_push_impulse_and_direction_conventions() -> None:
     assert push.impulse_ns == pytest.approx(85.0)
     assert push.delta_v_mps(56.0) == pytest.approx(85.0 / 56.0)
     np.testing.assert_allclose(push.force_in_world_n, [0.0, 170.0, 0.0], atol=1e-12)
-    np.testing.assert_allclose(
-        Push(10.0, 1.0, 0.0).force_in_world_n, [10.0, 0.0, 0.0], atol=1e-12
-    )
+    np.testing.assert_allclose(Push(10.0, 1.0, 0.0).force_in_world_n, [10.0, 0.0, 0.0], atol=1e-12)
     np.testing.assert_allclose(
         Push(10.0, 1.0, 180.0).force_in_world_n, [-10.0, 0.0, 0.0], atol=1e-12
     )

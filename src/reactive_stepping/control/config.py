@@ -31,6 +31,8 @@ class MomentumControllerConfig:
         acceleration_regularization: ‖v̇‖² weight; keeps the stage-2 KKT system positive definite.
         swing_kp / swing_kd: swing-foot PD (1/s², 1/s) giving a_sw = Kp (T_d ⊖ T) + Kd (v_d − v).
         swing_rotation_kp / swing_rotation_kd: same for the swing-foot orientation.
+        swing_max_acceleration_mps2 / swing_max_angular_acceleration_radps2: the PD output is
+            clipped to these norms (a human swing foot peaks near 30-50 m/s²).
         pelvis_kp / pelvis_kd: pelvis orientation PD toward upright (1/s², 1/s); not in the paper,
             whose k_d = 0 damps rotation but does not restore the trunk's attitude after a lean.
         upper_body_kp / upper_body_kd: θ̈_d^u = Kp (θ_default − θ) − Kd θ̇ (paper: "the upper
@@ -51,6 +53,8 @@ class MomentumControllerConfig:
     swing_kd: float = 40.0
     swing_rotation_kp: float = 400.0
     swing_rotation_kd: float = 40.0
+    swing_max_acceleration_mps2: float = 40.0
+    swing_max_angular_acceleration_radps2: float = 200.0
     pelvis_kp: float = 100.0
     pelvis_kd: float = 20.0
     upper_body_kp: float = 100.0
@@ -107,6 +111,13 @@ class SteppingConfig:
         collision_half_base_m: L_0, half of the triangle's base (not given in the paper).
         collision_height_m: L_d, the triangle's height (not given in the paper).
         com_stiffness / angular_damping: Γ_lp and Γ_kd while stepping (l_d = l makes Γ_ld moot).
+        swing_velocity_feedforward: v_d = ṡ_proj (low-passed) instead of the paper's v_d = 0.
+            s_proj moves with the CoM at 1-2 m/s during a strong push; with v_d = 0 the swing
+            PD lags it by K_d/K_p · ṡ_proj (tens of cm), never comes within the 2 cm switch
+            distance, and the robot falls before landing. Feeding the target's own velocity
+            forward is not a trajectory: nothing is planned, the target is still recomputed from
+            the momentum every tick.
+        swing_velocity_filter_s: time constant of the low-pass on ṡ_proj.
     """
 
     alpha_m: float = 0.04
@@ -119,6 +130,8 @@ class SteppingConfig:
     collision_height_m: float = 0.7
     com_stiffness: Vec3 = (40.0, 40.0, 40.0)
     angular_damping: Vec3 = (10.0, 10.0, 10.0)
+    swing_velocity_feedforward: bool = True
+    swing_velocity_filter_s: float = 0.02
 
 
 @dataclass(frozen=True)

@@ -136,12 +136,12 @@ class BalanceController:
 
         tick: StepTick | None = None
         if self.step_in_progress is not None:
-            tick = self.step_in_progress.tick(dynamics, contacts, upper)
+            tick = self.step_in_progress.tick(dynamics, contacts, upper, state.time_s)
             if tick.touchdown:
                 self.step_in_progress = None
-                tick = self._maybe_start_step(dynamics, in_contact, contacts, upper) or tick
+                tick = self._maybe_start_step(dynamics, in_contact, contacts, upper, state.time_s) or tick
         else:
-            tick = self._maybe_start_step(dynamics, in_contact, contacts, upper)
+            tick = self._maybe_start_step(dynamics, in_contact, contacts, upper, state.time_s)
 
         if tick is None:
             inputs: MomentumInputs = postural_inputs(
@@ -184,11 +184,11 @@ class BalanceController:
         )
         return ControlOutput(result.torques_nm, record, result)
 
-    def _maybe_start_step(self, dynamics, in_contact, contacts, upper) -> StepTick | None:  # type: ignore[no-untyped-def]
+    def _maybe_start_step(self, dynamics, in_contact, contacts, upper, dynamics_time=0.0) -> StepTick | None:  # type: ignore[no-untyped-def]
         if self.kind != "stepping" or len(in_contact) < len(self.model.description.feet):
             return None
         if not needs_step(dynamics, in_contact, self.corners_in_sole, self.config):
             return None
         swing, support = ReactiveStep.choose_swing_foot(dynamics, self.config)
         self.step_in_progress = ReactiveStep(self.config, self.corners_in_sole, swing, support)
-        return self.step_in_progress.tick(dynamics, contacts, upper)
+        return self.step_in_progress.tick(dynamics, contacts, upper, dynamics_time)

@@ -9,7 +9,9 @@ an infinite momentum weight, which makes stage 3's torques consistent with stage
 Secondary objectives, weighted least squares Σ_t w_t ‖A_t v̇ − b_t‖² + ε ‖v̇‖²:
 
 - swing foot: J_sw v̇ = a_sw − J̇_sw v, a_sw = K_p (T_d ⊖ T) + K_d (v_d − v_sw)
-  (T_d ⊖ T: position difference and the rotation vector log(R_d Rᵀ), world frame);
+  (T_d ⊖ T: position difference and the rotation vector log(R_d Rᵀ), world frame), its linear
+  and angular parts each clipped to a maximum norm: a PD on a far target would otherwise ask
+  for hundreds of m/s², which the momentum constraint can only meet by flailing the upper body;
 - pelvis upright: ω̇_pelvis = Rᵀ (K_p log(R_d Rᵀ) − K_d ω), R_d = the feet's mean heading, level;
 - upper body: θ̈^u = θ̈_d^u (the paper's input);
 - posture (weak): θ̈ = K_p (θ_default − θ) − K_d θ̇ for every joint; it only fixes the null space.
@@ -52,6 +54,12 @@ def rotation_error(desired: np.ndarray, current: np.ndarray) -> np.ndarray:
     return Rotation.from_matrix(desired @ current.T).as_rotvec()
 
 
+def clip_norm(vector: np.ndarray, limit: float) -> np.ndarray:
+    """``vector`` scaled down to norm ``limit`` if longer (direction kept)."""
+    norm = float(np.linalg.norm(vector))
+    return vector if norm <= limit else vector * (limit / norm)
+
+
 def level_heading_rotation(rotations: list[np.ndarray]) -> np.ndarray:
     """A level rotation (yaw only) whose heading is the mean of the given frames' x axes."""
     heading = np.sum([r[:, 0] for r in rotations], axis=0)
@@ -92,8 +100,14 @@ class JointAccelerationTasks:
             vel_err = target.velocity_in_world - kin.velocity_in_world
             a_sw = np.concatenate(
                 [
-                    config.swing_kp * pos_err + config.swing_kd * vel_err[:3],
-                    config.swing_rotation_kp * rot_err + config.swing_rotation_kd * vel_err[3:],
+                    clip_norm(
+                        config.swing_kp * pos_err + config.swing_kd * vel_err[:3],
+                        config.swing_max_acceleration_mps2,
+                    ),
+                    clip_norm(
+                        config.swing_rotation_kp * rot_err + config.swing_rotation_kd * vel_err[3:],
+                        config.swing_max_angular_acceleration_radps2,
+                    ),
                 ]
             )
             rows_a.append(kin.jacobian)

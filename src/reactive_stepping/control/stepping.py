@@ -95,6 +95,23 @@ class ReactiveStep:
         self.swing_foot = swing_foot
         self.support_foot = support_foot
         self.phase = Phase.PREPARATORY
+        self._previous_target: tuple[float, np.ndarray] | None = None
+        self._target_velocity = np.zeros(3)
+
+    def _swing_target_velocity(self, time_s: float, s_proj: np.ndarray) -> np.ndarray:
+        """v_d: zero in the paper; optionally the (low-passed) rate of change of s_proj."""
+        cfg = self.config.stepping
+        if not cfg.swing_velocity_feedforward:
+            return np.zeros(6)
+        if self._previous_target is not None:
+            t_prev, s_prev = self._previous_target
+            dt = time_s - t_prev
+            if dt > 0.0:
+                raw = (s_proj - s_prev) / dt
+                blend = min(1.0, dt / max(cfg.swing_velocity_filter_s, dt))
+                self._target_velocity = self._target_velocity + blend * (raw - self._target_velocity)
+        self._previous_target = (time_s, s_proj.copy())
+        return np.concatenate([self._target_velocity, np.zeros(3)])
 
     @staticmethod
     def choose_swing_foot(dynamics: DynamicsSnapshot, config: ControllerConfig) -> tuple[str, str]:
@@ -125,6 +142,7 @@ class ReactiveStep:
         dynamics: DynamicsSnapshot,
         contacts: dict[str, bool],
         upper_body_accelerations: np.ndarray,
+        time_s: float = 0.0,
     ) -> StepTick:
         """Inputs for this tick; advances the phase when its exit condition holds."""
         cfg = self.config.stepping
@@ -182,7 +200,7 @@ class ReactiveStep:
             foot=self.swing_foot,
             position_in_world_m=s_proj,
             rotation_in_world=level_heading_rotation([dynamics.feet[self.support_foot].rotation_in_world]),
-            velocity_in_world=np.zeros(6),
+            velocity_in_world=self._swing_target_velocity(time_s, s_proj),
         )
         l_rate, k_rate = self._momentum_rates(dynamics, com_star)
         inputs = MomentumInputs(

@@ -1,8 +1,10 @@
 """Support polygon geometry in the ground plane (x, y).
 
 The support polygon is the convex hull of the sole corners of the feet in contact (SciPy's Qhull).
-A polygon *scaled by s* is scaled by s about its vertex centroid (the paper tests the lift
-indicator against the support polygon scaled to 70 %).
+A polygon *scaled by s* is scaled by s about its area centroid (the paper tests the lift
+indicator against the support polygon scaled to 70 %). The area centroid, not the mean of the
+vertices: two nearly aligned soles give hull vertices bunched on one side, whose mean is off
+centre.
 """
 
 from __future__ import annotations
@@ -28,10 +30,17 @@ class SupportPolygon:
 
     @property
     def centroid(self) -> np.ndarray:
-        return self.vertices.mean(axis=0)
+        """Area centroid: c = Σ (v_i + v_{i+1}) (v_i × v_{i+1}) / (6 A)."""
+        v = self.vertices
+        w = np.roll(v, -1, axis=0)
+        cross = v[:, 0] * w[:, 1] - w[:, 0] * v[:, 1]
+        area = cross.sum() / 2.0
+        if abs(area) < 1e-12:
+            return v.mean(axis=0)
+        return ((v + w) * cross[:, None]).sum(axis=0) / (6.0 * area)
 
     def scaled(self, factor: float) -> SupportPolygon:
-        """The polygon scaled by ``factor`` about its vertex centroid."""
+        """The polygon scaled by ``factor`` about its area centroid."""
         c = self.centroid
         return SupportPolygon(c + factor * (self.vertices - c))
 

@@ -52,10 +52,10 @@ class FootKinematics:
     Attributes:
         position_in_world_m: (3,) sole-frame origin (centre of the sole's bottom face).
         rotation_in_world: (3, 3) sole frame -> world.
-        velocity_in_world: (6,) ``[linear; angular]`` velocity of the sole frame origin, world axes
-            (Pinocchio's LOCAL_WORLD_ALIGNED).
-        jacobian: (6, nv) LOCAL_WORLD_ALIGNED Jacobian at the sole origin, rows ``[linear; angular]``:
-            ``velocity_in_world = jacobian @ v``.
+        velocity_in_world: (6,) ``[linear; angular]`` velocity of the sole frame origin, world
+            axes (Pinocchio's LOCAL_WORLD_ALIGNED).
+        jacobian: (6, nv) LOCAL_WORLD_ALIGNED Jacobian at the sole origin, rows
+            ``[linear; angular]``: ``velocity_in_world = jacobian @ v``.
         bias_acceleration: (6,) classical acceleration of the sole frame at ``v̇ = 0`` (``J̇ v``),
             same frame and rows; the sole's classical acceleration is ``J v̇ + J̇ v``.
     """
@@ -152,7 +152,7 @@ def _check_joint_layout(model: pin.Model, description: RobotDescription) -> None
             f"from {len(groups)} jointed MJCF bodies"
         )
     offset = 0
-    for jid, group in zip(pin_joints, groups):
+    for jid, group in zip(pin_joints, groups, strict=True):
         name = model.names[jid]
         allowed_names = {group[0]} if len(group) == 1 else {group[0], _COMPOSITE_PREFIX + group[0]}
         layout_ok = (
@@ -248,7 +248,7 @@ class RobotModel:
         pose = self.default_joint_positions()
         outside = [
             f"{j}={x:.3f} not in [{lo:.3f}, {hi:.3f}]"
-            for j, x, lo, hi in zip(self.joint_names, pose, lower, upper)
+            for j, x, lo, hi in zip(self.joint_names, pose, lower, upper, strict=True)
             if not lo <= x <= hi
         ]
         if outside:
@@ -263,7 +263,7 @@ class RobotModel:
         q[BASE_NQ:] = self.default_joint_positions()
         pin.framesForwardKinematics(model, data, q)
         placements = [data.oMf[fid] for _, fid in self._sole_frames]
-        for (name, _), placement in zip(self._sole_frames, placements):
+        for (name, _), placement in zip(self._sole_frames, placements, strict=True):
             tilt = float(np.linalg.norm(placement.rotation[:, 2] - np.array([0.0, 0.0, 1.0])))
             if tilt > _FLAT_TOLERANCE:
                 raise RobotDescriptionError(

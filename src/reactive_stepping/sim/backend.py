@@ -16,8 +16,8 @@ Contract:
 - ``read_state`` returns the state after the last step; the feet's force sensing is what the
   sensors measured during that step.
 - Same construction + same torque sequence => bit-identical results (no hidden randomness).
-- Contact queries describe the contacts of the last step (the ones the reported forces came
-  from).
+- Position-dependent queries (contacts, sole poses, CoM, ``fallen``) describe the state after
+  the last step, the same state ``read_state`` reports.
 """
 
 from __future__ import annotations

@@ -44,7 +44,9 @@ from .disturbances import BoxThrow, Push
 #: Standing-height fraction below which the pelvis counts as fallen (DESIGN §1).
 FALL_HEIGHT_FRACTION = 0.5
 #: Penetration of the lowest sole point at reset (m); 0 puts it exactly on the ground. A hair
-#: of penetration makes the contacts exist from the first step and settles with less bounce.
+#: of penetration, close to the static one under the robot's weight (about 0.6 mm for the
+#: paper humanoid with MuJoCo's default contact softness), makes the sole contacts exist from
+#: the first step and lets the robot settle with less bounce.
 INITIAL_SOLE_PENETRATION_M = 5e-4
 #: Parking spot of the first thrown box and spacing between boxes (m), far from the robot.
 BOX_PARKING_XY_M = (60.0, 60.0)
@@ -122,6 +124,15 @@ class MujocoSimulation:
         for i, (box, park) in enumerate(zip(box_throws, parking, strict=True)):
             half = box.size_m / 2.0
             body = spec.worldbody.add_body(name=f"thrown_box_{i}", pos=list(park))
+            # explicit inertia (solid cube) and the same mass on the geom, so the box is right
+            # whatever the robot MJCF's compiler/inertiafromgeom says
+            body.explicitinertial = True
+            body.mass = box.mass_kg
+            body.inertia = [box.mass_kg * box.size_m**2 / 6.0] * 3
+            # MjSpec quirk: an unset ipos is [nan, 0, 0] and then compiles to the body's pos,
+            # which would put the box's CoM metres away from its geometry
+            body.ipos = [0.0, 0.0, 0.0]
+            body.iquat = [1.0, 0.0, 0.0, 0.0]
             body.add_freejoint(name=f"thrown_box_{i}_free")
             body.add_geom(
                 name=f"thrown_box_{i}_geom",
@@ -434,8 +445,8 @@ class MujocoSimulation:
             return self._foot_sensing_cache
         force_site, torque_site, xmat, site_pos, plate_com = self._sensor_snapshot
         rotations = xmat.reshape(-1, 3, 3)
-        force_sensor = np.einsum("fij,fj->fi", rotations, force_site)
-        torque_sensor = np.einsum("fij,fj->fi", rotations, torque_site)
+        force_sensor = np.matmul(rotations, force_site[:, :, None])[:, :, 0]
+        torque_sensor = np.matmul(rotations, torque_site[:, :, None])[:, :, 0]
         weight = self._plate_weights  # (n_feet, 3), m_plate * g
         lever = plate_com - site_pos
         moment_of_weight = np.stack(

@@ -14,19 +14,20 @@ on a plain CPU, so keep videos short or small.
 
 from __future__ import annotations
 
+import importlib
 import os
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
-from pathlib import Path  # noqa: E402
-from types import TracebackType  # noqa: E402
-from typing import Any  # noqa: E402
+from pathlib import Path
+from types import TracebackType
+from typing import Any
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
+import mujoco
+import numpy as np
 
-from ..errors import InvalidInputError, ReactiveSteppingError, UnknownNameError  # noqa: E402
-from ..sim.mujoco_backend import MujocoSimulation  # noqa: E402
+from ..errors import InvalidInputError, ReactiveSteppingError, UnknownNameError
+from ..sim.mujoco_backend import MujocoSimulation
 
 #: Arrow length per newton of push force (m/N): 170 N draws a 0.6 m arrow.
 ARROW_LENGTH_M_PER_N = 0.6 / 170.0
@@ -34,6 +35,24 @@ ARROW_WIDTH_M = 0.025
 #: The arrow's tip stops this far short of the CoM, so that the body does not hide its head.
 ARROW_GAP_M = 0.12
 ARROW_RGBA = np.array([0.9, 0.05, 0.05, 1.0], dtype=np.float32)
+
+
+def _sync_gl_backend() -> None:
+    """Make MuJoCo's GL backend follow ``MUJOCO_GL`` even if ``mujoco`` was imported first.
+
+    MuJoCo reads ``MUJOCO_GL`` once, when its GL-context module is first imported (by
+    ``import mujoco``). If something imported ``mujoco`` before this module set the default,
+    that choice is stale (GLFW, which needs a display); re-reading the module fixes it. A no-op
+    when the choice already matches or MuJoCo's layout differs from the one this knows.
+    """
+    try:
+        from mujoco.rendering.classic import gl_context
+    except ImportError:  # pragma: no cover - other MuJoCo layouts
+        return
+    wanted = os.environ.get("MUJOCO_GL", "").lower().strip()
+    chosen = getattr(gl_context, "_MUJOCO_GL", wanted)
+    if chosen != wanted:
+        importlib.reload(gl_context)
 
 
 class RenderingUnavailableError(ReactiveSteppingError):
@@ -102,6 +121,7 @@ class VideoRecorder:
         model = self._sim.model
         model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), self._width)
         model.vis.global_.offheight = max(int(model.vis.global_.offheight), self._height)
+        _sync_gl_backend()
         try:
             self._renderer = mujoco.Renderer(model, height=self._height, width=self._width)
         except Exception as exc:  # the GL backends raise assorted error types
@@ -113,7 +133,7 @@ class VideoRecorder:
         try:
             self._writer = imageio.get_writer(
                 str(self._path),
-                format="FFMPEG",  # type: ignore[arg-type]
+                format="FFMPEG",
                 mode="I",
                 fps=self._fps,
                 codec="libx264",
@@ -169,13 +189,14 @@ class VideoRecorder:
         self._frames += 1
         return True
 
-    def render(self) -> np.ndarray:
-        """The current view (height, width, 3) uint8, with push arrows."""
+    def render(self, draw_pushes: bool = True) -> np.ndarray:
+        """The current view (height, width, 3) uint8, with the active pushes' arrows."""
         renderer = self._renderer
         if renderer is None:
             raise ReactiveSteppingError("VideoRecorder.render() before open() / 'with'")
         renderer.update_scene(self._sim.data, camera=self._camera_id)
-        self._draw_pushes(renderer.scene)
+        if draw_pushes:
+            self._draw_pushes(renderer.scene)
         return np.asarray(renderer.render())
 
     def _draw_pushes(self, scene: mujoco.MjvScene) -> None:

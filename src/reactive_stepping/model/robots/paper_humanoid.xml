@@ -67,7 +67,6 @@
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
   <option timestep="0.001" gravity="0 0 -9.81" integrator="implicitfast"/>
 
-
   <visual>
     <global offwidth="1280" offheight="720" azimuth="-140" elevation="-15"/>
     <quality shadowsize="4096"/>
@@ -78,7 +77,6 @@
     <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.7 0.9" rgb2="0.1 0.15 0.25" width="512" height="512"/>
     <texture name="checker" type="2d" builtin="checker" rgb1="0.82 0.82 0.78" rgb2="0.62 0.64 0.62" width="512" height="512" mark="edge" markrgb="0.4 0.4 0.4"/>
     <material name="floor" texture="checker" texrepeat="10 10" texuniform="true" reflectance="0.05"/>
-    <material name="skin" rgba="0.85 0.72 0.6 1"/>
     <material name="shell" rgba="0.3 0.45 0.7 1"/>
     <material name="left_leg" rgba="0.75 0.35 0.3 1"/>
     <material name="right_leg" rgba="0.3 0.6 0.35 1"/>
@@ -104,7 +102,7 @@
     <geom name="floor" type="plane" size="0 0 0.05" material="floor" contype="1" conaffinity="1" friction="1.0 0.005 0.0001"/>
     <body name="pelvis" pos="0 0 0.86" childclass="body">
       <freejoint name="root"/>
-      <camera name="track" mode="trackcom" pos="2.4 1.8 0.25" xyaxes="-0.6 0.8 0 -0.08 -0.06 1" fovy="45"/>
+      <camera name="track" mode="trackcom" pos="2.0 1.5 0.15" xyaxes="-0.6 0.8 0 -0.05 -0.0375 1" fovy="45"/>
       <inertial pos="0 0 0" mass="8" diaginertia="0.0581333 0.0346667 0.0666667"/>
       <geom name="pelvis" type="box" size="0.09 0.13 0.07"/>
       <body name="left_thigh" pos="0 0.09 -0.065">
@@ -124,7 +122,7 @@
             <geom name="left_foot" class="left_leg" type="box" size="0.11 0.055 0.02" pos="0.025 0 -0.045"/>
             <body name="left_sole_plate" pos="0.025 0 -0.075">
               <inertial pos="0 0 0.005" mass="0.05" diaginertia="5.08333e-05 0.000202083 0.000252083"/>
-              <geom name="left_sole" class="left_leg" type="box" size="0.11 0.055 0.005" pos="0 0 0.005" rgba="0.25 0.25 0.25 1"/>
+              <geom name="left_sole" class="left_leg" type="box" size="0.11 0.055 0.005" pos="0 0 0.005" material="sole"/>
               <site name="left_sole" pos="0 0 0" size="0.01"/>
             </body>
           </body>
@@ -147,7 +145,7 @@
             <geom name="right_foot" class="right_leg" type="box" size="0.11 0.055 0.02" pos="0.025 0 -0.045"/>
             <body name="right_sole_plate" pos="0.025 0 -0.075">
               <inertial pos="0 0 0.005" mass="0.05" diaginertia="5.08333e-05 0.000202083 0.000252083"/>
-              <geom name="right_sole" class="right_leg" type="box" size="0.11 0.055 0.005" pos="0 0 0.005" rgba="0.25 0.25 0.25 1"/>
+              <geom name="right_sole" class="right_leg" type="box" size="0.11 0.055 0.005" pos="0 0 0.005" material="sole"/>
               <site name="right_sole" pos="0 0 0" size="0.01"/>
             </body>
           </body>
