@@ -12,153 +12,289 @@ import math
 import os
 import sys
 import tempfile
-from collections.abc import Callable, Sequence
-from contextlib import ExitStack
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import ExitStack, contextmanager, redirect_stdout
+from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from ..config import apply_overrides, flatten, load_toml, parse_set_options
 from ..control.config import ControllerConfig
+from ..control.controller import CONTROLLER_KINDS
 from ..errors import InvalidInputError, ReactiveSteppingError
 from ..experiments.scenario import DEFAULT_ROBOT, Scenario, load_scenario
+from ..model.description import available_robots, load_robot
 
+EXIT_OK = 0
+EXIT_FAILURE = 1
 EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+
+#: Boxes thrown by ``boxes``: one every this many seconds, the first at BOX_FIRST_S, and the
+#: run goes on BOX_SETTLE_S after the last throw.
+BOX_FIRST_S = 0.5
+BOX_INTERVAL_S = 1.5
+BOX_SETTLE_S = 3.0
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # noqa: D401 - argparse API
+    """argparse with the project's exit code for usage errors."""
+
+    def error(self, message: str) -> NoReturn:
         self.print_usage(sys.stderr)
         print(f"{self.prog}: error: {message}", file=sys.stderr)
         raise SystemExit(EXIT_USAGE)
 
 
-def _finite(kind: str, allow_negative: bool = True) -> Callable[[str], float]:
+# ------------------------------------------------------------------------- argument types
+def _number(option: str, minimum: float | None = None) -> Callable[[str], float]:
+    """A finite float, optionally >= ``minimum``; the error names the option and the value."""
+
     def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"{option} must be a number, got {text!r}") from None
         if not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"{kind} must be a finite number, got {text!r}")
-        if not allow_negative and value < 0:
-            raise argparse.ArgumentTypeError(f"{kind} must be >= 0, got {text!r}")
+            raise argparse.ArgumentTypeError(f"{option} must be a finite number, got {text!r}")
+        if minimum is not None and value < minimum:
+            raise argparse.ArgumentTypeError(f"{option} must be >= {minimum:g}, got {text!r}")
         return value
 
     return parse
 
 
-def _positive_int(kind: str) -> Callable[[str], int]:
+def _positive_number(option: str) -> Callable[[str], float]:
+    """A finite float > 0."""
+    non_negative = _number(option, 0.0)
+
+    def parse(text: str) -> float:
+        value = non_negative(text)
+        if value <= 0.0:
+            raise argparse.ArgumentTypeError(f"{option} must be > 0, got {text!r}")
+        return value
+
+    return parse
+
+
+def _count(option: str) -> Callable[[str], int]:
+    """A non-negative integer."""
+
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} must be an integer, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"{option} must be an integer, got {text!r}") from None
         if value < 0:
-            raise argparse.ArgumentTypeError(f"{kind} must be >= 0, got {text!r}")
+            raise argparse.ArgumentTypeError(f"{option} must be >= 0, got {text!r}")
         return value
 
     return parse
 
 
-def _add_common(p: argparse.ArgumentParser, outputs: Sequence[str] = ("plot", "video")) -> None:
-    p.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
-    if "plot" in outputs:
-        p.add_argument("--plot", metavar="PNG", help="write CoM / CoP / desired-CoP traces")
-    if "video" in outputs:
-        p.add_argument("--video", metavar="MP4", help="render an offscreen video")
-    p.add_argument("--config", metavar="FILE", help="TOML file of controller-config overrides")
+def _robot(text: str) -> str:
+    robots = available_robots()
+    if text not in robots:
+        raise argparse.ArgumentTypeError(f"unknown robot {text!r}; allowed: {', '.join(robots)}")
+    return text
+
+
+# ------------------------------------------------------------------------------- parser
+def _add_robot(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--set", action="append", default=[], metavar="KEY=VALUE", help="controller-config override"
+        "--robot",
+        type=_robot,
+        default=DEFAULT_ROBOT,
+        help=f"shipped robot ({', '.join(available_robots())}; default {DEFAULT_ROBOT})",
     )
 
 
-def _add_push_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--force", type=_finite("--force", False), required=True, help="N")
-    p.add_argument("--duration", type=_finite("--duration", False), required=True, help="s")
-    p.add_argument("--direction", type=_finite("--direction"), required=True, help="deg, 0 = forward, 90 = left")
-    p.add_argument("--start", type=_finite("--start", False), default=0.5, help="s (default 0.5)")
-    p.add_argument("--body", default="trunk", help="body pushed (default trunk)")
+def _add_controller(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--controller",
+        choices=CONTROLLER_KINDS,
+        default="stepping",
+        help="postural: balance in place; stepping (default): step when needed",
+    )
+
+
+def _add_sim_time(p: argparse.ArgumentParser, default: float | None) -> None:
+    shown = "depends on --count" if default is None else f"{default:g}"
+    p.add_argument(
+        "--sim-time",
+        type=_positive_number("--sim-time"),
+        default=default,
+        metavar="S",
+        help=f"simulated duration, s (default {shown})",
+    )
+
+
+def _add_outputs(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+    p.add_argument("--plot", metavar="PNG", help="write CoM / CoP / desired-CoP traces to a PNG")
+    p.add_argument("--video", metavar="MP4", help="render an offscreen video (needs OSMesa or EGL)")
+    p.add_argument("--config", metavar="FILE", help="TOML file of controller-config overrides")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="controller-config override, e.g. stepping.alpha_m=0.05 (repeatable)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``reactive-stepping`` argument parser."""
     parser = _Parser(prog="reactive-stepping", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     stand = sub.add_parser("stand", help="stand still under postural balance")
-    stand.add_argument("--sim-time", type=_finite("--sim-time", False), default=5.0)
-    stand.add_argument("--robot", default=DEFAULT_ROBOT)
-    _add_common(stand)
+    _add_sim_time(stand, 5.0)
+    _add_robot(stand)
+    _add_outputs(stand)
 
     push = sub.add_parser("push", help="push the robot once")
-    _add_push_args(push)
-    push.add_argument("--controller", default="stepping", help="postural | stepping (default)")
-    push.add_argument("--sim-time", type=_finite("--sim-time", False), default=5.0)
-    push.add_argument("--robot", default=DEFAULT_ROBOT)
-    push.add_argument("--no-collision-avoidance", action="store_true")
-    _add_common(push)
+    push.add_argument("--force", type=_number("--force", 0.0), required=True, metavar="N",
+                      help="force magnitude, N (>= 0)")
+    push.add_argument("--duration", type=_number("--duration", 0.0), required=True, metavar="S",
+                      help="how long the force acts, s (>= 0)")
+    push.add_argument("--direction", type=_number("--direction"), required=True, metavar="DEG",
+                      help="where the force points: 0 = forward, 90 = left, 180 = backward")
+    push.add_argument("--start", type=_number("--start", 0.0), default=0.5, metavar="S",
+                      help="when the push starts, s (default 0.5)")
+    push.add_argument("--body", default=None, metavar="NAME",
+                      help="body pushed, at its centre of mass (default: the robot's trunk)")
+    _add_controller(push)
+    _add_sim_time(push, 5.0)
+    _add_robot(push)
+    push.add_argument("--no-collision-avoidance", action="store_true",
+                      help="turn the stepping controller's foot-collision avoidance off")
+    _add_outputs(push)
 
     run = sub.add_parser("run", help="run a scenario TOML file")
     run.add_argument("scenario", metavar="SCENARIO.toml")
-    _add_common(run)
+    _add_outputs(run)
 
     boxes = sub.add_parser("boxes", help="throw boxes at the trunk from random directions")
-    boxes.add_argument("--count", type=_positive_int("--count"), default=10)
-    boxes.add_argument("--seed", type=_positive_int("--seed"), default=0)
-    boxes.add_argument("--controller", default="stepping")
-    boxes.add_argument("--sim-time", type=_finite("--sim-time", False), default=None)
-    boxes.add_argument("--robot", default=DEFAULT_ROBOT)
-    _add_common(boxes)
+    boxes.add_argument("--count", type=_count("--count"), default=10, help="boxes (default 10)")
+    boxes.add_argument("--seed", type=_count("--seed"), default=0, help="random seed (default 0)")
+    _add_controller(boxes)
+    _add_sim_time(boxes, None)
+    _add_robot(boxes)
+    _add_outputs(boxes)
 
     bench = sub.add_parser("bench", help="time the controller tick by stage and the closed loop")
-    bench.add_argument("--json", action="store_true")
-    bench.add_argument("--quick", action="store_true", help="short smoke run (CI)")
-    bench.add_argument("--robot", default=DEFAULT_ROBOT)
+    bench.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+    bench.add_argument("--quick", action="store_true",
+                       help="a few hundred ticks per run instead of seconds (CI smoke test)")
+    _add_robot(bench)
     return parser
 
 
+# ---------------------------------------------------------------------------- validation
+@cache
+def robot_body_names(robot: str) -> tuple[str, ...]:
+    """The robot's MJCF bodies a push can act on (every body but the world)."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_path(str(load_robot(robot).mjcf_path))
+    return tuple(model.body(i).name for i in range(1, model.nbody))
+
+
+def _check_body(robot: str, body: str, option: str) -> None:
+    bodies = robot_body_names(robot)
+    if body not in bodies:
+        raise InvalidInputError(
+            f"{option}: unknown body {body!r} on robot {robot!r}; allowed: {', '.join(sorted(bodies))}"
+        )
+
+
 def _check_output(path: str | None, suffix: str, option: str) -> Path | None:
+    """The output path, if it can be written: right suffix, an existing writable directory."""
     if path is None:
         return None
     out = Path(path)
-    if out.suffix.lower() != suffix:
+    if out.suffix.lower() != suffix or not out.stem:
         raise InvalidInputError(f"{option} must name a {suffix} file, got {path!r}")
-    if not out.parent.exists() or not out.parent.is_dir():
-        raise InvalidInputError(f"{option}: directory {str(out.parent)!r} does not exist")
+    parent = out.parent
+    if not parent.is_dir():
+        raise InvalidInputError(f"{option} {path!r}: directory {str(parent)!r} does not exist")
+    if out.is_dir():
+        raise InvalidInputError(f"{option} {path!r} is a directory, not a {suffix} file")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InvalidInputError(f"{option} {path!r}: directory {str(parent)!r} is not writable")
     return out
 
 
 def _overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """Controller-config overrides from --config, --set and flags; validated before any run."""
     overrides: dict[str, Any] = {}
-    if getattr(args, "config", None):
+    if args.config:
         overrides.update(flatten(load_toml(args.config)))
-    overrides.update(parse_set_options(getattr(args, "set", [])))
+    overrides.update(parse_set_options(args.set))
     if getattr(args, "no_collision_avoidance", False):
         overrides["stepping.collision_avoidance"] = False
-    apply_overrides(ControllerConfig(), overrides)  # validate early, before any simulation
+    apply_overrides(ControllerConfig(), overrides)
     return overrides
 
 
-def _scenario(args: argparse.Namespace) -> Scenario:
-    from ..sim.disturbances import BoxThrow, Push
+def _box_throws(count: int, seed: int) -> tuple[Any, ...]:
+    import numpy as np
 
-    if args.command == "run":
-        scenario = load_scenario(args.scenario)
-        extra = _overrides(args)
-        return Scenario(
-            robot=scenario.robot,
-            controller=scenario.controller,
-            sim_time_s=scenario.sim_time_s,
-            pushes=scenario.pushes,
-            boxes=scenario.boxes,
-            config_overrides={**scenario.config_overrides, **extra},
+    from ..sim.disturbances import BoxThrow
+
+    rng = np.random.default_rng(seed)
+    return tuple(
+        BoxThrow(
+            mass_kg=float(rng.uniform(2.0, 4.0)),
+            speed_mps=float(rng.uniform(4.0, 6.0)),
+            direction_deg=float(rng.uniform(0.0, 360.0)),
+            height_m=float(rng.uniform(0.95, 1.2)),
+            start_s=BOX_FIRST_S + BOX_INTERVAL_S * i,
         )
+        for i in range(count)
+    )
+
+
+def _scenario(args: argparse.Namespace) -> Scenario:
+    """The scenario the arguments describe, fully validated (names, values, overrides)."""
+    from ..sim.disturbances import Push
+
     overrides = _overrides(args)
+    if args.command == "run":
+        if not Path(args.scenario).is_file():
+            raise InvalidInputError(f"scenario file {args.scenario!r} does not exist")
+        loaded = load_scenario(args.scenario)
+        scenario = Scenario(
+            robot=loaded.robot,
+            controller=loaded.controller,
+            sim_time_s=loaded.sim_time_s,
+            pushes=loaded.pushes,
+            boxes=loaded.boxes,
+            config_overrides={**loaded.config_overrides, **overrides},
+        )
+        apply_overrides(ControllerConfig(), scenario.config_overrides)
+        for i, p in enumerate(scenario.pushes):
+            _check_body(scenario.robot, p.body, f"{args.scenario}: [[pushes]] #{i + 1} body")
+        for i, b in enumerate(scenario.boxes):
+            _check_body(scenario.robot, b.target_body, f"{args.scenario}: [[boxes]] #{i + 1} body")
+        return scenario
     if args.command == "stand":
-        return Scenario(robot=args.robot, controller="postural", sim_time_s=args.sim_time, config_overrides=overrides)
+        return Scenario(
+            robot=args.robot,
+            controller="postural",
+            sim_time_s=args.sim_time,
+            config_overrides=overrides,
+        )
     if args.command == "push":
-        if args.controller not in ("postural", "stepping"):
-            raise InvalidInputError(f"--controller must be postural or stepping, got {args.controller!r}")
-        push = Push(args.force, args.duration, args.direction, args.start, args.body)
+        body = args.body if args.body is not None else load_robot(args.robot).trunk_body
+        _check_body(args.robot, body, "--body")
+        if args.start >= args.sim_time:
+            raise InvalidInputError(
+                f"--start {args.start:g} s must be before the end of the run "
+                f"(--sim-time {args.sim_time:g} s)"
+            )
+        push = Push(args.force, args.duration, args.direction, args.start, body)
         return Scenario(
             robot=args.robot,
             controller=args.controller,
@@ -166,143 +302,233 @@ def _scenario(args: argparse.Namespace) -> Scenario:
             pushes=(push,),
             config_overrides=overrides,
         )
-    # boxes
-    import numpy as np
-
-    rng = np.random.default_rng(args.seed)
-    throws = []
-    for i in range(args.count):
-        throws.append(
-            BoxThrow(
-                mass_kg=float(rng.uniform(2.0, 4.0)),
-                speed_mps=float(rng.uniform(4.0, 6.0)),
-                direction_deg=float(rng.uniform(0.0, 360.0)),
-                height_m=float(rng.uniform(0.95, 1.2)),
-                start_s=0.5 + 1.5 * i,
-            )
+    if args.command == "boxes":
+        throws = _box_throws(args.count, args.seed)
+        sim_time = args.sim_time
+        if sim_time is None:
+            sim_time = BOX_FIRST_S + BOX_INTERVAL_S * args.count + BOX_SETTLE_S
+        return Scenario(
+            robot=args.robot,
+            controller=args.controller,
+            sim_time_s=sim_time,
+            boxes=throws,
+            config_overrides=overrides,
         )
-    sim_time = args.sim_time if args.sim_time is not None else 0.5 + 1.5 * args.count + 3.0
-    return Scenario(
-        robot=args.robot, controller=args.controller, sim_time_s=sim_time, boxes=tuple(throws), config_overrides=overrides
-    )
+    raise AssertionError(f"unhandled command {args.command!r}")  # pragma: no cover
 
 
-def _atomic_target(final: Path, stack: ExitStack) -> Path:
-    """A temporary path beside ``final``; removed on failure, renamed by the caller on success."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{final.stem}-", suffix=final.suffix, dir=final.parent)
+# ------------------------------------------------------------------------------ outputs
+@contextmanager
+def _stdout_to_stderr() -> Iterator[None]:
+    """Send everything written to stdout (Python or C level) to stderr meanwhile.
+
+    Keeps ``--json`` output to exactly one JSON object whatever a library prints while the
+    simulation runs.
+    """
+    sys.stdout.flush()
+    try:
+        out_fd, err_fd = sys.stdout.fileno(), sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):  # replaced streams (tests): Python level only
+        out_fd = err_fd = -1
+    saved = os.dup(out_fd) if out_fd >= 0 else -1
+    try:
+        if saved >= 0:
+            os.dup2(err_fd, out_fd)
+        with redirect_stdout(sys.stderr):
+            yield
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        if saved >= 0:
+            os.dup2(saved, out_fd)
+            os.close(saved)
+
+
+def _route_mujoco_warnings() -> None:
+    """MuJoCo warnings to stderr only (its default also writes MUJOCO_LOG.TXT in the cwd)."""
+    import mujoco
+
+    def warn(message: str) -> None:
+        print(f"mujoco warning: {message}", file=sys.stderr)
+
+    mujoco.set_mju_user_warning(warn)
+
+
+def _json_ready(value: Any) -> Any:
+    """``value`` with NaN/inf replaced by None (strict JSON has neither)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_ready(v) for v in value]
+    return value
+
+
+def print_json(value: Any) -> None:
+    """Print one strict JSON object on one line."""
+    print(json.dumps(_json_ready(value), allow_nan=False))
+
+
+def _publish(tmp: Path, final: Path) -> None:
+    """Rename a finished temporary file into place, with the usual permissions (umask)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    tmp.chmod(0o666 & ~umask)
+    tmp.replace(final)
+
+
+def _temporary_beside(final: Path, stack: ExitStack) -> Path:
+    """A temporary path beside ``final``; removed when ``stack`` closes unless renamed."""
+    fd, name = tempfile.mkstemp(prefix=f".{final.stem}-", suffix=final.suffix, dir=final.parent)
     os.close(fd)
-    tmp_path = Path(tmp)
-    stack.callback(lambda: tmp_path.unlink(missing_ok=True))
-    return tmp_path
-
-
-def _human(summary: dict[str, Any]) -> str:
-    lines = [
-        f"robot {summary['robot']}, controller {summary['controller']}, "
-        f"simulated {summary['sim_time']:.2f} s in {summary['wall_time']:.1f} s "
-        f"(real-time factor {summary['real_time_factor']:.2f})",
-        f"impulse {summary['impulse']:.1f} N·s (Δv {summary['delta_v']:.2f} m/s), boxes {summary['boxes']}",
-        f"fell: {summary['fell']}   recovered: {summary['recovered']}   steps: {summary['steps']}"
-        + (f"  lengths: {', '.join(f'{x:.3f}' for x in summary['step_lengths'])} m" if summary["steps"] else ""),
-        f"max CoM speed {summary['max_com_speed']:.2f} m/s, final {summary['final_com_speed']:.3f} m/s; "
-        f"max |τ|/limit {summary['max_torque_ratio']:.2f}; CoP outside sole {summary['max_cop_outside_sole'] * 1000:.1f} mm; "
-        f"swing collisions {summary['swing_collisions']}",
-    ]
-    return "\n".join(lines)
-
-
-def _simulate(args: argparse.Namespace) -> int:
-    from ..experiments.closed_loop import run_scenario
-    from ..experiments.metrics import summary as make_summary
-
-    plot = _check_output(getattr(args, "plot", None), ".png", "--plot")
-    video = _check_output(getattr(args, "video", None), ".mp4", "--video")
-    scenario = _scenario(args)
-    with ExitStack() as stack:
-        hooks = []
-        video_tmp = None
-        video_hook: _VideoHook | None = None
-        if video is not None:
-            video_tmp = _atomic_target(video, stack)
-            video_hook = stack.enter_context(_VideoHook(video_tmp))
-            hooks.append(video_hook)
-        outcome = run_scenario(scenario, hooks=hooks)
-        if video_hook is not None:
-            video_hook.close()
-        result = make_summary(outcome)
-        if plot is not None:
-            from ..viz.plots import plot_run
-
-            plot_tmp = _atomic_target(plot, stack)
-            plot_run(outcome, plot_tmp, title=_title(scenario))
-            plot_tmp.replace(plot)
-            result["plot"] = str(plot)
-        if video_tmp is not None and video is not None:
-            video_tmp.replace(video)
-            result["video"] = str(video)
-    if args.json:
-        print(json.dumps(result))
-    else:
-        print(_human(result))
-        for key in ("plot", "video"):
-            if key in result:
-                print(f"{key}: {result[key]}")
-    return 0
-
-
-def _title(scenario: Scenario) -> str:
-    parts = [f"{scenario.robot}, {scenario.controller}"]
-    for p in scenario.pushes:
-        parts.append(f"push {p.force_n:g} N × {p.duration_s:g} s at {p.direction_deg:g}°")
-    if scenario.boxes:
-        parts.append(f"{len(scenario.boxes)} boxes")
-    return "; ".join(parts)
+    tmp = Path(name)
+    stack.callback(tmp.unlink, missing_ok=True)
+    return tmp
 
 
 class _VideoHook:
-    """Adapts the video recorder to the closed loop's hook interface (created lazily per sim)."""
+    """Adapts the video recorder to the closed loop's hook interface (opened at the first step)."""
 
     def __init__(self, path: Path) -> None:
         self.path = path
         self.recorder: Any = None
+        self.frames = 0
 
     def __enter__(self) -> _VideoHook:
         return self
 
     def __exit__(self, *exc: object) -> None:
-        if self.recorder is not None:
-            self.recorder.__exit__(*exc)
-            self.recorder = None
+        self.close(failed=exc[0] is not None)
 
     def on_step(self, sim: Any, record: Any) -> None:
         if self.recorder is None:
             from ..viz.video import VideoRecorder
 
             self.recorder = VideoRecorder(sim, self.path)
-            self.recorder.__enter__()
-        self.recorder.capture()
+            self.recorder.open()
+        if self.recorder.capture():
+            self.frames += 1
 
-    def close(self) -> None:
-        if self.recorder is not None:
-            self.recorder.__exit__(None, None, None)
-            self.recorder = None
+    def close(self, failed: bool = False) -> None:
+        recorder, self.recorder = self.recorder, None
+        if recorder is not None:
+            recorder.close()
+        if failed:
+            self.path.unlink(missing_ok=True)
+
+
+def _human(summary: dict[str, Any]) -> str:
+    steps = summary["steps"]
+    lengths = ", ".join(f"{x:.3f}" for x in summary["step_lengths"])
+    lines = [
+        f"robot {summary['robot']}, controller {summary['controller']}: simulated "
+        f"{summary['sim_time']:.2f} s in {summary['wall_time']:.1f} s "
+        f"(real-time factor {summary['real_time_factor']:.2f})",
+        f"impulse {summary['impulse']:.1f} N·s (Δv {summary['delta_v']:.2f} m/s), "
+        f"boxes {summary['boxes']}",
+        f"fell: {summary['fell']}   recovered: {summary['recovered']}   steps: {steps}"
+        + (f" (lengths {lengths} m)" if steps else ""),
+        f"max CoM speed {summary['max_com_speed']:.2f} m/s, final "
+        f"{summary['final_com_speed']:.3f} m/s; max |τ|/limit {summary['max_torque_ratio']:.2f}; "
+        f"measured CoP outside sole {summary['max_cop_outside_sole'] * 1000:.1f} mm; "
+        f"swing-leg collisions {summary['swing_collisions']}",
+    ]
+    return "\n".join(lines)
+
+
+def _title(scenario: Scenario) -> str:
+    parts = [f"{scenario.robot}, {scenario.controller}"]
+    for p in scenario.pushes:
+        parts.append(f"push {p.force_n:g} N × {p.duration_s:g} s toward {p.direction_deg:g}°")
+    if scenario.boxes:
+        parts.append(f"{len(scenario.boxes)} boxes")
+    return "; ".join(parts)
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    """stand / push / run / boxes: validate everything, simulate, write outputs atomically."""
+    scenario = _scenario(args)
+    plot = _check_output(args.plot, ".png", "--plot")
+    video = _check_output(args.video, ".mp4", "--video")
+    # Import the faces before simulating, so that a missing dependency fails fast.
+    if plot is not None:
+        from ..viz import plots as _plots  # noqa: F401
+    if video is not None:
+        from ..viz import video as _video  # noqa: F401
+    from ..experiments.closed_loop import run_scenario
+    from ..experiments.metrics import summary as make_summary
+
+    _route_mujoco_warnings()
+
+    with ExitStack() as stack:
+        if args.json:
+            stack.enter_context(_stdout_to_stderr())
+        hooks = []
+        video_hook: _VideoHook | None = None
+        video_tmp: Path | None = None
+        if video is not None:
+            video_tmp = _temporary_beside(video, stack)
+            video_hook = stack.enter_context(_VideoHook(video_tmp))
+            hooks.append(video_hook)
+        outcome = run_scenario(scenario, hooks=hooks)
+        result = make_summary(outcome)
+        plot_tmp: Path | None = None
+        if plot is not None:
+            from ..viz.plots import plot_run
+
+            plot_tmp = _temporary_beside(plot, stack)
+            plot_run(outcome, plot_tmp, title=_title(scenario))
+        if video_hook is not None:
+            video_hook.close()
+        # Everything is written: move the outputs into place.
+        if plot is not None and plot_tmp is not None:
+            _publish(plot_tmp, plot)
+            result["plot"] = str(plot)
+        if video is not None and video_tmp is not None:
+            _publish(video_tmp, video)
+            result["video"] = str(video)
+    if args.json:
+        print_json(result)
+    else:
+        print(_human(result))
+        for key in ("plot", "video"):
+            if key in result:
+                print(f"{key}: {result[key]}")
+    return EXIT_OK
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from ..experiments.benchmark import benchmark, run_benchmark
+
+    _route_mujoco_warnings()
+
+    if not args.json:
+        return run_benchmark(robot=args.robot, quick=args.quick, as_json=False)
+    with _stdout_to_stderr():
+        result = benchmark(args.robot, args.quick)
+    print_json(result)
+    return EXIT_OK
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit code (0 also when the robot fell: a fall is a result)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    prefix = f"{parser.prog} {args.command}: error:"
     try:
         if args.command == "bench":
-            from ..experiments.benchmark import run_benchmark
-
-            return run_benchmark(robot=args.robot, quick=args.quick, as_json=args.json)
+            return _bench(args)
         return _simulate(args)
     except InvalidInputError as exc:
-        print(f"reactive-stepping {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{prefix} {exc}", file=sys.stderr)
         return EXIT_USAGE
     except ReactiveSteppingError as exc:
-        print(f"reactive-stepping {args.command}: error: {exc}", file=sys.stderr)
-        return 1
+        print(f"{prefix} {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    except KeyboardInterrupt:
+        print(f"{prefix} interrupted; no output written", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -28,6 +28,8 @@ class MomentumControllerConfig:
             (momentum and support-foot constraints are hard). Swing foot first, then the trunk
             kept upright, then the upper-body pose, then a weak whole-body posture term that only
             removes the null space (legs).
+        momentum_weights: per component of ḣ (l̇_x, l̇_y, l̇_z, k̇_x, k̇_y, k̇_z), 0 makes that
+            row a hard constraint of stage 2, a positive value a weighted objective.
         acceleration_regularization: ‖v̇‖² weight; keeps the stage-2 KKT system positive definite.
         swing_kp / swing_kd: swing-foot PD (1/s², 1/s) giving a_sw = Kp (T_d ⊖ T) + Kd (v_d − v).
         swing_rotation_kp / swing_rotation_kd: same for the swing-foot orientation.
@@ -48,6 +50,7 @@ class MomentumControllerConfig:
     pelvis_weight: float = 3.0
     upper_body_weight: float = 1.0
     posture_weight: float = 0.05
+    momentum_weights: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     acceleration_regularization: float = 1.0e-6
     swing_kp: float = 400.0
     swing_kd: float = 40.0
@@ -118,6 +121,18 @@ class SteppingConfig:
             forward is not a trajectory: nothing is planned, the target is still recomputed from
             the momentum every tick.
         swing_velocity_filter_s: time constant of the low-pass on ṡ_proj.
+        max_swing_height_m: s_proj is kept at most this high above the ground. With the paper's
+            ray rule the lift target sits 0.2-0.3 m high when s_des is far (a strong push), and
+            the hip flexes to ~85° chasing it while the body falls; 0.10 m is a human-like
+            clearance. Set it large to recover the paper's rule exactly.
+        landing_reaches_ground: in landing, when the point at L = 1.0 × |r_G − p_support| along
+            the ray is still above the ground, follow the ray down to s_des. The paper's rule
+            alone leaves the foot hovering until the CoM has travelled about half-way to s_des,
+            which a receding s_des (the body still accelerating) may never allow.
+        switch_on_height: also go from lifting to landing once the swing foot has risen to within
+            the switch distance of s_proj's height. s_proj runs ahead with the body during a
+            strong push; the foot then trails it by several cm in the horizontal and may never
+            come within 2 cm of it, so the paper's test alone can keep the foot up until a fall.
     """
 
     alpha_m: float = 0.04
@@ -132,6 +147,9 @@ class SteppingConfig:
     angular_damping: Vec3 = (10.0, 10.0, 10.0)
     swing_velocity_feedforward: bool = True
     swing_velocity_filter_s: float = 0.02
+    max_swing_height_m: float = 0.10
+    landing_reaches_ground: bool = True
+    switch_on_height: bool = True
 
 
 @dataclass(frozen=True)

@@ -143,16 +143,29 @@ class JointAccelerationTasks:
         )
         weights.append(config.posture_weight)
 
+        momentum_rhs = admissible_momentum_rate - dynamics.centroidal_bias
+        soft = np.asarray(config.momentum_weights, dtype=float)
+        soft_rows = soft > 0.0
+        if np.any(soft_rows):
+            rows_a.append(dynamics.centroidal_matrix[soft_rows])
+            rows_b.append(momentum_rhs[soft_rows])
+            weights.append(1.0)  # per-row weights folded in below
         hessian = 2.0 * config.acceleration_regularization * np.eye(nv)
         gradient = np.zeros(nv)
         for a, b, w in zip(rows_a, rows_b, weights):
+            if a is rows_a[-1] and np.any(soft_rows):
+                wa = soft[soft_rows][:, None] * a
+                hessian += 2.0 * (a.T @ wa)
+                gradient += 2.0 * (wa.T @ b)
+                continue
             hessian += 2.0 * w * (a.T @ a)
             gradient += 2.0 * w * (a.T @ b)
 
         constraint_rows = [dynamics.feet[f].jacobian for f in inputs.support_feet]
         constraint_rhs = [-dynamics.feet[f].bias_acceleration for f in inputs.support_feet]
-        constraint_rows.append(dynamics.centroidal_matrix)
-        constraint_rhs.append(admissible_momentum_rate - dynamics.centroidal_bias)
+        hard_rows = ~soft_rows
+        constraint_rows.append(dynamics.centroidal_matrix[hard_rows])
+        constraint_rhs.append(momentum_rhs[hard_rows])
         return JointAccelerationProblem(
             hessian=hessian,
             gradient=gradient,

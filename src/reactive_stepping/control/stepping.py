@@ -128,6 +128,34 @@ class ReactiveStep:
         )
         return names[-1], names[0]
 
+    def swing_target(
+        self, com: np.ndarray, target: np.ndarray, support_pos: np.ndarray, phase: Phase
+    ) -> np.ndarray:
+        """s_proj: on the ray from the CoM toward s_des, at L = factor × |r_G − p_support|.
+
+        Two safeguards of this project (see SteppingConfig): the point is kept at most
+        ``max_swing_height_m`` above the ground, and in landing, if the point at distance L is
+        still above the ground, the ray is followed down to the ground, i.e. to s_des.
+        """
+        cfg = self.config.stepping
+        factor = cfg.lift_length_factor if phase is Phase.LIFTING else cfg.land_length_factor
+        length = factor * float(np.linalg.norm(com - support_pos))
+        ray = target - com
+        distance = max(float(np.linalg.norm(ray)), 1e-9)
+        if phase is Phase.LANDING and cfg.landing_reaches_ground:
+            length = max(length, distance)
+        s_proj = com + length * ray / distance
+        s_proj[2] = min(s_proj[2], cfg.max_swing_height_m)
+        return s_proj
+
+    def _lifted(self, swing_pos: np.ndarray, s_proj: np.ndarray) -> bool:
+        """Lifting is over: the swing foot is within the switch distance of s_proj (paper), or,
+        with ``switch_on_height``, has risen to within that distance of s_proj's height."""
+        cfg = self.config.stepping
+        if float(np.linalg.norm(swing_pos - s_proj)) < cfg.landing_switch_distance_m:
+            return True
+        return cfg.switch_on_height and swing_pos[2] >= s_proj[2] - cfg.landing_switch_distance_m
+
     def _momentum_rates(self, dynamics: DynamicsSnapshot, com_target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Eq. 1-2 with l_d = l and k_d = 0."""
         cfg = self.config.stepping
@@ -190,12 +218,11 @@ class ReactiveStep:
                 raw_target[:2], swing_pos[:2], support_pos[:2], cfg.collision_height_m, cfg.collision_half_base_m
             )
             target[:2] = xy
-        factor = cfg.lift_length_factor if self.phase is Phase.LIFTING else cfg.land_length_factor
-        length = factor * float(np.linalg.norm(com - support_pos))
-        ray = target - com
-        s_proj = com + length * ray / max(float(np.linalg.norm(ray)), 1e-9)
-        if self.phase is Phase.LIFTING and np.linalg.norm(swing_pos - s_proj) < cfg.landing_switch_distance_m:
+        s_proj = self.swing_target(com, target, support_pos, self.phase)
+        if self.phase is Phase.LIFTING and self._lifted(swing_pos, s_proj):
             self.phase = Phase.LANDING
+            self._previous_target = None  # s_proj jumps with L: no velocity across the switch
+            s_proj = self.swing_target(com, target, support_pos, self.phase)
         swing = SwingFootTarget(
             foot=self.swing_foot,
             position_in_world_m=s_proj,

@@ -99,7 +99,7 @@
 
   <worldbody>
     <light name="key" pos="1.5 2.0 4.0" dir="-0.3 -0.4 -1" directional="true" castshadow="true" diffuse="0.6 0.6 0.6"/>
-    <geom name="floor" type="plane" size="0 0 0.05" material="floor" contype="1" conaffinity="1" friction="1.0 0.005 0.0001"/>
+    <geom name="floor" type="plane" size="0 0 0.05" material="floor" contype="1" conaffinity="1" friction="1.0 0.005 0.0001" solref="0.01 1"/>
     <body name="pelvis" pos="0 0 0.86" childclass="body">
       <freejoint name="root"/>
       <camera name="track" mode="trackcom" pos="2.0 1.5 0.15" xyaxes="-0.6 0.8 0 -0.05 -0.0375 1" fovy="45"/>
@@ -119,10 +119,10 @@
             <joint name="left_ankle_pitch" axis="0 1 0" range="-0.6 0.8" armature="0.05"/>
             <joint name="left_ankle_roll" axis="1 0 0" range="-0.4 0.4" armature="0.05"/>
             <inertial pos="0.025 0 -0.045" mass="1.2" diaginertia="0.00137 0.005 0.00605"/>
-            <geom name="left_foot" class="left_leg" type="box" size="0.11 0.055 0.02" pos="0.025 0 -0.045"/>
+            <geom name="left_foot" class="left_leg" type="box" size="0.095 0.045 0.02" pos="0.025 0 -0.045"/>
             <body name="left_sole_plate" pos="0.025 0 -0.075">
               <inertial pos="0 0 0.005" mass="0.05" diaginertia="5.08333e-05 0.000202083 0.000252083"/>
-              <geom name="left_sole" class="left_leg" type="box" size="0.11 0.055 0.005" pos="0 0 0.005" material="sole"/>
+              <geom name="left_sole" class="left_leg" type="box" size="0.11 0.055 0.01" pos="0 0 0.01" material="sole"/>
               <site name="left_sole" pos="0 0 0" size="0.01"/>
             </body>
           </body>
@@ -142,10 +142,10 @@
             <joint name="right_ankle_pitch" axis="0 1 0" range="-0.6 0.8" armature="0.05"/>
             <joint name="right_ankle_roll" axis="1 0 0" range="-0.4 0.4" armature="0.05"/>
             <inertial pos="0.025 0 -0.045" mass="1.2" diaginertia="0.00137 0.005 0.00605"/>
-            <geom name="right_foot" class="right_leg" type="box" size="0.11 0.055 0.02" pos="0.025 0 -0.045"/>
+            <geom name="right_foot" class="right_leg" type="box" size="0.095 0.045 0.02" pos="0.025 0 -0.045"/>
             <body name="right_sole_plate" pos="0.025 0 -0.075">
               <inertial pos="0 0 0.005" mass="0.05" diaginertia="5.08333e-05 0.000202083 0.000252083"/>
-              <geom name="right_sole" class="right_leg" type="box" size="0.11 0.055 0.005" pos="0 0 0.005" material="sole"/>
+              <geom name="right_sole" class="right_leg" type="box" size="0.11 0.055 0.01" pos="0 0 0.01" material="sole"/>
               <site name="right_sole" pos="0 0 0" size="0.01"/>
             </body>
           </body>

@@ -1,0 +1,289 @@
+"""``reactive-stepping bench``: how long a controller tick takes, by stage, and the closed loop's pace.
+
+Two closed-loop runs on the robot, each built here from the same parts as
+:func:`~reactive_stepping.experiments.closed_loop.run_scenario` (controller from
+:func:`~reactive_stepping.experiments.closed_loop.build_controller`, a
+:class:`~reactive_stepping.sim.mujoco_backend.MujocoSimulation`), but with every part of a tick timed
+on its own:
+
+- *standing*: quiet standing under postural balance;
+- *stepping*: the paper's forward push (170 N × 0.5 s on the trunk) under the stepping controller.
+  If the robot falls, the ticks up to the fall are measured and the run stops there.
+
+Per tick:
+
+- ``controller``: the whole ``BalanceController.step`` call, timed from outside (what a real-time
+  loop must fit in one period);
+- its stages, from ``ControlRecord.stage_times_us``: ``dynamics`` (Pinocchio: M, b, A_G, Ȧ_G v,
+  foot Jacobians), ``stage1`` (contact wrenches), ``stage2`` (joint accelerations), ``stage3``
+  (inverse dynamics), and ``other`` = the controller call minus these four (contact estimation,
+  supervisor, stepping phases, the record);
+- ``physics``: ``MujocoSimulation.step`` alone; ``read_state``: reading the next measurement.
+
+The closed loop's real-time factor is simulated time over wall time, everything included
+(controller, physics, state reading, loop bookkeeping); above 1 is faster than real time. The first
+:data:`WARMUP_TICKS` ticks of each run (first-call allocations) are left out of the statistics.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import UnknownNameError
+from ..model.description import available_robots, load_robot
+from ..sim.disturbances import Push
+from ..sim.mujoco_backend import MujocoSimulation
+from .closed_loop import build_controller
+from .scenario import Scenario
+
+#: Stages reported, in order: the controller's own ones, then the rest of the tick.
+STAGES = ("dynamics", "stage1", "stage2", "stage3")
+#: Ticks at the start of each run excluded from the statistics.
+WARMUP_TICKS = 10
+#: The stepping run's push: the paper's forward push (DESIGN §5: Δv = 1.52 m/s on 56 kg).
+BENCH_PUSH_FORCE_N = 170.0
+BENCH_PUSH_DURATION_S = 0.5
+BENCH_PUSH_DIRECTION_DEG = 0.0
+
+
+@dataclass(frozen=True)
+class BenchPlan:
+    """Lengths of the two runs (simulated seconds) and the push start."""
+
+    standing_s: float
+    stepping_s: float
+    push_start_s: float
+
+
+FULL_PLAN = BenchPlan(standing_s=5.0, stepping_s=3.0, push_start_s=0.5)
+QUICK_PLAN = BenchPlan(standing_s=0.3, stepping_s=0.4, push_start_s=0.1)
+
+
+@dataclass
+class _Timings:
+    """Per-tick wall times (µs) of one run."""
+
+    controller: list[float] = field(default_factory=list)
+    physics: list[float] = field(default_factory=list)
+    read_state: list[float] = field(default_factory=list)
+    stages: dict[str, list[float]] = field(default_factory=lambda: {s: [] for s in STAGES})
+    other: list[float] = field(default_factory=list)
+
+
+def _stats(values: Sequence[float]) -> dict[str, float]:
+    """Median, 99th percentile, mean and max (µs) of a list of durations."""
+    if not values:
+        return {"median": 0.0, "p99": 0.0, "mean": 0.0, "max": 0.0}
+    array = np.asarray(values, dtype=float)
+    return {
+        "median": float(np.median(array)),
+        "p99": float(np.percentile(array, 99)),
+        "mean": float(np.mean(array)),
+        "max": float(np.max(array)),
+    }
+
+
+def _run(name: str, scenario: Scenario) -> dict[str, Any]:
+    """Run ``scenario`` tick by tick with every part timed; stop at a fall."""
+    controller = build_controller(scenario)
+    sim = MujocoSimulation(load_robot(scenario.robot), pushes=scenario.pushes)
+    state = sim.reset()
+    controller.reset()
+    n_ticks = int(round(scenario.sim_time_s / sim.timestep_s))
+    timings = _Timings()
+    phases: dict[str, int] = {}
+    fell = False
+    ticks = 0
+    clock = time.perf_counter
+    wall0 = clock()
+    for tick in range(n_ticks):
+        t0 = clock()
+        out = controller.step(state)
+        t1 = clock()
+        sim.step(out.torques_nm)
+        t2 = clock()
+        state = sim.read_state()
+        t3 = clock()
+        ticks += 1
+        record = out.record
+        phases[record.phase.value] = phases.get(record.phase.value, 0) + 1
+        if tick >= WARMUP_TICKS:
+            controller_us = (t1 - t0) * 1e6
+            timings.controller.append(controller_us)
+            timings.physics.append((t2 - t1) * 1e6)
+            timings.read_state.append((t3 - t2) * 1e6)
+            staged = 0.0
+            for stage in STAGES:
+                value = float(record.stage_times_us.get(stage, 0.0))
+                timings.stages[stage].append(value)
+                staged += value
+            timings.other.append(max(controller_us - staged, 0.0))
+        if sim.fallen():
+            fell = True
+            break
+    wall = clock() - wall0
+    sim_time = float(state.time_s)
+    stages = {stage: _stats(values) for stage, values in timings.stages.items()}
+    stages["other"] = _stats(timings.other)
+    return {
+        "name": name,
+        "controller": scenario.controller,
+        "ticks": ticks,
+        "measured_ticks": len(timings.controller),
+        "sim_time": sim_time,
+        "wall_time": wall,
+        "real_time_factor": sim_time / wall if wall > 0 else 0.0,
+        "fell": fell,
+        "phases": phases,
+        "controller_tick_us": _stats(timings.controller),
+        "stages_us": stages,
+        "physics_step_us": _stats(timings.physics),
+        "read_state_us": _stats(timings.read_state),
+        "_raw": timings,
+    }
+
+
+def machine_info() -> dict[str, Any]:
+    """What the numbers were measured on."""
+    import mujoco
+    import pinocchio
+    import scipy
+
+    try:
+        usable = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        usable = os.cpu_count() or 0
+    cpu_model = platform.processor()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu_model = line.split(":", 1)[1].strip()
+                    break
+    except OSError:  # pragma: no cover - not Linux
+        pass
+    return {
+        "cpu_count": os.cpu_count(),
+        "cpus_usable": usable,
+        "cpu_model": cpu_model,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "mujoco": mujoco.__version__,
+        "pinocchio": pinocchio.__version__,
+    }
+
+
+def benchmark(robot: str, quick: bool = False) -> dict[str, Any]:
+    """Both runs and the combined figures, as a JSON-ready dict (see the module docstring)."""
+    if robot not in available_robots():
+        raise UnknownNameError("robot", robot, available_robots())
+    plan = QUICK_PLAN if quick else FULL_PLAN
+    push = Push(
+        BENCH_PUSH_FORCE_N,
+        BENCH_PUSH_DURATION_S,
+        BENCH_PUSH_DIRECTION_DEG,
+        start_s=plan.push_start_s,
+        body=load_robot(robot).trunk_body,
+    )
+    runs = [
+        _run("standing", Scenario(robot=robot, controller="postural", sim_time_s=plan.standing_s)),
+        _run(
+            "stepping",
+            Scenario(robot=robot, controller="stepping", sim_time_s=plan.stepping_s, pushes=(push,)),
+        ),
+    ]
+    raw: list[_Timings] = [run.pop("_raw") for run in runs]
+    controller_all = [x for r in raw for x in r.controller]
+    physics_all = [x for r in raw for x in r.physics]
+    total_sim = sum(r["sim_time"] for r in runs)
+    total_wall = sum(r["wall_time"] for r in runs)
+    controller_stats = _stats(controller_all)
+    physics_stats = _stats(physics_all)
+    result: dict[str, Any] = {
+        "robot": robot,
+        "quick": quick,
+        "warmup_ticks_excluded": WARMUP_TICKS,
+        "controller_tick_us_median": controller_stats["median"],
+        "controller_tick_us_p99": controller_stats["p99"],
+        "physics_step_us_median": physics_stats["median"],
+        "physics_step_us_p99": physics_stats["p99"],
+        "real_time_factor": total_sim / total_wall if total_wall > 0 else 0.0,
+        "stages_us": {
+            stage: _stats([x for r in raw for x in r.stages[stage]]) for stage in STAGES
+        },
+        "push": {
+            "force": push.force_n,
+            "duration": push.duration_s,
+            "direction": push.direction_deg,
+            "start": push.start_s,
+            "body": push.body,
+        },
+        "machine": machine_info(),
+    }
+    result["stages_us"]["other"] = _stats([x for r in raw for x in r.other])
+    for run in runs:
+        result[run["name"]] = run
+    return result
+
+
+def format_table(result: dict[str, Any]) -> str:
+    """The benchmark as a readable table (µs per tick)."""
+    machine = result["machine"]
+    lines = [
+        f"robot {result['robot']}{' (quick)' if result['quick'] else ''}; "
+        f"{machine['cpu_model']}, {machine['cpus_usable']} usable CPUs; "
+        f"numpy {machine['numpy']}, mujoco {machine['mujoco']}, pinocchio {machine['pinocchio']}",
+    ]
+    header = f"{'µs per tick':<22}" + "".join(
+        f"{run + ' ' + stat:>17}" for run in ("standing", "stepping") for stat in ("median", "p99")
+    )
+    lines += ["", header, "-" * len(header)]
+
+    def row(label: str, getter: Any) -> str:
+        cells = []
+        for run in ("standing", "stepping"):
+            stats = getter(result[run])
+            cells += [f"{stats['median']:>17.1f}", f"{stats['p99']:>17.1f}"]
+        return f"{label:<22}" + "".join(cells)
+
+    for stage in (*STAGES, "other"):
+        lines.append(row(f"  {stage}", lambda r, s=stage: r["stages_us"][s]))
+    lines.append(row("controller tick", lambda r: r["controller_tick_us"]))
+    lines.append(row("physics step", lambda r: r["physics_step_us"]))
+    lines.append(row("read state", lambda r: r["read_state_us"]))
+    lines.append("")
+    for run in ("standing", "stepping"):
+        r = result[run]
+        fell = ", fell (measured up to the fall)" if r["fell"] else ""
+        phases = ", ".join(f"{k} {v}" for k, v in r["phases"].items())
+        lines.append(
+            f"{run}: {r['ticks']} ticks ({r['sim_time']:.2f} s simulated in {r['wall_time']:.2f} s, "
+            f"real-time factor {r['real_time_factor']:.2f}{fell}); phases: {phases}"
+        )
+    lines.append(
+        f"all: controller tick median {result['controller_tick_us_median']:.1f} µs, "
+        f"p99 {result['controller_tick_us_p99']:.1f} µs; physics step median "
+        f"{result['physics_step_us_median']:.1f} µs; closed-loop real-time factor "
+        f"{result['real_time_factor']:.2f}"
+    )
+    return "\n".join(lines)
+
+
+def run_benchmark(robot: str, quick: bool, as_json: bool) -> int:
+    """The ``bench`` command: print the table, or one JSON object with ``as_json``."""
+    result = benchmark(robot, quick)
+    if as_json:
+        print(json.dumps(result))
+    else:
+        print(format_table(result))
+    return 0
