@@ -145,7 +145,13 @@ def _add_outputs(p: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``reactive-stepping`` argument parser."""
-    parser = _Parser(prog="reactive-stepping", description=__doc__.splitlines()[0])
+    parser = _Parser(
+        prog="reactive-stepping",
+        description="Trajectory-free reactive stepping of a humanoid on momentum control "
+        "(Choi et al.), simulated in MuJoCo: stand, push, run a scenario, throw boxes, benchmark.",
+        epilog="Exit codes: 0 done (a fall is a result), 1 failure, 2 bad input. "
+        "'reactive-stepping COMMAND --help' lists a command's options.",
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     stand = sub.add_parser("stand", help="stand still under postural balance")
@@ -154,21 +160,48 @@ def build_parser() -> argparse.ArgumentParser:
     _add_outputs(stand)
 
     push = sub.add_parser("push", help="push the robot once")
-    push.add_argument("--force", type=_number("--force", 0.0), required=True, metavar="N",
-                      help="force magnitude, N (>= 0)")
-    push.add_argument("--duration", type=_number("--duration", 0.0), required=True, metavar="S",
-                      help="how long the force acts, s (>= 0)")
-    push.add_argument("--direction", type=_number("--direction"), required=True, metavar="DEG",
-                      help="where the force points: 0 = forward, 90 = left, 180 = backward")
-    push.add_argument("--start", type=_number("--start", 0.0), default=0.5, metavar="S",
-                      help="when the push starts, s (default 0.5)")
-    push.add_argument("--body", default=None, metavar="NAME",
-                      help="body pushed, at its centre of mass (default: the robot's trunk)")
+    push.add_argument(
+        "--force",
+        type=_number("--force", 0.0),
+        required=True,
+        metavar="N",
+        help="force magnitude, N (>= 0)",
+    )
+    push.add_argument(
+        "--duration",
+        type=_number("--duration", 0.0),
+        required=True,
+        metavar="S",
+        help="how long the force acts, s (>= 0)",
+    )
+    push.add_argument(
+        "--direction",
+        type=_number("--direction"),
+        required=True,
+        metavar="DEG",
+        help="where the force points: 0 = forward, 90 = left, 180 = backward",
+    )
+    push.add_argument(
+        "--start",
+        type=_number("--start", 0.0),
+        default=0.5,
+        metavar="S",
+        help="when the push starts, s (default 0.5)",
+    )
+    push.add_argument(
+        "--body",
+        default=None,
+        metavar="NAME",
+        help="body pushed, at its centre of mass (default: the robot's trunk)",
+    )
     _add_controller(push)
     _add_sim_time(push, 5.0)
     _add_robot(push)
-    push.add_argument("--no-collision-avoidance", action="store_true",
-                      help="turn the stepping controller's foot-collision avoidance off")
+    push.add_argument(
+        "--no-collision-avoidance",
+        action="store_true",
+        help="turn the stepping controller's foot-collision avoidance off",
+    )
     _add_outputs(push)
 
     run = sub.add_parser("run", help="run a scenario TOML file")
@@ -184,9 +217,14 @@ def build_parser() -> argparse.ArgumentParser:
     _add_outputs(boxes)
 
     bench = sub.add_parser("bench", help="time the controller tick by stage and the closed loop")
-    bench.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
-    bench.add_argument("--quick", action="store_true",
-                       help="a few hundred ticks per run instead of seconds (CI smoke test)")
+    bench.add_argument(
+        "--json", action="store_true", help="print exactly one JSON object on stdout"
+    )
+    bench.add_argument(
+        "--quick",
+        action="store_true",
+        help="a few hundred ticks per run instead of seconds (CI smoke test)",
+    )
     _add_robot(bench)
     return parser
 
@@ -204,8 +242,9 @@ def robot_body_names(robot: str) -> tuple[str, ...]:
 def _check_body(robot: str, body: str, option: str) -> None:
     bodies = robot_body_names(robot)
     if body not in bodies:
+        allowed = ", ".join(sorted(bodies))
         raise InvalidInputError(
-            f"{option}: unknown body {body!r} on robot {robot!r}; allowed: {', '.join(sorted(bodies))}"
+            f"{option}: unknown body {body!r} on robot {robot!r}; allowed: {allowed}"
         )
 
 

@@ -23,13 +23,20 @@ class MomentumControllerConfig:
         force_regularization: weight of ‖ρ‖² in stage 1 (N⁻² relative to the wrench residual);
             spreads the load over the corners so that CoPs stay off the sole edges.
         friction_margin: the friction pyramid uses μ · margin (pyramid inscribed in the cone).
+        cop_margin_m: stage 1 places the basis forces at the sole corners moved this far inward,
+            so every planned CoP stays at least this far inside the sole's edges.
         friction_basis_per_corner: edges of the friction pyramid at each sole corner.
         swing_weight / upper_body_weight / pelvis_weight / posture_weight: stage-2 task weights
             (momentum and support-foot constraints are hard). Swing foot first, then the trunk
             kept upright, then the upper-body pose, then a weak whole-body posture term that only
             removes the null space (legs).
-        momentum_weights: per component of ḣ (l̇_x, l̇_y, l̇_z, k̇_x, k̇_y, k̇_z), 0 makes that
-            row a hard constraint of stage 2, a positive value a weighted objective.
+        momentum_weights_linear_respected / momentum_weights_angular_respected: per component
+            of ḣ (l̇_x, l̇_y, l̇_z, k̇_x, k̇_y, k̇_z), the stage-2 treatment of ḣ_a when that momentum
+            is respected: 0 makes the row a hard constraint, a positive value a weighted
+            objective (per N² or (N·m)²). All hard by default: stage 3 is then exactly consistent
+            with stage 1 (a soft vertical rate while stepping was tried; the torques then no
+            longer match the planned contact wrench and the support foot tips over its edge).
+        torque_weight: weight of the stage-2 term ‖τ(v̇)/τ_max‖² (see joint_accelerations).
         acceleration_regularization: ‖v̇‖² weight; keeps the stage-2 KKT system positive definite.
         swing_kp / swing_kd: swing-foot PD (1/s², 1/s) giving a_sw = Kp (T_d ⊖ T) + Kd (v_d − v).
         swing_rotation_kp / swing_rotation_kd: same for the swing-foot orientation.
@@ -45,19 +52,26 @@ class MomentumControllerConfig:
     respected_weight: float = 1.0e3
     force_regularization: float = 1.0e-4
     friction_margin: float = 0.8
+    cop_margin_m: float = 0.015
     friction_basis_per_corner: int = 4
-    swing_weight: float = 10.0
+    swing_weight: float = 100.0
     pelvis_weight: float = 3.0
     upper_body_weight: float = 1.0
     posture_weight: float = 0.05
-    momentum_weights: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    momentum_weights_linear_respected: tuple[float, float, float, float, float, float] = (
+        0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    )
+    momentum_weights_angular_respected: tuple[float, float, float, float, float, float] = (
+        0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    )
+    torque_weight: float = 10.0
     acceleration_regularization: float = 1.0e-6
-    swing_kp: float = 400.0
-    swing_kd: float = 40.0
-    swing_rotation_kp: float = 400.0
-    swing_rotation_kd: float = 40.0
-    swing_max_acceleration_mps2: float = 40.0
-    swing_max_angular_acceleration_radps2: float = 200.0
+    swing_kp: float = 2500.0
+    swing_kd: float = 100.0
+    swing_rotation_kp: float = 2500.0
+    swing_rotation_kd: float = 100.0
+    swing_max_acceleration_mps2: float = 100.0
+    swing_max_angular_acceleration_radps2: float = 1000.0
     pelvis_kp: float = 100.0
     pelvis_kd: float = 20.0
     upper_body_kp: float = 100.0
@@ -114,6 +128,14 @@ class SteppingConfig:
         collision_half_base_m: L_0, half of the triangle's base (not given in the paper).
         collision_height_m: L_d, the triangle's height (not given in the paper).
         com_stiffness / angular_damping: Γ_lp and Γ_kd while stepping (l_d = l makes Γ_ld moot).
+            Γ_lp = 10 s⁻² horizontally: r*_Gd follows the swing foot, and the postural 40 s⁻²
+            would then pull the CoM forward with ~200 N as the foot swings out.
+        hold_standing_height: r_Gd's height is the standing CoM height instead of the paper's
+            current CoM height (which leaves the height free to drift after a touchdown bounce,
+            and a tall body cannot reach the ground on a long step).
+        vertical_damping: Γ_ld,z while stepping, i.e. l_d = l only horizontally and l_d,z = 0.
+            The paper accepts all of l; accepting the vertical part lets a touchdown bounce
+            lift the body until the support knee locks straight.
         swing_velocity_feedforward: v_d = ṡ_proj (low-passed) instead of the paper's v_d = 0.
             s_proj moves with the CoM at 1-2 m/s during a strong push; with v_d = 0 the swing
             PD lags it by K_d/K_p · ṡ_proj (tens of cm), never comes within the 2 cm switch
@@ -133,6 +155,8 @@ class SteppingConfig:
             the switch distance of s_proj's height. s_proj runs ahead with the body during a
             strong push; the foot then trails it by several cm in the horizontal and may never
             come within 2 cm of it, so the paper's test alone can keep the foot up until a fall.
+        touchdown_flatness_m: touchdown needs the swing foot loaded (force sensing) and all its
+            sole corners within this height of the ground; a heel strike is flattened first.
     """
 
     alpha_m: float = 0.04
@@ -143,13 +167,16 @@ class SteppingConfig:
     collision_avoidance: bool = True
     collision_half_base_m: float = 0.35
     collision_height_m: float = 0.7
-    com_stiffness: Vec3 = (40.0, 40.0, 40.0)
+    com_stiffness: Vec3 = (10.0, 10.0, 40.0)
     angular_damping: Vec3 = (10.0, 10.0, 10.0)
+    hold_standing_height: bool = True
+    vertical_damping: float = 12.6
     swing_velocity_feedforward: bool = True
     swing_velocity_filter_s: float = 0.02
     max_swing_height_m: float = 0.10
     landing_reaches_ground: bool = True
     switch_on_height: bool = True
+    touchdown_flatness_m: float = 0.01
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,8 @@ the wrench about the CoM ``r_G`` of a unit force along ``β_e`` at ``c_j``:
     Φ_{je} = [ β_e ; (c_j − r_G) × β_e ].
 
 Because ρ ≥ 0, every foot's force lies in its (inscribed) friction pyramid and every foot's CoP in
-its sole, by construction. The weights solve the non-negative least squares
+its sole, by construction. The corners are inset by a safety margin (``cop_margin_m``): a planned
+CoP exactly on the sole's edge leaves nothing for modelling error, and the foot tips over it. The weights solve the non-negative least squares
 
     min_ρ≥0  ‖W (Φ ρ − ξ_d)‖² + ε ‖ρ‖²,    ξ_d = [ l̇_d − m g ; k̇_d ],  g = (0, 0, −9.81),
 
@@ -26,7 +27,7 @@ import numpy as np
 from scipy.optimize import nnls
 
 from ..model.dynamics import DynamicsSnapshot
-from ..model.description import RobotDescription
+from ..model.description import FootDescription, RobotDescription
 from .config import MomentumControllerConfig
 from .inputs import MomentumInputs, RespectedMomentum
 
@@ -41,6 +42,13 @@ def friction_pyramid_edges(mu: float, count: int) -> np.ndarray:
     angles = 2.0 * np.pi * np.arange(count) / count
     edges = np.column_stack([mu * np.cos(angles), mu * np.sin(angles), np.ones(count)])
     return edges / np.linalg.norm(edges, axis=1, keepdims=True)
+
+
+def _inset_corners(foot: FootDescription, margin_m: float) -> np.ndarray:
+    """The sole corners moved ``margin_m`` inward along both sole axes (a CoP safety margin)."""
+    a = max(foot.sole_half_length_m - margin_m, 0.0)
+    b = max(foot.sole_half_width_m - margin_m, 0.0)
+    return np.array([[a, b, 0.0], [-a, b, 0.0], [-a, -b, 0.0], [a, -b, 0.0]])
 
 
 def respected_weights(respected: RespectedMomentum, weight: float) -> np.ndarray:
@@ -135,7 +143,7 @@ def build_contact_wrench_problem(
     for name in feet:
         kin = dynamics.feet[name]
         rot = kin.rotation_in_world
-        corners.append(kin.position_in_world_m + description.foot(name).sole_corners_in_sole @ rot.T)
+        corners.append(kin.position_in_world_m + _inset_corners(description.foot(name), config.cop_margin_m) @ rot.T)
         edges.append(edges_in_sole @ rot.T)
         origins.append(kin.position_in_world_m)
     n_e = edges_in_sole.shape[0]

@@ -14,7 +14,11 @@ Secondary objectives, weighted least squares Σ_t w_t ‖A_t v̇ − b_t‖² + 
   for hundreds of m/s², which the momentum constraint can only meet by flailing the upper body;
 - pelvis upright: ω̇_pelvis = Rᵀ (K_p log(R_d Rᵀ) − K_d ω), R_d = the feet's mean heading, level;
 - upper body: θ̈^u = θ̈_d^u (the paper's input);
-- posture (weak): θ̈ = K_p (θ_default − θ) − K_d θ̇ for every joint; it only fixes the null space.
+- posture (weak): θ̈ = K_p (θ_default − θ) − K_d θ̇ for every joint; it only fixes the null space;
+- torque (not in the paper): ‖(S (M v̇ + b − Σ J_iᵀ w_i)) / τ_max‖², the stage-3 torques scaled by
+  the motor limits, with the stage-1 wrenches w_i. Without it, the hard angular-momentum
+  constraint is met by whipping the lightest links (neck, clavicles) at several times their
+  torque limits; the clipped torques then no longer produce the planned momentum.
 
 Solved through the KKT system of the equality-constrained least squares,
 
@@ -34,7 +38,7 @@ from scipy.spatial.transform import Rotation
 
 from ..model.dynamics import DynamicsSnapshot, RobotModel
 from .config import MomentumControllerConfig
-from .inputs import MomentumInputs
+from .inputs import MomentumInputs, RespectedMomentum
 
 KKT_DUAL_REGULARIZATION = 1e-12
 
@@ -76,6 +80,7 @@ class JointAccelerationTasks:
         description = model.description
         self.upper_body_indices = model.velocity_indices(description.upper_body_joints)
         self.default_joint_positions = model.default_joint_positions()
+        self.torque_limits_nm = model.torque_limits_nm
         self.nv = model.nv
 
     def build(
@@ -84,8 +89,13 @@ class JointAccelerationTasks:
         inputs: MomentumInputs,
         admissible_momentum_rate: np.ndarray,
         config: MomentumControllerConfig,
+        contact_generalized_force: np.ndarray | None = None,
     ) -> JointAccelerationProblem:
-        """Assemble H, g, C, d for this tick."""
+        """Assemble H, g, C, d for this tick.
+
+        ``contact_generalized_force`` is Σ J_iᵀ w_i of the stage-1 wrenches; with it, the torque
+        term penalises τ(v̇) = S (M v̇ + b − Σ J_iᵀ w_i) relative to the motor limits.
+        """
         nv = self.nv
         v = dynamics.v
         rows_a: list[np.ndarray] = []
@@ -143,8 +153,21 @@ class JointAccelerationTasks:
         )
         weights.append(config.posture_weight)
 
+        if config.torque_weight > 0.0 and contact_generalized_force is not None:
+            scale = 1.0 / self.torque_limits_nm[:, None]
+            rows_a.append(scale * dynamics.mass_matrix[6:])
+            rows_b.append(
+                scale[:, 0] * (contact_generalized_force[6:] - dynamics.nonlinear_effects[6:])
+            )
+            weights.append(config.torque_weight)
+
         momentum_rhs = admissible_momentum_rate - dynamics.centroidal_bias
-        soft = np.asarray(config.momentum_weights, dtype=float)
+        soft = np.asarray(
+            config.momentum_weights_linear_respected
+            if inputs.respected is RespectedMomentum.LINEAR
+            else config.momentum_weights_angular_respected,
+            dtype=float,
+        )
         soft_rows = soft > 0.0
         if np.any(soft_rows):
             rows_a.append(dynamics.centroidal_matrix[soft_rows])

@@ -87,7 +87,12 @@ class MomentumController:
         problem = build_contact_wrench_problem(self.model.description, dynamics, inputs, cfg)
         contact = solve_contact_wrench(problem)
         t1 = time.perf_counter()
-        accel_problem = self._tasks.build(dynamics, inputs, contact.admissible_momentum_rate, cfg)
+        contact_force = np.zeros(self.model.nv)
+        for name, reaction in contact.reactions.items():
+            contact_force += dynamics.feet[name].jacobian.T @ reaction.wrench
+        accel_problem = self._tasks.build(
+            dynamics, inputs, contact.admissible_momentum_rate, cfg, contact_force
+        )
         vdot = solve_joint_accelerations(accel_problem)
         t2 = time.perf_counter()
         fallback = False

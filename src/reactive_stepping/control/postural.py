@@ -5,6 +5,10 @@
 with l_d = k_d = 0 and r_Gd's ground projection midway between the feet, at the standing CoM
 height. The linear momentum is respected: when ḣ_d is not admissible the body leans (the angular
 part gives way), the behaviour of the paper's Fig. 1a.
+
+A foot that is off the ground during postural balance (the back foot unloaded and lifted while
+the body brakes on the front foot after a step) is not left to the weak posture term: it is
+given a swing target straight below it, level, so that it settles back onto the ground.
 """
 
 from __future__ import annotations
@@ -13,7 +17,8 @@ import numpy as np
 
 from ..model.dynamics import DynamicsSnapshot
 from .config import PosturalConfig
-from .inputs import MomentumInputs, RespectedMomentum
+from .inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
+from .joint_accelerations import level_heading_rotation
 
 
 def feet_midpoint(dynamics: DynamicsSnapshot, feet: tuple[str, ...] | None = None) -> np.ndarray:
@@ -39,11 +44,28 @@ def postural_inputs(
         com_target - dynamics.com_position_in_world_m
     ) - np.asarray(config.com_damping) * l
     k_rate = -np.asarray(config.angular_damping) * k
+    airborne = [f for f in dynamics.feet if f not in support_feet]
+    swing = None
+    if airborne and support_feet:
+        swing = settle_foot(dynamics, airborne[0], support_feet[0])
     return MomentumInputs(
         linear_momentum_rate_n=l_rate,
         angular_momentum_rate_nm=k_rate,
         upper_body_accelerations_radps2=upper_body_accelerations,
         support_feet=support_feet,
-        swing=None,
+        swing=swing,
         respected=RespectedMomentum.LINEAR,
+    )
+
+
+def settle_foot(dynamics: DynamicsSnapshot, foot: str, support_foot: str) -> SwingFootTarget:
+    """Swing target that puts ``foot`` down where it is: its ground projection, level with the
+    support foot's heading, at rest."""
+    position = dynamics.feet[foot].position_in_world_m.copy()
+    position[2] = 0.0
+    return SwingFootTarget(
+        foot=foot,
+        position_in_world_m=position,
+        rotation_in_world=level_heading_rotation([dynamics.feet[support_foot].rotation_in_world]),
+        velocity_in_world=np.zeros(6),
     )

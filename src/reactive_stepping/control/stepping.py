@@ -80,6 +80,12 @@ def sole_corners_xy(dynamics: DynamicsSnapshot, corners_in_sole: dict[str, np.nd
     return np.vstack(points)[:, :2]
 
 
+def sole_corners_xyz(dynamics: DynamicsSnapshot, corners_in_sole: dict[str, np.ndarray], foot: str) -> np.ndarray:
+    """World positions (4, 3) of one foot's sole corners."""
+    kin = dynamics.feet[foot]
+    return kin.position_in_world_m + corners_in_sole[foot] @ kin.rotation_in_world.T
+
+
 class ReactiveStep:
     """State machine of one reactive step, from trigger to touchdown."""
 
@@ -89,8 +95,10 @@ class ReactiveStep:
         corners_in_sole: dict[str, np.ndarray],
         swing_foot: str,
         support_foot: str,
+        standing_com_height_m: float,
     ) -> None:
         self.config = config
+        self.standing_com_height_m = standing_com_height_m
         self.corners_in_sole = corners_in_sole
         self.swing_foot = swing_foot
         self.support_foot = support_foot
@@ -148,6 +156,15 @@ class ReactiveStep:
         s_proj[2] = min(s_proj[2], cfg.max_swing_height_m)
         return s_proj
 
+    def _flat(self, dynamics: DynamicsSnapshot) -> bool:
+        """Every sole corner of the swing foot within ``touchdown_flatness_m`` of the ground.
+
+        A loaded but tilted foot (heel strike) is not yet a support: the landing PD, whose
+        orientation target is level, keeps flattening it until it is.
+        """
+        corners = sole_corners_xyz(dynamics, self.corners_in_sole, self.swing_foot)
+        return float(np.max(corners[:, 2])) <= self.config.stepping.touchdown_flatness_m
+
     def _lifted(self, swing_pos: np.ndarray, s_proj: np.ndarray) -> bool:
         """Lifting is over: the swing foot is within the switch distance of s_proj (paper), or,
         with ``switch_on_height``, has risen to within that distance of s_proj's height."""
@@ -157,11 +174,12 @@ class ReactiveStep:
         return cfg.switch_on_height and swing_pos[2] >= s_proj[2] - cfg.landing_switch_distance_m
 
     def _momentum_rates(self, dynamics: DynamicsSnapshot, com_target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Eq. 1-2 with l_d = l and k_d = 0."""
+        """Eq. 1-2 with k_d = 0, l_d = l horizontally and l_d,z = 0 (vertical damping)."""
         cfg = self.config.stepping
         l_rate = np.asarray(cfg.com_stiffness) * dynamics.mass_kg * (
             com_target - dynamics.com_position_in_world_m
         )
+        l_rate[2] -= cfg.vertical_damping * dynamics.centroidal_momentum[2]
         k_rate = -np.asarray(cfg.angular_damping) * dynamics.centroidal_momentum[3:]
         return l_rate, k_rate
 
@@ -176,7 +194,7 @@ class ReactiveStep:
         cfg = self.config.stepping
         com = dynamics.com_position_in_world_m
         com_star = feet_midpoint(dynamics)
-        com_star[2] = com[2]
+        com_star[2] = self.standing_com_height_m if cfg.hold_standing_height else com[2]
 
         if self.phase is Phase.PREPARATORY:
             lift = desired_cop(com, dynamics.centroidal_momentum, dynamics.mass_kg, self.config.indicators.lift)
@@ -205,7 +223,7 @@ class ReactiveStep:
                 return StepTick(inputs, Phase.PREPARATORY, None, None, None, False, False)
             self.phase = Phase.LIFTING
 
-        if self.phase is Phase.LANDING and contacts.get(self.swing_foot, False):
+        if self.phase is Phase.LANDING and contacts.get(self.swing_foot, False) and self._flat(dynamics):
             return self._touchdown(dynamics, com_star, upper_body_accelerations)
 
         raw_target = desired_cop(com, dynamics.centroidal_momentum, dynamics.mass_kg, self.config.indicators.target)

@@ -1,10 +1,10 @@
-"""``reactive-stepping bench``: how long a controller tick takes, by stage, and the closed loop's pace.
+"""``reactive-stepping bench``: time a controller tick, by stage, and the closed loop's pace.
 
 Two closed-loop runs on the robot, each built here from the same parts as
 :func:`~reactive_stepping.experiments.closed_loop.run_scenario` (controller from
 :func:`~reactive_stepping.experiments.closed_loop.build_controller`, a
-:class:`~reactive_stepping.sim.mujoco_backend.MujocoSimulation`), but with every part of a tick timed
-on its own:
+:class:`~reactive_stepping.sim.mujoco_backend.MujocoSimulation`), but with every part of a tick
+timed on its own:
 
 - *standing*: quiet standing under postural balance;
 - *stepping*: the paper's forward push (170 N × 0.5 s on the trunk) under the stepping controller.
@@ -97,7 +97,7 @@ def _run(name: str, scenario: Scenario) -> dict[str, Any]:
     sim = MujocoSimulation(load_robot(scenario.robot), pushes=scenario.pushes)
     state = sim.reset()
     controller.reset()
-    n_ticks = int(round(scenario.sim_time_s / sim.timestep_s))
+    n_ticks = round(scenario.sim_time_s / sim.timestep_s)
     timings = _Timings()
     phases: dict[str, int] = {}
     fell = False
@@ -199,7 +199,9 @@ def benchmark(robot: str, quick: bool = False) -> dict[str, Any]:
         _run("standing", Scenario(robot=robot, controller="postural", sim_time_s=plan.standing_s)),
         _run(
             "stepping",
-            Scenario(robot=robot, controller="stepping", sim_time_s=plan.stepping_s, pushes=(push,)),
+            Scenario(
+                robot=robot, controller="stepping", sim_time_s=plan.stepping_s, pushes=(push,)
+            ),
         ),
     ]
     raw: list[_Timings] = [run.pop("_raw") for run in runs]
@@ -218,9 +220,7 @@ def benchmark(robot: str, quick: bool = False) -> dict[str, Any]:
         "physics_step_us_median": physics_stats["median"],
         "physics_step_us_p99": physics_stats["p99"],
         "real_time_factor": total_sim / total_wall if total_wall > 0 else 0.0,
-        "stages_us": {
-            stage: _stats([x for r in raw for x in r.stages[stage]]) for stage in STAGES
-        },
+        "stages_us": {stage: _stats([x for r in raw for x in r.stages[stage]]) for stage in STAGES},
         "push": {
             "force": push.force_n,
             "duration": push.duration_s,
@@ -267,8 +267,9 @@ def format_table(result: dict[str, Any]) -> str:
         fell = ", fell (measured up to the fall)" if r["fell"] else ""
         phases = ", ".join(f"{k} {v}" for k, v in r["phases"].items())
         lines.append(
-            f"{run}: {r['ticks']} ticks ({r['sim_time']:.2f} s simulated in {r['wall_time']:.2f} s, "
-            f"real-time factor {r['real_time_factor']:.2f}{fell}); phases: {phases}"
+            f"{run}: {r['ticks']} ticks ({r['sim_time']:.2f} s simulated in "
+            f"{r['wall_time']:.2f} s, real-time factor {r['real_time_factor']:.2f}{fell}); "
+            f"phases: {phases}"
         )
     lines.append(
         f"all: controller tick median {result['controller_tick_us_median']:.1f} µs, "

@@ -116,7 +116,7 @@
           <inertial pos="0 0 -0.16" mass="3" diaginertia="0.0339187 0.0339187 0.0030375"/>
           <geom name="left_shank" class="left_leg" type="capsule" size="0.045" fromto="0 0 -0.02 0 0 -0.31"/>
           <body name="left_foot" pos="0 0 -0.36">
-            <joint name="left_ankle_pitch" axis="0 1 0" range="-0.6 0.8" armature="0.05"/>
+            <joint name="left_ankle_pitch" axis="0 1 0" range="-0.9 0.9" armature="0.05"/>
             <joint name="left_ankle_roll" axis="1 0 0" range="-0.4 0.4" armature="0.05"/>
             <inertial pos="0.025 0 -0.045" mass="1.2" diaginertia="0.00137 0.005 0.00605"/>
             <geom name="left_foot" class="left_leg" type="box" size="0.095 0.045 0.02" pos="0.025 0 -0.045"/>
@@ -139,7 +139,7 @@
           <inertial pos="0 0 -0.16" mass="3" diaginertia="0.0339187 0.0339187 0.0030375"/>
           <geom name="right_shank" class="right_leg" type="capsule" size="0.045" fromto="0 0 -0.02 0 0 -0.31"/>
           <body name="right_foot" pos="0 0 -0.36">
-            <joint name="right_ankle_pitch" axis="0 1 0" range="-0.6 0.8" armature="0.05"/>
+            <joint name="right_ankle_pitch" axis="0 1 0" range="-0.9 0.9" armature="0.05"/>
             <joint name="right_ankle_roll" axis="1 0 0" range="-0.4 0.4" armature="0.05"/>
             <inertial pos="0.025 0 -0.045" mass="1.2" diaginertia="0.00137 0.005 0.00605"/>
             <geom name="right_foot" class="right_leg" type="box" size="0.095 0.045 0.02" pos="0.025 0 -0.045"/>

@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Set up (.venv) and run the push-recovery demo: the paper's forward push, 170 N for 0.5 s, on the
+# bundled humanoid under the reactive stepping controller. Writes into ./out:
+#   out/push.json  the run's summary (fell, recovered, steps, step lengths, impulse, Δv, ...)
+#   out/push.png   CoM, CoP and desired-CoP traces
+#   out/push.mp4   an offscreen video
+# Extra arguments are passed to 'reactive-stepping push' (e.g. --controller postural).
+set -euo pipefail
+# shellcheck source=scripts/setup-env.sh
+source "$(dirname "${BASH_SOURCE[0]}")/setup-env.sh"
+cd "$ROOT"
+mkdir -p out
+tmp="$(mktemp out/.push-XXXXXX.json)"
+trap 'rm -f "$tmp"' EXIT
+reactive-stepping push --force 170 --duration 0.5 --direction 0 \
+    --json --plot out/push.png --video out/push.mp4 "$@" >"$tmp"
+mv "$tmp" out/push.json
+python - out/push.json <<'PY'
+import json
+import sys
+
+r = json.load(open(sys.argv[1]))
+lengths = ", ".join(f"{x:.2f}" for x in r["step_lengths"]) or "-"
+print(
+    f"push {r['impulse']:.0f} N·s (Δv {r['delta_v']:.2f} m/s), controller {r['controller']}: "
+    f"fell {r['fell']}, recovered {r['recovered']}, steps {r['steps']} (lengths {lengths} m); "
+    f"real-time factor {r['real_time_factor']:.2f}"
+)
+PY
+echo "outputs: $ROOT/out/push.json  $ROOT/out/push.png  $ROOT/out/push.mp4"
