@@ -12,6 +12,7 @@ compensation with zero acceleration, and the result says so.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -21,7 +22,7 @@ from ..errors import ControllerError
 from ..model.dynamics import DynamicsSnapshot, RobotModel
 from .config import MomentumControllerConfig
 from .contact_wrench import ContactWrenchSolution, build_contact_wrench_problem, solve_contact_wrench
-from .inputs import MomentumInputs
+from .inputs import MomentumInputs, RespectedMomentum
 from .inverse_dynamics import InverseDynamicsResult, inverse_dynamics
 from .joint_accelerations import JointAccelerationTasks, solve_joint_accelerations
 
@@ -78,6 +79,14 @@ class MomentumController:
         if not all(np.all(np.isfinite(x)) for x in values):
             raise ControllerError("momentum-controller inputs contain NaN or infinite values")
 
+    def _has_soft_rows(self, inputs: MomentumInputs) -> bool:
+        weights = (
+            self.config.momentum_weights_linear_respected
+            if inputs.respected is RespectedMomentum.LINEAR
+            else self.config.momentum_weights_angular_respected
+        )
+        return any(w > 0.0 for w in weights)
+
     def compute(self, dynamics: DynamicsSnapshot, inputs: MomentumInputs) -> MomentumControlResult:
         """Torques realising ``inputs`` as closely as the contacts allow."""
         self._check_inputs(inputs)
@@ -99,7 +108,22 @@ class MomentumController:
         if not np.all(np.isfinite(vdot)):
             vdot = np.zeros(self.model.nv)
             fallback = True
-        id_result = inverse_dynamics(dynamics, vdot, contact.reactions, limits)
+        reactions = contact.reactions
+        if self._has_soft_rows(inputs) and inputs.support_feet:
+            # Stage 2 traded part of ḣ_a for its tasks: give stage 3 the admissible wrenches
+            # closest to the momentum rate v̇ actually produces, so that the torques and the
+            # contact forces stay consistent.
+            produced = dynamics.centroidal_matrix @ vdot + dynamics.centroidal_bias
+            refit_inputs = dataclasses.replace(
+                inputs,
+                linear_momentum_rate_n=produced[:3],
+                angular_momentum_rate_nm=produced[3:],
+            )
+            refit = solve_contact_wrench(
+                build_contact_wrench_problem(self.model.description, dynamics, refit_inputs, cfg)
+            )
+            reactions = refit.reactions
+        id_result = inverse_dynamics(dynamics, vdot, reactions, limits)
         if not np.all(np.isfinite(id_result.torques_nm)):
             fallback = True
             zero = np.zeros(limits.shape)

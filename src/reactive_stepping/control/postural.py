@@ -2,8 +2,8 @@
 
     l̇_d = Γ_lp m (r_Gd − r_G) + Γ_ld (l_d − l),     k̇_d = Γ_kd (k_d − k),
 
-with l_d = k_d = 0 and r_Gd's ground projection midway between the feet, at the standing CoM
-height. The linear momentum is respected: when ḣ_d is not admissible the body leans (the angular
+with l_d = k_d = 0 and r_Gd's ground projection midway between the feet on the ground, at the
+standing CoM height. The linear momentum is respected: when ḣ_d is not admissible the body leans (the angular
 part gives way), the behaviour of the paper's Fig. 1a.
 
 A foot that is off the ground during postural balance (the back foot unloaded and lifted while
@@ -35,8 +35,8 @@ def postural_inputs(
     upper_body_accelerations: np.ndarray,
     config: PosturalConfig,
 ) -> MomentumInputs:
-    """Inputs that hold the CoM above the middle of the feet and damp both momenta."""
-    com_target = feet_midpoint(dynamics)
+    """Inputs that hold the CoM above the middle of the supporting feet and damp both momenta."""
+    com_target = feet_midpoint(dynamics, support_feet or None)
     com_target[2] = com_height_m
     mass = dynamics.mass_kg
     l, k = dynamics.centroidal_momentum[:3], dynamics.centroidal_momentum[3:]
