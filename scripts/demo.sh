@@ -14,17 +14,19 @@ tmp="$(mktemp out/.push-XXXXXX.json)"
 trap 'rm -f "$tmp"' EXIT
 reactive-stepping push --force 170 --duration 0.5 --direction 0 \
     --json --plot out/push.png --video out/push.mp4 "$@" >"$tmp"
+chmod 0644 "$tmp"
 mv "$tmp" out/push.json
 python - out/push.json <<'PY'
 import json
 import sys
 
 r = json.load(open(sys.argv[1]))
-lengths = ", ".join(f"{x:.2f}" for x in r["step_lengths"]) or "-"
+lengths = ", ".join(f"{x:.2f}" for x in r["step_lengths"])
+steps = f"{r['steps']} ({lengths} m)" if lengths else str(r["steps"])
 print(
     f"push {r['impulse']:.0f} N·s (Δv {r['delta_v']:.2f} m/s), controller {r['controller']}: "
-    f"fell {r['fell']}, recovered {r['recovered']}, steps {r['steps']} (lengths {lengths} m); "
-    f"real-time factor {r['real_time_factor']:.2f}"
+    f"fell {r['fell']}, recovered {r['recovered']}, steps {steps}; "
+    f"simulated {r['sim_time']:.2f} s at {r['real_time_factor']:.2f}× real time"
 )
 PY
 echo "outputs: $ROOT/out/push.json  $ROOT/out/push.png  $ROOT/out/push.mp4"
