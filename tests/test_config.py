@@ -8,7 +8,9 @@ from reactive_stepping.errors import InvalidInputError, UnknownNameError
 
 
 def test_dotted_override_replaces_one_value():
-    cfg = apply_overrides(ControllerConfig(), {"stepping.alpha_m": "0.05", "indicators.lift.linear": 3})
+    cfg = apply_overrides(
+        ControllerConfig(), {"stepping.alpha_m": "0.05", "indicators.lift.linear": 3}
+    )
     assert cfg.stepping.alpha_m == 0.05
     assert cfg.indicators.lift.linear == 3.0
     assert ControllerConfig().stepping.alpha_m == 0.04  # the default is untouched
@@ -30,7 +32,7 @@ def test_unknown_key_names_the_allowed_keys():
 
 @pytest.mark.parametrize("value", ["abc", "nan", "inf"])
 def test_bad_number_is_rejected(value):
-    with pytest.raises(InvalidInputError, match="stepping.alpha_m"):
+    with pytest.raises(InvalidInputError, match=r"stepping\.alpha_m"):
         apply_overrides(ControllerConfig(), {"stepping.alpha_m": value})
 
 

@@ -52,7 +52,10 @@ def _coerce(key: str, current: Any, value: Any) -> Any:
             items = [v for v in value.strip("()[] ").split(",") if v.strip()]
         if not isinstance(items, (list, tuple)) or len(items) != len(current):
             raise InvalidInputError(f"{key} must be a list of {len(current)} values, got {value!r}")
-        return tuple(_coerce(f"{key}[{i}]", c, v) for i, (c, v) in enumerate(zip(current, items)))
+        return tuple(
+            _coerce(f"{key}[{i}]", c, v)
+            for i, (c, v) in enumerate(zip(current, items, strict=True))
+        )
     if isinstance(current, str):
         if not isinstance(value, str):
             raise InvalidInputError(f"{key} must be a string, got {value!r}")
@@ -103,7 +106,9 @@ def parse_set_options(items: list[str]) -> dict[str, str]:
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not key.strip() or not value.strip():
-            raise InvalidInputError(f"--set expects KEY=VALUE (e.g. stepping.alpha=0.04), got {item!r}")
+            raise InvalidInputError(
+                f"--set expects KEY=VALUE (e.g. stepping.alpha_m=0.04), got {item!r}"
+            )
         out[key.strip()] = value.strip()
     return out
 

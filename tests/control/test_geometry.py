@@ -28,7 +28,9 @@ def test_hull_drops_interior_points_and_is_counter_clockwise():
     [((0.0, 0.0), -1.0), ((0.5, 0.0), -0.5), ((2.0, 0.0), 1.0), ((2.0, 2.0), np.sqrt(2.0))],
 )
 def test_signed_distance(point, distance):
-    assert SupportPolygon.from_points(SQUARE).signed_distance(np.array(point)) == pytest.approx(distance)
+    assert SupportPolygon.from_points(SQUARE).signed_distance(np.array(point)) == pytest.approx(
+        distance
+    )
 
 
 def test_scaled_polygon_about_centroid():
@@ -48,7 +50,8 @@ def test_desired_cop_is_capture_point_for_omega_gain():
 
 
 def test_desired_cop_angular_terms_follow_z_up_convention():
-    # k_y > 0 (pitching forward) moves the desired CoP forward; k_x > 0 (rolling left) moves it right.
+    # k_y > 0 (pitching forward) moves the desired CoP forward;
+    # k_x > 0 (rolling left) moves it right.
     mass = 50.0
     com = np.array([0.0, 0.0, 1.0])
     gains = IndicatorGains(0.0, 10.0)

@@ -34,16 +34,6 @@ ADMISSIBLE_ANGULAR_NM = np.array([0.5, 0.3, -0.2])
 #: few newtons (|k̇_y| > m g × half a sole length), but that horizontal forces within friction can.
 INADMISSIBLE_ANGULAR_NM = np.array([30.0, 150.0, 20.0])
 
-#: Known failure, kept strict so that it reports as soon as the controller meets the check.
-#: Stage 1 minimises ‖W(Φρ − ξ_d)‖² + ε‖ρ‖² in one pass: the ε‖ρ‖² term (force_regularization
-#: = 1e-4) pulls ρ away from the exact solution along the components weighted 1 (k̇ when linear
-#: is respected, l̇_x, l̇_y when angular is), so an admissible ḣ_d comes out 2e-3 to 2e-2 off
-#: (N·m or N) while stage 2 reproduces ḣ_a to ~1e-8.
-STAGE1_REGULARIZATION_BIAS = pytest.mark.xfail(
-    strict=True,
-    reason="stage 1's ε‖ρ‖² biases an admissible ḣ_d by ~1e-2 (see STAGE1_REGULARIZATION_BIAS)",
-)
-
 
 @pytest.fixture(scope="module")
 def model() -> RobotModel:
@@ -108,7 +98,6 @@ def weight_n(model: RobotModel) -> float:
 
 
 # --------------------------------------------------------------------------- momentum
-@STAGE1_REGULARIZATION_BIAS
 @pytest.mark.parametrize("respected", list(RespectedMomentum))
 @pytest.mark.parametrize("seed", SEEDS)
 def test_admissible_momentum_rate_is_achieved(model, controller, seed, respected):

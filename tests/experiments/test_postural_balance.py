@@ -34,16 +34,6 @@ PUSH_START_S = 0.5
 SMALL_PUSH_RUN_S = 3.5
 PAPER_PUSH_FORCE_N = 170.0
 
-#: Known failure, kept strict so that it reports as soon as the controller meets the check:
-#: a 50 N lateral push on the trunk (z = 1.05 m) needs the net CoP about 9.5 cm beside the CoM to
-#: hold it, beyond the centre line of the loaded sole (feet at y = ±0.09 m); stage 1 then leaves
-#: the far foot with zero load for about 0.36 s, the robot rolls on the loaded sole and the far
-#: sole leaves the ground (its lowest corner rises up to 5 mm). 45 N keeps both feet down.
-LATERAL_LIFT = pytest.mark.xfail(
-    strict=True,
-    reason="50 N lateral push: the far foot is unloaded and lifts (see LATERAL_LIFT)",
-)
-
 
 @dataclass(repr=False)
 class GroundTruth:
@@ -132,16 +122,7 @@ def test_standing_still_for_ten_seconds():
 
 @pytest.mark.parametrize(
     "direction_deg",
-    [
-        0,
-        45,
-        pytest.param(90, marks=LATERAL_LIFT),
-        135,
-        180,
-        225,
-        pytest.param(270, marks=LATERAL_LIFT),
-        315,
-    ],
+    [0, 45, 90, 135, 180, 225, 270, 315],
 )
 def test_postural_balance_absorbs_a_small_push_in_place(direction_deg):
     push = Push(SMALL_PUSH_FORCE_N, PUSH_DURATION_S, direction_deg, PUSH_START_S)

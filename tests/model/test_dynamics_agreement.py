@@ -34,7 +34,7 @@ TOLERANCE = 1e-8  # relative error
 
 
 def relative_error(actual: np.ndarray, expected: np.ndarray) -> float:
-    return float(np.linalg.norm(actual - expected) / max(np.linalg.norm(expected), 1e-300))
+    return float(np.linalg.norm(actual - expected) / max(float(np.linalg.norm(expected)), 1e-300))
 
 
 # ------------------------------------------------------------------------- MuJoCo <-> RobotState

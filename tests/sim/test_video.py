@@ -56,7 +56,9 @@ def test_writes_an_mp4_of_a_pushed_run(
 
     import imageio.v2 as imageio
 
-    frames = [np.asarray(f) for f in imageio.get_reader(str(path), format="FFMPEG")]
+    reader = imageio.get_reader(str(path), format="FFMPEG")
+    frames = [np.asarray(f) for f in reader.iter_data()]
+    reader.close()
     assert len(frames) == 7
     assert frames[0].shape == (HEIGHT, WIDTH, 3)
 

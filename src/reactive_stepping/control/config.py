@@ -23,6 +23,7 @@ class MomentumControllerConfig:
         force_regularization: weight of ‖ρ‖² in stage 1 (N⁻² relative to the wrench residual);
             spreads the load over the corners so that CoPs stay off the sole edges.
         friction_margin: the friction pyramid uses μ · margin (pyramid inscribed in the cone).
+        min_normal_force_n: each supporting foot's normal force is at least this (stage 1).
         cop_margin_m: stage 1 places the basis forces at the sole corners moved this far inward,
             so every planned CoP stays at least this far inside the sole's edges.
         friction_basis_per_corner: edges of the friction pyramid at each sole corner.
@@ -53,16 +54,27 @@ class MomentumControllerConfig:
     force_regularization: float = 1.0e-4
     friction_margin: float = 0.8
     cop_margin_m: float = 0.015
+    min_normal_force_n: float = 20.0
     friction_basis_per_corner: int = 4
     swing_weight: float = 100.0
     pelvis_weight: float = 3.0
     upper_body_weight: float = 1.0
     posture_weight: float = 0.05
     momentum_weights_linear_respected: tuple[float, float, float, float, float, float] = (
-        0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
     )
     momentum_weights_angular_respected: tuple[float, float, float, float, float, float] = (
-        0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
     )
     torque_weight: float = 10.0
     acceleration_regularization: float = 1.0e-6
@@ -82,7 +94,9 @@ class MomentumControllerConfig:
 
 @dataclass(frozen=True)
 class PosturalConfig:
-    """Postural balance, paper eq. 1-2: l̇_d = Γ_lp m (r_Gd − r_G) + Γ_ld (l_d − l), k̇_d = Γ_kd (k_d − k).
+    """Postural balance, paper eq. 1-2.
+
+    l̇_d = Γ_lp m (r_Gd − r_G) + Γ_ld (l_d − l),   k̇_d = Γ_kd (k_d − k).
 
     Gains are diagonal (x, y, z). Γ_lp = 40 s⁻² and Γ_ld = 12.6 s⁻¹ make the CoM a critically
     damped second-order system (ω_n ≈ 6.3 rad/s); Γ_kd = 10 s⁻¹ damps angular momentum.

@@ -41,7 +41,9 @@ class ContactEstimator:
                 self._in_contact[name] = fz > self.config.touchdown_force_n
         return dict(self._in_contact)
 
-    def on_ground(self, loaded: dict[str, bool], sole_heights_m: dict[str, float]) -> dict[str, bool]:
+    def on_ground(
+        self, loaded: dict[str, bool], sole_heights_m: dict[str, float]
+    ) -> dict[str, bool]:
         """Per foot: loaded, or flat on the ground within ``ground_height_m``."""
         return {
             name: loaded[name] or sole_heights_m[name] <= self.config.ground_height_m

@@ -8,12 +8,17 @@ the wrench about the CoM ``r_G`` of a unit force along ``β_e`` at ``c_j``:
 
 Because ρ ≥ 0, every foot's force lies in its (inscribed) friction pyramid and every foot's CoP in
 its sole, by construction. The corners are inset by a safety margin (``cop_margin_m``): a planned
-CoP exactly on the sole's edge leaves nothing for modelling error, and the foot tips over it. The weights solve the non-negative least squares
+CoP exactly on the sole's edge leaves nothing for modelling error, and the foot tips over it.
+The weights solve the non-negative least squares
 
     min_ρ≥0  ‖W (Φ ρ − ξ_d)‖² + ε ‖ρ‖²,    ξ_d = [ l̇_d − m g ; k̇_d ],  g = (0, 0, −9.81),
 
 with W large on the respected components (see :class:`RespectedMomentum`). The admissible
 momentum rate is ḣ_a = Φ ρ + [m g; 0].
+
+Each supporting foot carries at least ``min_normal_force_n``: a foot on the ground is kept
+pressed down (an unloaded foot rolls off the ground as soon as the other sole's CoP reaches
+its edge, e.g. under a 50 N lateral push).
 
 The problem is built (:func:`build_contact_wrench_problem`) apart from solved
 (:func:`solve_contact_wrench`), so that solvers can be swapped and problems inspected.
@@ -26,12 +31,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import nnls
 
-from ..model.dynamics import DynamicsSnapshot
 from ..model.description import FootDescription, RobotDescription
+from ..model.dynamics import DynamicsSnapshot
 from .config import MomentumControllerConfig
 from .inputs import MomentumInputs, RespectedMomentum
 
 GRAVITY_IN_WORLD = np.array([0.0, 0.0, -9.81])
+LEXICOGRAPHIC_WEIGHT = 1.0e4
 
 
 def friction_pyramid_edges(mu: float, count: int) -> np.ndarray:
@@ -76,6 +82,8 @@ class ContactWrenchProblem:
         edges_in_world: (n_feet, n_edges, 3) pyramid edges.
         sole_origins_in_world: (n_feet, 3).
         gravity_wrench: [m g; 0] (6,).
+        minimum_weights: ρ₀ (n_ρ,), the lower bound of ρ that gives every supporting foot its
+            minimum normal force.
     """
 
     basis: np.ndarray
@@ -87,6 +95,7 @@ class ContactWrenchProblem:
     edges_in_world: np.ndarray
     sole_origins_in_world: np.ndarray
     gravity_wrench: np.ndarray
+    minimum_weights: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -143,7 +152,10 @@ def build_contact_wrench_problem(
     for name in feet:
         kin = dynamics.feet[name]
         rot = kin.rotation_in_world
-        corners.append(kin.position_in_world_m + _inset_corners(description.foot(name), config.cop_margin_m) @ rot.T)
+        corners.append(
+            kin.position_in_world_m
+            + _inset_corners(description.foot(name), config.cop_margin_m) @ rot.T
+        )
         edges.append(edges_in_sole @ rot.T)
         origins.append(kin.position_in_world_m)
     n_e = edges_in_sole.shape[0]
@@ -168,17 +180,43 @@ def build_contact_wrench_problem(
         edges_in_world=edges_arr,
         sole_origins_in_world=np.asarray(origins).reshape(len(feet), 3),
         gravity_wrench=gravity_wrench,
+        minimum_weights=_minimum_weights(edges_arr, n_c, config.min_normal_force_n),
     )
 
 
+def _minimum_weights(edges_in_world: np.ndarray, n_corners: int, force_n: float) -> np.ndarray:
+    """ρ₀: ``force_n`` of normal force per foot, spread evenly over its corners and edges."""
+    n_feet, n_edges, _ = edges_in_world.shape
+    per_column = force_n / (n_corners * n_edges)
+    vertical = np.broadcast_to(edges_in_world[:, None, :, 2], (n_feet, n_corners, n_edges))
+    return (per_column / vertical).reshape(-1)
+
+
 def solve_contact_wrench(problem: ContactWrenchProblem) -> ContactWrenchSolution:
-    """Solve the non-negative least squares with SciPy's active-set NNLS (Lawson-Hanson)."""
+    """Solve stage 1 lexicographically with SciPy's active-set NNLS (Lawson-Hanson).
+
+    With ρ = ρ₀ + ρ', where ρ₀ ≥ 0 spreads each supporting foot's minimum normal force evenly
+    over its basis columns, and ρ' ≥ 0:
+
+    1. w* = Φ ρ'₁ with ρ'₁ = argmin ‖W (Φ ρ' − (ξ_d − Φ ρ₀))‖²: the closest admissible wrench;
+    2. ρ' = argmin K² ‖Φ ρ' − w*‖² + ε ‖ρ'‖²: the most evenly spread weights producing it.
+
+    The regulariser thus never biases ḣ_a (a single regularised solve would, by ε |ρ| / W²).
+    """
     n_rho = problem.basis.shape[1]
     if n_rho == 0:  # flight: no admissible wrench but gravity
         return ContactWrenchSolution(np.zeros(0), problem.gravity_wrench.copy(), {}, None)
-    a = np.vstack([problem.weights[:, None] * problem.basis, np.sqrt(problem.regularization) * np.eye(n_rho)])
-    b = np.concatenate([problem.weights * problem.target, np.zeros(n_rho)])
+    rho0 = problem.minimum_weights
+    target = problem.target - problem.basis @ rho0
+    weighted = problem.weights[:, None] * problem.basis
+    first, _ = nnls(weighted, problem.weights * target, maxiter=50 * n_rho)
+    best = problem.basis @ first
+    a = np.vstack(
+        [LEXICOGRAPHIC_WEIGHT * problem.basis, np.sqrt(problem.regularization) * np.eye(n_rho)]
+    )
+    b = np.concatenate([LEXICOGRAPHIC_WEIGHT * best, np.zeros(n_rho)])
     rho, _ = nnls(a, b, maxiter=50 * n_rho)
+    rho = rho + rho0
     admissible = problem.basis @ rho + problem.gravity_wrench
     n_feet, n_c, _ = problem.corners_in_world.shape
     rho_fce = rho.reshape(n_feet, n_c, problem.edges_in_world.shape[1])

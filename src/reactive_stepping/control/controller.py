@@ -13,11 +13,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ControllerError, InvalidInputError
-from ..model.dynamics import RobotModel
+from ..model.dynamics import DynamicsSnapshot, RobotModel
 from ..model.state import RobotState, to_pinocchio
 from .config import ControllerConfig
-from .desired_cop import desired_cop
 from .contact_estimation import ContactEstimator
+from .desired_cop import desired_cop
 from .inputs import MomentumInputs
 from .momentum_controller import MomentumController, MomentumControlResult
 from .postural import postural_inputs
@@ -98,7 +98,9 @@ class BalanceController:
         kind: str = "stepping",
     ) -> None:
         if kind not in CONTROLLER_KINDS:
-            raise InvalidInputError(f"controller must be one of {', '.join(CONTROLLER_KINDS)}, got {kind!r}")
+            raise InvalidInputError(
+                f"controller must be one of {', '.join(CONTROLLER_KINDS)}, got {kind!r}"
+            )
         self.model = model
         self.config = config or ControllerConfig()
         self.kind = kind
@@ -126,8 +128,14 @@ class BalanceController:
         t1 = time.perf_counter()
         contacts = self.contacts.update(state)
         heights = {
-            f.name: float(np.min((dynamics.feet[f.name].position_in_world_m
-                                  + f.sole_corners_in_sole @ dynamics.feet[f.name].rotation_in_world.T)[:, 2]))
+            f.name: float(
+                np.min(
+                    (
+                        dynamics.feet[f.name].position_in_world_m
+                        + f.sole_corners_in_sole @ dynamics.feet[f.name].rotation_in_world.T
+                    )[:, 2]
+                )
+            )
             for f in self.model.description.feet
         }
         on_ground = self.contacts.on_ground(contacts, heights)
@@ -139,7 +147,10 @@ class BalanceController:
             tick = self.step_in_progress.tick(dynamics, contacts, upper, state.time_s)
             if tick.touchdown:
                 self.step_in_progress = None
-                tick = self._maybe_start_step(dynamics, in_contact, contacts, upper, state.time_s) or tick
+                tick = (
+                    self._maybe_start_step(dynamics, in_contact, contacts, upper, state.time_s)
+                    or tick
+                )
         else:
             tick = self._maybe_start_step(dynamics, in_contact, contacts, upper, state.time_s)
 
@@ -168,8 +179,18 @@ class BalanceController:
             foot_positions_m={f: k.position_in_world_m for f, k in dynamics.feet.items()},
             foot_rotations={f: k.rotation_in_world for f, k in dynamics.feet.items()},
             trigger_cop_m=trigger_indicator(dynamics, self.config),
-            lift_cop_m=desired_cop(dynamics.com_position_in_world_m, momentum, dynamics.mass_kg, self.config.indicators.lift),
-            target_cop_m=desired_cop(dynamics.com_position_in_world_m, momentum, dynamics.mass_kg, self.config.indicators.target),
+            lift_cop_m=desired_cop(
+                dynamics.com_position_in_world_m,
+                momentum,
+                dynamics.mass_kg,
+                self.config.indicators.lift,
+            ),
+            target_cop_m=desired_cop(
+                dynamics.com_position_in_world_m,
+                momentum,
+                dynamics.mass_kg,
+                self.config.indicators.target,
+            ),
             cop_m=result.contact.cop_in_world_m,
             foot_cops_m={f: r.cop_in_world_m for f, r in result.contact.reactions.items()},
             target_step_m=None if tick is None else tick.target_step_in_world_m,
@@ -184,7 +205,15 @@ class BalanceController:
         )
         return ControlOutput(result.torques_nm, record, result)
 
-    def _maybe_start_step(self, dynamics, in_contact, contacts, upper, dynamics_time=0.0) -> StepTick | None:  # type: ignore[no-untyped-def]
+    def _maybe_start_step(
+        self,
+        dynamics: DynamicsSnapshot,
+        in_contact: tuple[str, ...],
+        contacts: dict[str, bool],
+        upper: np.ndarray,
+        time_s: float,
+    ) -> StepTick | None:
+        """Start a reactive step if stepping is enabled and the trigger indicator says so."""
         if self.kind != "stepping" or len(in_contact) < len(self.model.description.feet):
             return None
         if not needs_step(dynamics, in_contact, self.corners_in_sole, self.config):
@@ -193,4 +222,4 @@ class BalanceController:
         self.step_in_progress = ReactiveStep(
             self.config, self.corners_in_sole, swing, support, self.standing_com_height_m
         )
-        return self.step_in_progress.tick(dynamics, contacts, upper, dynamics_time)
+        return self.step_in_progress.tick(dynamics, contacts, upper, time_s)

@@ -33,8 +33,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 import scipy.linalg
-from scipy.spatial.transform import Rotation
 
 from ..model.dynamics import DynamicsSnapshot, RobotModel
 from .config import MomentumControllerConfig
@@ -54,8 +54,8 @@ class JointAccelerationProblem:
 
 
 def rotation_error(desired: np.ndarray, current: np.ndarray) -> np.ndarray:
-    """Rotation vector of R_d Rᵀ (world frame): the rotation taking ``current`` to ``desired``."""
-    return Rotation.from_matrix(desired @ current.T).as_rotvec()
+    """Rotation vector log(R_d Rᵀ) (world frame): the rotation taking ``current`` to ``desired``."""
+    return np.asarray(pin.log3(desired @ current.T))
 
 
 def clip_norm(vector: np.ndarray, limit: float) -> np.ndarray:
@@ -129,7 +129,9 @@ class JointAccelerationTasks:
         rot = dynamics.base_rotation_in_world
         desired = level_heading_rotation([k.rotation_in_world for k in dynamics.feet.values()])
         omega_world = rot @ v[3:6]
-        alpha_world = config.pelvis_kp * rotation_error(desired, rot) - config.pelvis_kd * omega_world
+        alpha_world = (
+            config.pelvis_kp * rotation_error(desired, rot) - config.pelvis_kd * omega_world
+        )
         pelvis_a = np.zeros((3, nv))
         pelvis_a[:, 3:6] = np.eye(3)
         rows_a.append(pelvis_a)
@@ -149,7 +151,8 @@ class JointAccelerationTasks:
         posture_a[:, 6:] = np.eye(nv - 6)
         rows_a.append(posture_a)
         rows_b.append(
-            config.posture_kp * (self.default_joint_positions - joints_q) - config.posture_kd * joints_v
+            config.posture_kp * (self.default_joint_positions - joints_q)
+            - config.posture_kd * joints_v
         )
         weights.append(config.posture_weight)
 
@@ -175,7 +178,7 @@ class JointAccelerationTasks:
             weights.append(1.0)  # per-row weights folded in below
         hessian = 2.0 * config.acceleration_regularization * np.eye(nv)
         gradient = np.zeros(nv)
-        for a, b, w in zip(rows_a, rows_b, weights):
+        for a, b, w in zip(rows_a, rows_b, weights, strict=True):
             if a is rows_a[-1] and np.any(soft_rows):
                 wa = soft[soft_rows][:, None] * a
                 hessian += 2.0 * (a.T @ wa)

@@ -21,7 +21,11 @@ import numpy as np
 from ..errors import ControllerError
 from ..model.dynamics import DynamicsSnapshot, RobotModel
 from .config import MomentumControllerConfig
-from .contact_wrench import ContactWrenchSolution, build_contact_wrench_problem, solve_contact_wrench
+from .contact_wrench import (
+    ContactWrenchSolution,
+    build_contact_wrench_problem,
+    solve_contact_wrench,
+)
 from .inputs import MomentumInputs, RespectedMomentum
 from .inverse_dynamics import InverseDynamicsResult, inverse_dynamics
 from .joint_accelerations import JointAccelerationTasks, solve_joint_accelerations

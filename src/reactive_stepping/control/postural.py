@@ -3,8 +3,8 @@
     l̇_d = Γ_lp m (r_Gd − r_G) + Γ_ld (l_d − l),     k̇_d = Γ_kd (k_d − k),
 
 with l_d = k_d = 0 and r_Gd's ground projection midway between the feet on the ground, at the
-standing CoM height. The linear momentum is respected: when ḣ_d is not admissible the body leans (the angular
-part gives way), the behaviour of the paper's Fig. 1a.
+standing CoM height. The linear momentum is respected: when ḣ_d is not admissible the body
+leans (the angular part gives way), the behaviour of the paper's Fig. 1a.
 
 A foot that is off the ground during postural balance (the back foot unloaded and lifted while
 the body brakes on the front foot after a step) is not left to the weak posture term: it is
@@ -40,9 +40,10 @@ def postural_inputs(
     com_target[2] = com_height_m
     mass = dynamics.mass_kg
     l, k = dynamics.centroidal_momentum[:3], dynamics.centroidal_momentum[3:]
-    l_rate = np.asarray(config.com_stiffness) * mass * (
-        com_target - dynamics.com_position_in_world_m
-    ) - np.asarray(config.com_damping) * l
+    l_rate = (
+        np.asarray(config.com_stiffness) * mass * (com_target - dynamics.com_position_in_world_m)
+        - np.asarray(config.com_damping) * l
+    )
     k_rate = -np.asarray(config.angular_damping) * k
     airborne = [f for f in dynamics.feet if f not in support_feet]
     swing = None

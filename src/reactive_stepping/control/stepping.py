@@ -71,16 +71,21 @@ class StepTick:
     touchdown: bool
 
 
-def sole_corners_xy(dynamics: DynamicsSnapshot, corners_in_sole: dict[str, np.ndarray], feet: tuple[str, ...]) -> np.ndarray:
+def sole_corners_xy(
+    dynamics: DynamicsSnapshot, corners_in_sole: dict[str, np.ndarray], feet: tuple[str, ...]
+) -> np.ndarray:
     """Ground-plane corners of the soles of ``feet`` (4 × len(feet), 2)."""
     points = [
-        dynamics.feet[f].position_in_world_m + corners_in_sole[f] @ dynamics.feet[f].rotation_in_world.T
+        dynamics.feet[f].position_in_world_m
+        + corners_in_sole[f] @ dynamics.feet[f].rotation_in_world.T
         for f in feet
     ]
     return np.vstack(points)[:, :2]
 
 
-def sole_corners_xyz(dynamics: DynamicsSnapshot, corners_in_sole: dict[str, np.ndarray], foot: str) -> np.ndarray:
+def sole_corners_xyz(
+    dynamics: DynamicsSnapshot, corners_in_sole: dict[str, np.ndarray], foot: str
+) -> np.ndarray:
     """World positions (4, 3) of one foot's sole corners."""
     kin = dynamics.feet[foot]
     return kin.position_in_world_m + corners_in_sole[foot] @ kin.rotation_in_world.T
@@ -117,7 +122,9 @@ class ReactiveStep:
             if dt > 0.0:
                 raw = (s_proj - s_prev) / dt
                 blend = min(1.0, dt / max(cfg.swing_velocity_filter_s, dt))
-                self._target_velocity = self._target_velocity + blend * (raw - self._target_velocity)
+                self._target_velocity = self._target_velocity + blend * (
+                    raw - self._target_velocity
+                )
         self._previous_target = (time_s, s_proj.copy())
         return np.concatenate([self._target_velocity, np.zeros(3)])
 
@@ -132,7 +139,9 @@ class ReactiveStep:
         )
         names = sorted(
             dynamics.feet,
-            key=lambda f: float(np.linalg.norm(dynamics.feet[f].position_in_world_m[:2] - target[:2])),
+            key=lambda f: float(
+                np.linalg.norm(dynamics.feet[f].position_in_world_m[:2] - target[:2])
+            ),
         )
         return names[-1], names[0]
 
@@ -173,11 +182,15 @@ class ReactiveStep:
             return True
         return cfg.switch_on_height and swing_pos[2] >= s_proj[2] - cfg.landing_switch_distance_m
 
-    def _momentum_rates(self, dynamics: DynamicsSnapshot, com_target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _momentum_rates(
+        self, dynamics: DynamicsSnapshot, com_target: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Eq. 1-2 with k_d = 0, l_d = l horizontally and l_d,z = 0 (vertical damping)."""
         cfg = self.config.stepping
-        l_rate = np.asarray(cfg.com_stiffness) * dynamics.mass_kg * (
-            com_target - dynamics.com_position_in_world_m
+        l_rate = (
+            np.asarray(cfg.com_stiffness)
+            * dynamics.mass_kg
+            * (com_target - dynamics.com_position_in_world_m)
         )
         l_rate[2] -= cfg.vertical_damping * dynamics.centroidal_momentum[2]
         k_rate = -np.asarray(cfg.angular_damping) * dynamics.centroidal_momentum[3:]
@@ -197,9 +210,13 @@ class ReactiveStep:
         com_star[2] = self.standing_com_height_m if cfg.hold_standing_height else com[2]
 
         if self.phase is Phase.PREPARATORY:
-            lift = desired_cop(com, dynamics.centroidal_momentum, dynamics.mass_kg, self.config.indicators.lift)
+            lift = desired_cop(
+                com, dynamics.centroidal_momentum, dynamics.mass_kg, self.config.indicators.lift
+            )
             polygon = SupportPolygon.from_points(
-                sole_corners_xy(dynamics, self.corners_in_sole, (self.swing_foot, self.support_foot))
+                sole_corners_xy(
+                    dynamics, self.corners_in_sole, (self.swing_foot, self.support_foot)
+                )
             ).scaled(cfg.lift_polygon_scale)
             if polygon.contains(lift[:2]):
                 lateral = dynamics.base_rotation_in_world[:, 1].copy()
@@ -223,17 +240,27 @@ class ReactiveStep:
                 return StepTick(inputs, Phase.PREPARATORY, None, None, None, False, False)
             self.phase = Phase.LIFTING
 
-        if self.phase is Phase.LANDING and contacts.get(self.swing_foot, False) and self._flat(dynamics):
+        if (
+            self.phase is Phase.LANDING
+            and contacts.get(self.swing_foot, False)
+            and self._flat(dynamics)
+        ):
             return self._touchdown(dynamics, com_star, upper_body_accelerations)
 
-        raw_target = desired_cop(com, dynamics.centroidal_momentum, dynamics.mass_kg, self.config.indicators.target)
+        raw_target = desired_cop(
+            com, dynamics.centroidal_momentum, dynamics.mass_kg, self.config.indicators.target
+        )
         target = raw_target.copy()
         avoided = False
         support_pos = dynamics.feet[self.support_foot].position_in_world_m
         swing_pos = dynamics.feet[self.swing_foot].position_in_world_m
         if cfg.collision_avoidance:
             xy, avoided = avoid_support_foot(
-                raw_target[:2], swing_pos[:2], support_pos[:2], cfg.collision_height_m, cfg.collision_half_base_m
+                raw_target[:2],
+                swing_pos[:2],
+                support_pos[:2],
+                cfg.collision_height_m,
+                cfg.collision_half_base_m,
             )
             target[:2] = xy
         s_proj = self.swing_target(com, target, support_pos, self.phase)
@@ -244,12 +271,19 @@ class ReactiveStep:
         swing = SwingFootTarget(
             foot=self.swing_foot,
             position_in_world_m=s_proj,
-            rotation_in_world=level_heading_rotation([dynamics.feet[self.support_foot].rotation_in_world]),
+            rotation_in_world=level_heading_rotation(
+                [dynamics.feet[self.support_foot].rotation_in_world]
+            ),
             velocity_in_world=self._swing_target_velocity(time_s, s_proj),
         )
         l_rate, k_rate = self._momentum_rates(dynamics, com_star)
         inputs = MomentumInputs(
-            l_rate, k_rate, upper_body_accelerations, (self.support_foot,), swing, RespectedMomentum.ANGULAR
+            l_rate,
+            k_rate,
+            upper_body_accelerations,
+            (self.support_foot,),
+            swing,
+            RespectedMomentum.ANGULAR,
         )
         return StepTick(inputs, self.phase, target, raw_target, s_proj, avoided, False)
 

@@ -1,6 +1,6 @@
 """θ̈_d^u: the upper body holds its default pose (paper Sec. III: "maintains the default pose").
 
-    θ̈_d^u = K_p (θ_default − θ) − K_d θ̇      for the upper-body joints.
+θ̈_d^u = K_p (θ_default − θ) − K_d θ̇      for the upper-body joints.
 """
 
 from __future__ import annotations

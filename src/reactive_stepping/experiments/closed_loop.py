@@ -18,6 +18,7 @@ from ..control.config import ControllerConfig
 from ..control.controller import BalanceController, ControlRecord
 from ..model.description import load_robot
 from ..model.dynamics import RobotModel
+from ..model.state import FootSensing
 from ..sim.mujoco_backend import MujocoSimulation
 from .scenario import Scenario
 
@@ -68,7 +69,9 @@ class RunOutcome:
     controller_config: ControllerConfig
 
 
-def measured_cops(state_feet: dict, foot_names: Sequence[str], min_force_n: float = 1.0) -> np.ndarray:  # type: ignore[type-arg]
+def measured_cops(
+    state_feet: dict[str, FootSensing], foot_names: Sequence[str], min_force_n: float = 1.0
+) -> np.ndarray:
     """Per foot, the CoP from its F/T reading: p = o + (−τ_y, τ_x, 0) / f_z (flat ground)."""
     out = np.full((len(foot_names), 3), np.nan)
     for i, name in enumerate(foot_names):
@@ -80,7 +83,9 @@ def measured_cops(state_feet: dict, foot_names: Sequence[str], min_force_n: floa
     return out
 
 
-def build_controller(scenario: Scenario, config: ControllerConfig | None = None) -> BalanceController:
+def build_controller(
+    scenario: Scenario, config: ControllerConfig | None = None
+) -> BalanceController:
     """The scenario's controller on its robot (config: defaults + the scenario's overrides)."""
     base = config or ControllerConfig()
     cfg = apply_overrides(base, scenario.config_overrides)
@@ -102,7 +107,7 @@ def run_scenario(
     ctrl.reset()
     feet = description.foot_names
     log = RunLog(foot_names=feet)
-    n_steps = int(round(scenario.sim_time_s / sim.timestep_s))
+    n_steps = round(scenario.sim_time_s / sim.timestep_s)
     fall_time: float | None = None
     wall0 = time.perf_counter()
     for _ in range(n_steps):
@@ -122,7 +127,9 @@ def run_scenario(
         contact = sim.feet_in_contact()
         log.feet_in_contact.append(np.array([contact[f] for f in feet]))
         log.push_force_n.append(
-            sum((p.force_in_world_n for p in scenario.pushes if p.active(state.time_s)), np.zeros(3))
+            sum(
+                (p.force_in_world_n for p in scenario.pushes if p.active(state.time_s)), np.zeros(3)
+            )
         )
         log.pelvis_height_m.append(float(state.base_position_in_world_m[2]))
         for pair in sim.leg_collisions():
@@ -141,7 +148,9 @@ def run_scenario(
         fall_time_s=fall_time,
         total_mass_kg=sim.total_mass_kg,
         torque_limits_nm=ctrl.model.torque_limits_nm,
-        sole_half_sizes_m={f.name: (f.sole_half_length_m, f.sole_half_width_m) for f in description.feet},
+        sole_half_sizes_m={
+            f.name: (f.sole_half_length_m, f.sole_half_width_m) for f in description.feet
+        },
         wall_time_s=wall,
         controller_config=ctrl.config,
     )

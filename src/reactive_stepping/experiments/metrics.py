@@ -65,7 +65,14 @@ def phase_timeline(outcome: RunOutcome) -> list[dict[str, Any]]:
         if out and (out[-1]["phase"], out[-1]["swing_foot"]) == key:
             out[-1]["end"] = record.time_s
         else:
-            out.append({"phase": key[0], "swing_foot": key[1], "start": record.time_s, "end": record.time_s})
+            out.append(
+                {
+                    "phase": key[0],
+                    "swing_foot": key[1],
+                    "start": record.time_s,
+                    "end": record.time_s,
+                }
+            )
     return out
 
 
@@ -145,13 +152,17 @@ def summary(outcome: RunOutcome) -> dict[str, Any]:
         "impulse": impulse,
         "delta_v": impulse / outcome.total_mass_kg,
         "total_mass": outcome.total_mass_kg,
-        "max_com_speed": float(np.max(np.linalg.norm(com_velocity, axis=1))) if len(com_velocity) else 0.0,
+        "max_com_speed": float(np.max(np.linalg.norm(com_velocity, axis=1)))
+        if len(com_velocity)
+        else 0.0,
         "final_com_speed": float(np.linalg.norm(com_velocity[-1])) if len(com_velocity) else 0.0,
         "max_cop_outside_sole": cop_violation_m(outcome),
         "max_torque_ratio": max_torque_ratio(outcome),
         "torques_finite": bool(np.all(np.isfinite(torques))),
         "sim_time": log.time_s[-1] if log.time_s else 0.0,
         "wall_time": outcome.wall_time_s,
-        "real_time_factor": (log.time_s[-1] / outcome.wall_time_s) if log.time_s and outcome.wall_time_s > 0 else 0.0,
+        "real_time_factor": (log.time_s[-1] / outcome.wall_time_s)
+        if log.time_s and outcome.wall_time_s > 0
+        else 0.0,
         "controller_tick_us_median": float(np.median(times)) if len(times) else 0.0,
     }

@@ -66,7 +66,13 @@ class Scenario:
         require_positive("sim_time", self.sim_time_s)
 
 
-_PUSH_KEYS = {"force": "force_n", "duration": "duration_s", "direction": "direction_deg", "start": "start_s", "body": "body"}
+_PUSH_KEYS = {
+    "force": "force_n",
+    "duration": "duration_s",
+    "direction": "direction_deg",
+    "start": "start_s",
+    "body": "body",
+}
 _BOX_KEYS = {
     "mass": "mass_kg",
     "size": "size_m",
@@ -81,7 +87,9 @@ _BOX_KEYS = {
 def _build(kind: str, cls: type, keys: dict[str, str], table: dict[str, Any], index: int) -> Any:
     unknown = sorted(set(table) - set(keys))
     if unknown:
-        raise InvalidInputError(f"[[{kind}]] #{index + 1}: unknown keys {unknown}; allowed: {sorted(keys)}")
+        raise InvalidInputError(
+            f"[[{kind}]] #{index + 1}: unknown keys {unknown}; allowed: {sorted(keys)}"
+        )
     try:
         return cls(**{keys[k]: v for k, v in table.items()})
     except TypeError as exc:
@@ -94,8 +102,12 @@ def scenario_from_dict(raw: dict[str, Any]) -> Scenario:
     unknown = sorted(set(raw) - allowed)
     if unknown:
         raise InvalidInputError(f"scenario: unknown keys {unknown}; allowed: {sorted(allowed)}")
-    pushes = tuple(_build("pushes", Push, _PUSH_KEYS, p, i) for i, p in enumerate(raw.get("pushes", [])))
-    boxes = tuple(_build("boxes", BoxThrow, _BOX_KEYS, b, i) for i, b in enumerate(raw.get("boxes", [])))
+    pushes = tuple(
+        _build("pushes", Push, _PUSH_KEYS, p, i) for i, p in enumerate(raw.get("pushes", []))
+    )
+    boxes = tuple(
+        _build("boxes", BoxThrow, _BOX_KEYS, b, i) for i, b in enumerate(raw.get("boxes", []))
+    )
     return Scenario(
         robot=raw.get("robot", DEFAULT_ROBOT),
         controller=raw.get("controller", "stepping"),

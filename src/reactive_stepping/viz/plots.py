@@ -7,12 +7,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Polygon  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Polygon
 
-from ..control.stepping import Phase  # noqa: E402
-from ..experiments.closed_loop import RunOutcome  # noqa: E402
+from ..control.stepping import Phase
+from ..experiments.closed_loop import RunOutcome
 
 PHASE_COLOURS = {
     Phase.PREPARATORY: "#fde0a0",
@@ -21,7 +21,9 @@ PHASE_COLOURS = {
 }
 
 
-def _sole_outline(position: np.ndarray, rotation: np.ndarray, half: tuple[float, float]) -> np.ndarray:
+def _sole_outline(
+    position: np.ndarray, rotation: np.ndarray, half: tuple[float, float]
+) -> np.ndarray:
     a, b = half
     corners = np.array([[a, b, 0], [-a, b, 0], [-a, -b, 0], [a, -b, 0]])
     return (position + corners @ rotation.T)[:, :2]
@@ -59,16 +61,27 @@ def plot_run(outcome: RunOutcome, path: str | Path, title: str = "") -> None:
     for k, i in enumerate(snapshots):
         record = log.records[i]
         for name, pos in record.foot_positions_m.items():
-            outline = _sole_outline(pos, record.foot_rotations[name], outcome.sole_half_sizes_m[name])
+            outline = _sole_outline(
+                pos, record.foot_rotations[name], outcome.sole_half_sizes_m[name]
+            )
             top.add_patch(
                 Polygon(outline, closed=True, fill=False, ec="0.3" if k == 0 else "0.6", lw=1.0)
             )
     top.plot(com[:, 0], com[:, 1], "r-", lw=2, label="CoM")
     top.plot(cop[:, 0], cop[:, 1], "b-", lw=0.8, alpha=0.7, label="CoP (admissible)")
-    top.plot(trigger[:, 0], trigger[:, 1], "--", color="orange", lw=0.8, label="trigger desired CoP")
+    top.plot(
+        trigger[:, 0], trigger[:, 1], "--", color="orange", lw=0.8, label="trigger desired CoP"
+    )
     top.plot(target[:, 0], target[:, 1], ":", color="purple", lw=0.8, label="target desired CoP")
     if np.any(np.isfinite(swing_target[:, 0])):
-        top.plot(swing_target[:, 0], swing_target[:, 1], ".", color="green", ms=1, label="swing target s_proj")
+        top.plot(
+            swing_target[:, 0],
+            swing_target[:, 1],
+            ".",
+            color="green",
+            ms=1,
+            label="swing target s_proj",
+        )
     top.set_aspect("equal", adjustable="datalim")
     top.set_xlabel("x (m)")
     top.set_ylabel("y (m)")
