@@ -143,9 +143,11 @@ class BalanceController:
         upper = self.upper_body.accelerations(dynamics)
 
         tick: StepTick | None = None
+        touched_down = False
         if self.step_in_progress is not None:
             tick = self.step_in_progress.tick(dynamics, contacts, upper, state.time_s)
-            if tick.touchdown:
+            touched_down = tick.touchdown
+            if touched_down:
                 self.step_in_progress = None
                 tick = (
                     self._maybe_start_step(dynamics, in_contact, contacts, upper, state.time_s)
@@ -196,7 +198,7 @@ class BalanceController:
             target_step_m=None if tick is None else tick.target_step_in_world_m,
             swing_target_m=None if tick is None else tick.swing_target_in_world_m,
             avoided=False if tick is None else tick.avoided,
-            touchdown=False if tick is None else tick.touchdown,
+            touchdown=touched_down,
             desired_momentum_rate=inputs.momentum_rate,
             admissible_momentum_rate=result.contact.admissible_momentum_rate,
             stage_times_us=times,
