@@ -3,8 +3,8 @@
 An isosceles triangle in the ground plane has its apex at the swing foot's ground projection
 ``a``, its axis toward the support foot's centre ``c`` (unit u = (c − a)/|c − a|), height L_d and a
 base of length 2 L_0 centred at a + L_d u. A target stepping point inside it would make the swing
-foot cross the support leg; it is moved to the nearest point of the triangle's boundary, so that
-the foot goes round the support foot. Points outside are returned unchanged.
+foot cross the support leg; it is moved to the nearest point of the triangle's two equal sides,
+so that the foot goes round the support foot. Points outside are returned unchanged.
 """
 
 from __future__ import annotations
@@ -43,7 +43,12 @@ def avoid_support_foot(
     height_m: float,
     half_base_m: float,
 ) -> tuple[np.ndarray, bool]:
-    """(s'_des, moved): ``target_xy`` projected out of the triangle if it lies inside."""
+    """(s'_des, moved): ``target_xy`` moved out of the triangle if it lies inside.
+
+    The target goes to the nearest point of the triangle's two equal sides, never of its base:
+    the base is only where the blocked region ends, and leaving through it would send the foot
+    straight across the support foot, the very motion the rule is there to prevent.
+    """
     p = np.asarray(target_xy, dtype=float)[:2]
     tri = triangle_vertices(swing_xy, support_xy, height_m, half_base_m)
     edges = [(tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0])]
@@ -51,6 +56,7 @@ def avoid_support_foot(
     inside = all(c >= 0.0 for c in crosses) or all(c <= 0.0 for c in crosses)
     if not inside:
         return p.copy(), False
-    candidates = [_nearest_on_segment(p, a, b) for a, b in edges]
+    sides = [(tri[0], tri[1]), (tri[0], tri[2])]
+    candidates = [_nearest_on_segment(p, a, b) for a, b in sides]
     nearest = min(candidates, key=lambda q: float(np.linalg.norm(q - p)))
     return nearest, True

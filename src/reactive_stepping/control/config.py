@@ -169,8 +169,12 @@ class SteppingConfig:
             the switch distance of s_proj's height. s_proj runs ahead with the body during a
             strong push; the foot then trails it by several cm in the horizontal and may never
             come within 2 cm of it, so the paper's test alone can keep the foot up until a fall.
-        touchdown_flatness_m: touchdown needs the swing foot loaded (force sensing) and all its
-            sole corners within this height of the ground; a heel strike is flattened first.
+        liftoff_clearance_m: the swing foot has left the ground once unloaded and its lowest
+            sole corner is this high; only then can lifting end or a touchdown count.
+        touchdown_max_tilt_deg / touchdown_height_m: touchdown needs the swing foot loaded
+            (force sensing), its sole tilted less than this from level and its lowest corner
+            this close to the ground (a swing foot pressed against the other leg also reads a
+            load).
     """
 
     alpha_m: float = 0.04
@@ -190,7 +194,9 @@ class SteppingConfig:
     max_swing_height_m: float = 0.10
     landing_reaches_ground: bool = True
     switch_on_height: bool = True
-    touchdown_flatness_m: float = 0.01
+    touchdown_max_tilt_deg: float = 10.0
+    liftoff_clearance_m: float = 0.01
+    touchdown_height_m: float = 0.01
 
 
 @dataclass(frozen=True)

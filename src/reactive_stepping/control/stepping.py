@@ -16,10 +16,11 @@ r_G toward s_des at the distance L = 0.8 |r_G − p_support|:
 
     s_proj = r_G + L (s_des − r_G) / |s_des − r_G|,        T_d = (s_proj, level), v_d = 0.
 
-Go to landing once the swing foot is within 2 cm of s_proj.
+Go to landing once the swing foot is within 2 cm of s_proj (and has left the ground: unloaded,
+and its lowest sole corner higher than a small clearance).
 
 Landing: as lifting with L = 1.0 |r_G − p_support|; the step ends at touchdown, detected from the
-swing foot's force sensing.
+swing foot's force sensing (loaded again after having been unloaded, and nearly level).
 """
 
 from __future__ import annotations
@@ -110,6 +111,7 @@ class ReactiveStep:
         self.phase = Phase.PREPARATORY
         self._previous_target: tuple[float, np.ndarray] | None = None
         self._target_velocity = np.zeros(3)
+        self._left_ground = False  # the swing foot has been unloaded since the lift began
 
     def _swing_target_velocity(self, time_s: float, s_proj: np.ndarray) -> np.ndarray:
         """v_d: zero in the paper; optionally the (low-passed) rate of change of s_proj."""
@@ -166,13 +168,13 @@ class ReactiveStep:
         return s_proj
 
     def _flat(self, dynamics: DynamicsSnapshot) -> bool:
-        """Every sole corner of the swing foot within ``touchdown_flatness_m`` of the ground.
+        """The swing sole is tilted less than ``touchdown_max_tilt_deg`` from level.
 
-        A loaded but tilted foot (heel strike) is not yet a support: the landing PD, whose
-        orientation target is level, keeps flattening it until it is.
+        A loaded but steeply tilted foot (a toe or heel catching the ground) is not yet a
+        support: the landing PD, whose orientation target is level, keeps flattening it.
         """
-        corners = sole_corners_xyz(dynamics, self.corners_in_sole, self.swing_foot)
-        return float(np.max(corners[:, 2])) <= self.config.stepping.touchdown_flatness_m
+        normal_z = float(dynamics.feet[self.swing_foot].rotation_in_world[2, 2])
+        return normal_z >= np.cos(np.radians(self.config.stepping.touchdown_max_tilt_deg))
 
     def _lifted(self, swing_pos: np.ndarray, s_proj: np.ndarray) -> bool:
         """Lifting is over: the swing foot is within the switch distance of s_proj (paper), or,
@@ -240,9 +242,19 @@ class ReactiveStep:
                 return StepTick(inputs, Phase.PREPARATORY, None, None, None, False, False)
             self.phase = Phase.LIFTING
 
+        swing_loaded = contacts.get(self.swing_foot, False)
+        lowest = float(
+            np.min(sole_corners_xyz(dynamics, self.corners_in_sole, self.swing_foot)[:, 2])
+        )
+        self._left_ground = self._left_ground or (
+            not swing_loaded and lowest > self.config.stepping.liftoff_clearance_m
+        )
+        on_ground = lowest <= self.config.stepping.touchdown_height_m
         if (
             self.phase is Phase.LANDING
-            and contacts.get(self.swing_foot, False)
+            and self._left_ground
+            and swing_loaded
+            and on_ground
             and self._flat(dynamics)
         ):
             return self._touchdown(dynamics, com_star, upper_body_accelerations)
@@ -264,7 +276,7 @@ class ReactiveStep:
             )
             target[:2] = xy
         s_proj = self.swing_target(com, target, support_pos, self.phase)
-        if self.phase is Phase.LIFTING and self._lifted(swing_pos, s_proj):
+        if self.phase is Phase.LIFTING and self._left_ground and self._lifted(swing_pos, s_proj):
             self.phase = Phase.LANDING
             self._previous_target = None  # s_proj jumps with L: no velocity across the switch
             s_proj = self.swing_target(com, target, support_pos, self.phase)

@@ -37,8 +37,8 @@ def extract_steps(outcome: RunOutcome) -> list[StepEvent]:
     liftoff: tuple[float, str, np.ndarray] | None = None
     previous = Phase.POSTURAL
     for record in outcome.log.records:
-        if record.phase is Phase.LIFTING and previous is not Phase.LIFTING and record.swing_foot:
-            liftoff = (record.time_s, record.swing_foot, record.foot_positions_m[record.swing_foot])
+        # A touchdown ends the step in progress first: the next step may start (and even be
+        # lifting already) on the same tick.
         if record.touchdown and liftoff is not None:
             t0, foot, p0 = liftoff
             p1 = record.foot_positions_m[foot]
@@ -53,6 +53,9 @@ def extract_steps(outcome: RunOutcome) -> list[StepEvent]:
                 )
             )
             liftoff = None
+            previous = Phase.POSTURAL
+        if record.phase is Phase.LIFTING and previous is not Phase.LIFTING and record.swing_foot:
+            liftoff = (record.time_s, record.swing_foot, record.foot_positions_m[record.swing_foot])
         previous = record.phase
     return steps
 
