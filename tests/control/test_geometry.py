@@ -69,7 +69,7 @@ def test_triangle_shape():
 def test_target_behind_support_foot_is_moved_around_it():
     swing, support = np.array([0.0, -0.09]), np.array([0.0, 0.09])
     target = np.array([0.02, 0.35])
-    moved, changed = avoid_support_foot(target, swing, support, 0.7, 0.35)
+    moved, changed, _ = avoid_support_foot(target, swing, support, 0.7, 0.35)
     assert changed
     tri = triangle_vertices(swing, support, 0.7, 0.35)
     # On the boundary, on the same side as the target, farther from the support foot's axis.
@@ -81,7 +81,7 @@ def test_target_behind_support_foot_is_moved_around_it():
 
 
 def test_target_outside_triangle_is_unchanged():
-    moved, changed = avoid_support_foot(
+    moved, changed, _ = avoid_support_foot(
         np.array([0.4, 0.0]), np.array([0.0, -0.09]), np.array([0.0, 0.09]), 0.7, 0.35
     )
     assert not changed
@@ -98,3 +98,15 @@ def test_scaling_uses_area_centroid_not_vertex_mean():
     scaled = poly.scaled(0.7)
     assert scaled.contains(np.array([0.075, 0.0]))
     assert not scaled.contains(np.array([0.080, 0.0]))
+
+
+def test_avoidance_keeps_the_side_it_chose():
+    swing, support = np.array([0.0, -0.09]), np.array([0.0, 0.09])
+    first, moved, side = avoid_support_foot(np.array([0.001, 0.4]), swing, support, 0.6, 0.6)
+    assert moved and side != 0
+    # A target that drifts just across the axis still leaves on the same side.
+    second, moved, again = avoid_support_foot(
+        np.array([-0.001, 0.4]), swing, support, 0.6, 0.6, side
+    )
+    assert moved and again == side
+    assert np.sign(first[0]) == np.sign(second[0])

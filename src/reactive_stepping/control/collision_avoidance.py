@@ -42,12 +42,17 @@ def avoid_support_foot(
     support_xy: np.ndarray,
     height_m: float,
     half_base_m: float,
-) -> tuple[np.ndarray, bool]:
-    """(s'_des, moved): ``target_xy`` moved out of the triangle if it lies inside.
+    side: int = 0,
+) -> tuple[np.ndarray, bool, int]:
+    """(s'_des, moved, side): ``target_xy`` moved out of the triangle if it lies inside.
 
-    The target goes to the nearest point of the triangle's two equal sides, never of its base:
-    the base is only where the blocked region ends, and leaving through it would send the foot
-    straight across the support foot, the very motion the rule is there to prevent.
+    The target goes to the nearest point of one of the triangle's two equal sides, never of its
+    base: the base is only where the blocked region ends, and leaving through it would send the
+    foot straight across the support foot, the very motion the rule is there to prevent.
+
+    ``side`` picks the side: +1 the one to the left of the axis (apex toward support foot), −1
+    the right, 0 the nearer one. Pass back the returned side on later ticks: a target near the
+    axis would otherwise flip between the two sides from one tick to the next.
     """
     p = np.asarray(target_xy, dtype=float)[:2]
     tri = triangle_vertices(swing_xy, support_xy, height_m, half_base_m)
@@ -55,8 +60,10 @@ def avoid_support_foot(
     crosses = [cross2(b - a, p - a) for a, b in edges]
     inside = all(c >= 0.0 for c in crosses) or all(c <= 0.0 for c in crosses)
     if not inside:
-        return p.copy(), False
-    sides = [(tri[0], tri[1]), (tri[0], tri[2])]
-    candidates = [_nearest_on_segment(p, a, b) for a, b in sides]
-    nearest = min(candidates, key=lambda q: float(np.linalg.norm(q - p)))
-    return nearest, True
+        return p.copy(), False, side
+    sides = {+1: tri[1], -1: tri[2]}  # base corners: +n (left of the axis) and −n
+    if side == 0:
+        side = min(
+            sides, key=lambda k: float(np.linalg.norm(_nearest_on_segment(p, tri[0], sides[k]) - p))
+        )
+    return _nearest_on_segment(p, tri[0], sides[side]), True, side

@@ -140,10 +140,17 @@ class SteppingConfig:
             (paper: 2 cm).
         collision_avoidance: foot-collision avoidance on (paper Sec. III-D).
         collision_half_base_m: L_0, half of the triangle's base (not given in the paper).
-        collision_height_m: L_d, the triangle's height (not given in the paper).
+        collision_height_m: L_d, the triangle's height (not given in the paper). L_0 = L_d gives
+            a 45° half-angle: a target beyond the support foot is moved in front of its toe (or
+            behind its heel), far enough for a 0.22 m foot to pass the support foot.
+        collision_apex_at_liftoff: the triangle's apex is the swing foot's ground point at
+            lift-off, fixed for the step; otherwise it follows the swing foot (the triangle then
+            turns as the foot swings and stops covering the support foot).
         com_stiffness / angular_damping: Γ_lp and Γ_kd while stepping (l_d = l makes Γ_ld moot).
             Γ_lp = 10 s⁻² horizontally: r*_Gd follows the swing foot, and the postural 40 s⁻²
             would then pull the CoM forward with ~200 N as the foot swings out.
+        preparatory_com_stiffness: Γ_lp in the preparatory phase, which must actually move the
+            CoM by α toward the support foot before the lift (the lifting value is too soft).
         hold_standing_height: r_Gd's height is the standing CoM height instead of the paper's
             current CoM height (which leaves the height free to drift after a touchdown bounce,
             and a tall body cannot reach the ground on a long step).
@@ -183,10 +190,12 @@ class SteppingConfig:
     land_length_factor: float = 1.0
     landing_switch_distance_m: float = 0.02
     collision_avoidance: bool = True
-    collision_half_base_m: float = 0.35
-    collision_height_m: float = 0.7
+    collision_half_base_m: float = 0.6
+    collision_height_m: float = 0.6
+    collision_apex_at_liftoff: bool = True
     com_stiffness: Vec3 = (10.0, 10.0, 40.0)
     angular_damping: Vec3 = (10.0, 10.0, 10.0)
+    preparatory_com_stiffness: Vec3 = (40.0, 40.0, 40.0)
     hold_standing_height: bool = True
     vertical_damping: float = 12.6
     swing_velocity_feedforward: bool = True

@@ -112,6 +112,8 @@ class ReactiveStep:
         self._previous_target: tuple[float, np.ndarray] | None = None
         self._target_velocity = np.zeros(3)
         self._left_ground = False  # the swing foot has been unloaded since the lift began
+        self._liftoff_xy: np.ndarray | None = None  # swing sole's ground point at lift-off
+        self._avoid_side = 0  # side of the collision triangle chosen for this step
 
     def _swing_target_velocity(self, time_s: float, s_proj: np.ndarray) -> np.ndarray:
         """v_d: zero in the paper; optionally the (low-passed) rate of change of s_proj."""
@@ -185,12 +187,12 @@ class ReactiveStep:
         return cfg.switch_on_height and swing_pos[2] >= s_proj[2] - cfg.landing_switch_distance_m
 
     def _momentum_rates(
-        self, dynamics: DynamicsSnapshot, com_target: np.ndarray
+        self, dynamics: DynamicsSnapshot, com_target: np.ndarray, stiffness: tuple[float, ...]
     ) -> tuple[np.ndarray, np.ndarray]:
         """Eq. 1-2 with k_d = 0, l_d = l horizontally and l_d,z = 0 (vertical damping)."""
         cfg = self.config.stepping
         l_rate = (
-            np.asarray(cfg.com_stiffness)
+            np.asarray(stiffness)
             * dynamics.mass_kg
             * (com_target - dynamics.com_position_in_world_m)
         )
@@ -230,7 +232,9 @@ class ReactiveStep:
                 )
                 if np.dot(lateral, to_support) < 0.0:
                     lateral = -lateral
-                l_rate, k_rate = self._momentum_rates(dynamics, com_star + cfg.alpha_m * lateral)
+                l_rate, k_rate = self._momentum_rates(
+                    dynamics, com_star + cfg.alpha_m * lateral, cfg.preparatory_com_stiffness
+                )
                 inputs = MomentumInputs(
                     l_rate,
                     k_rate,
@@ -266,13 +270,17 @@ class ReactiveStep:
         avoided = False
         support_pos = dynamics.feet[self.support_foot].position_in_world_m
         swing_pos = dynamics.feet[self.swing_foot].position_in_world_m
+        if self._liftoff_xy is None:
+            self._liftoff_xy = swing_pos[:2].copy()
         if cfg.collision_avoidance:
-            xy, avoided = avoid_support_foot(
+            apex = self._liftoff_xy if cfg.collision_apex_at_liftoff else swing_pos[:2]
+            xy, avoided, self._avoid_side = avoid_support_foot(
                 raw_target[:2],
-                swing_pos[:2],
+                apex,
                 support_pos[:2],
                 cfg.collision_height_m,
                 cfg.collision_half_base_m,
+                self._avoid_side,
             )
             target[:2] = xy
         s_proj = self.swing_target(com, target, support_pos, self.phase)
@@ -288,7 +296,7 @@ class ReactiveStep:
             ),
             velocity_in_world=self._swing_target_velocity(time_s, s_proj),
         )
-        l_rate, k_rate = self._momentum_rates(dynamics, com_star)
+        l_rate, k_rate = self._momentum_rates(dynamics, com_star, cfg.com_stiffness)
         inputs = MomentumInputs(
             l_rate,
             k_rate,
@@ -302,7 +310,9 @@ class ReactiveStep:
     def _touchdown(
         self, dynamics: DynamicsSnapshot, com_star: np.ndarray, upper_body_accelerations: np.ndarray
     ) -> StepTick:
-        l_rate, k_rate = self._momentum_rates(dynamics, com_star)
+        l_rate, k_rate = self._momentum_rates(
+            dynamics, com_star, self.config.stepping.com_stiffness
+        )
         inputs = MomentumInputs(
             l_rate,
             k_rate,
