@@ -214,9 +214,13 @@ def test_collision_filtering(description: RobotDescription, mj_model: mujoco.MjM
         body = int(m.geom_bodyid[g])
         side[g] = next((name for name, bodies in leg_bodies.items() if body in bodies), "rest")
     assert sorted(set(side.values())) == ["left", "rest", "right"]
+    foot_boxes = {m.geom(f"{foot.name}_foot").id for foot in description.feet}
     for g in side:
-        assert _collide(m, g, floor), m.geom(g).name
+        # The foot boxes sit on the 2 cm sole plates and never touch the floor themselves.
+        assert _collide(m, g, floor) == (g not in foot_boxes), m.geom(g).name
         expected_bits = {"left": (2, 1 | 4), "right": (4, 1 | 2), "rest": (8, 1)}[side[g]]
+        if g in foot_boxes:
+            expected_bits = (expected_bits[0], expected_bits[1] & ~1)
         assert (m.geom_contype[g], m.geom_conaffinity[g]) == expected_bits, m.geom(g).name
         # A thrown box (contype 1, conaffinity 15) hits every robot geom.
         assert (1 & m.geom_conaffinity[g]) or (m.geom_contype[g] & 15)

@@ -67,3 +67,30 @@ def avoid_support_foot(
             sides, key=lambda k: float(np.linalg.norm(_nearest_on_segment(p, tri[0], sides[k]) - p))
         )
     return _nearest_on_segment(p, tri[0], sides[side]), True, side
+
+
+def keep_clear_of_support(
+    target_xy: np.ndarray,
+    support_xy: np.ndarray,
+    support_rotation: np.ndarray,
+    half_length_m: float,
+    half_width_m: float,
+    clearance_m: float,
+) -> tuple[np.ndarray, bool]:
+    """(target, moved): a swing-sole centre that would overlap the support sole is moved along
+    the support sole's long axis until the two soles are ``clearance_m`` apart.
+
+    The triangle rule keeps the path off the support leg; this keeps the landing spot off the
+    support foot (same-size soles at the support foot's heading). The move keeps the side the
+    target is on (ahead of or behind the support sole's centre).
+    """
+    axis_x = support_rotation[:2, 0] / max(float(np.linalg.norm(support_rotation[:2, 0])), 1e-9)
+    axis_y = np.array([-axis_x[1], axis_x[0]])
+    offset = np.asarray(target_xy, dtype=float)[:2] - np.asarray(support_xy, dtype=float)[:2]
+    dx, dy = float(offset @ axis_x), float(offset @ axis_y)
+    reach_x = 2.0 * half_length_m + clearance_m
+    reach_y = 2.0 * half_width_m + clearance_m
+    if abs(dx) >= reach_x or abs(dy) >= reach_y:
+        return np.asarray(target_xy, dtype=float)[:2].copy(), False
+    dx = reach_x if dx >= 0.0 else -reach_x
+    return np.asarray(support_xy, dtype=float)[:2] + dx * axis_x + dy * axis_y, True

@@ -31,7 +31,7 @@ from enum import Enum
 import numpy as np
 
 from ..model.dynamics import DynamicsSnapshot
-from .collision_avoidance import avoid_support_foot
+from .collision_avoidance import avoid_support_foot, keep_clear_of_support
 from .config import ControllerConfig
 from .desired_cop import desired_cop
 from .inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
@@ -282,6 +282,16 @@ class ReactiveStep:
                 cfg.collision_half_base_m,
                 self._avoid_side,
             )
+            foot = self.corners_in_sole[self.support_foot]
+            xy, cleared = keep_clear_of_support(
+                xy,
+                support_pos[:2],
+                dynamics.feet[self.support_foot].rotation_in_world,
+                float(np.max(foot[:, 0])),
+                float(np.max(foot[:, 1])),
+                cfg.landing_clearance_m,
+            )
+            avoided = avoided or cleared
             target[:2] = xy
         s_proj = self.swing_target(com, target, support_pos, self.phase)
         if self.phase is Phase.LIFTING and self._left_ground and self._lifted(swing_pos, s_proj):

@@ -62,6 +62,7 @@ class RunOutcome:
     log: RunLog
     fell: bool
     fall_time_s: float | None
+    fall_reason: str | None
     total_mass_kg: float
     torque_limits_nm: np.ndarray
     sole_half_sizes_m: dict[str, tuple[float, float]]
@@ -109,6 +110,7 @@ def run_scenario(
     log = RunLog(foot_names=feet)
     n_steps = round(scenario.sim_time_s / sim.timestep_s)
     fall_time: float | None = None
+    fall_reason: str | None = None
     wall0 = time.perf_counter()
     for _ in range(n_steps):
         out = ctrl.step(state)
@@ -138,6 +140,10 @@ def run_scenario(
             hook.on_step(sim, out.record)
         if fall_time is None and sim.fallen():
             fall_time = state.time_s
+            fall_reason = (
+                f"pelvis at {sim.pelvis_height_m():.3f} m; on the ground: "
+                + (", ".join(sim.non_sole_floor_contacts()) or "soles only")
+            )
         if fall_time is not None and state.time_s - fall_time >= scenario.stop_on_fall_s:
             break
     wall = time.perf_counter() - wall0
@@ -146,6 +152,7 @@ def run_scenario(
         log=log,
         fell=fall_time is not None,
         fall_time_s=fall_time,
+        fall_reason=fall_reason,
         total_mass_kg=sim.total_mass_kg,
         torque_limits_nm=ctrl.model.torque_limits_nm,
         sole_half_sizes_m={

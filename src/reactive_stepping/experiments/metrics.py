@@ -130,6 +130,7 @@ def summary(outcome: RunOutcome) -> dict[str, Any]:
         "controller": scenario.controller,
         "fell": outcome.fell,
         "fall_time": outcome.fall_time_s,
+        "fall_reason": outcome.fall_reason,
         "recovered": recovered(outcome),
         "steps": len(steps),
         "step_lengths": [s.length_m for s in steps],

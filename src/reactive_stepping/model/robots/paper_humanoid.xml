@@ -59,6 +59,10 @@
   Result: every robot geom touches the floor; left-leg geoms collide with right-leg geoms (feet
   stepping on or kicking the other leg are real, detectable contacts); no other self-collision.
   A thrown box should use contype 1, conaffinity 15: it then hits the floor and every robot geom.
+  Exception: the foot boxes (left_foot, right_foot) do not touch the floor (conaffinity without
+  bit 0): the 2 cm sole plate under each is the foot's contact surface, as on a real robot; a
+  foot box touching the floor would only mean the sole had sunk 2 cm into the soft contact at a
+  hard touchdown, not a fall. They still collide with the other leg and with thrown boxes.
   Friction coefficient 1.0 on the floor and on every robot geom.
 
   Camera "track" (mode trackcom, attached to the pelvis) looks at the robot from its front-left.
@@ -119,7 +123,7 @@
             <joint name="left_ankle_pitch" axis="0 1 0" range="-0.9 0.9" armature="0.05"/>
             <joint name="left_ankle_roll" axis="1 0 0" range="-0.4 0.4" armature="0.05"/>
             <inertial pos="0.025 0 -0.045" mass="1.2" diaginertia="0.00137 0.005 0.00605"/>
-            <geom name="left_foot" class="left_leg" type="box" size="0.095 0.045 0.02" pos="0.025 0 -0.045"/>
+            <geom name="left_foot" class="left_leg" contype="2" conaffinity="4" type="box" size="0.095 0.045 0.02" pos="0.025 0 -0.045"/>
             <body name="left_sole_plate" pos="0.025 0 -0.075">
               <inertial pos="0 0 0.005" mass="0.05" diaginertia="5.08333e-05 0.000202083 0.000252083"/>
               <geom name="left_sole" class="left_leg" type="box" size="0.11 0.055 0.01" pos="0 0 0.01" material="sole"/>
@@ -142,7 +146,7 @@
             <joint name="right_ankle_pitch" axis="0 1 0" range="-0.9 0.9" armature="0.05"/>
             <joint name="right_ankle_roll" axis="1 0 0" range="-0.4 0.4" armature="0.05"/>
             <inertial pos="0.025 0 -0.045" mass="1.2" diaginertia="0.00137 0.005 0.00605"/>
-            <geom name="right_foot" class="right_leg" type="box" size="0.095 0.045 0.02" pos="0.025 0 -0.045"/>
+            <geom name="right_foot" class="right_leg" contype="4" conaffinity="2" type="box" size="0.095 0.045 0.02" pos="0.025 0 -0.045"/>
             <body name="right_sole_plate" pos="0.025 0 -0.075">
               <inertial pos="0 0 0.005" mass="0.05" diaginertia="5.08333e-05 0.000202083 0.000252083"/>
               <geom name="right_sole" class="right_leg" type="box" size="0.11 0.055 0.01" pos="0 0 0.01" material="sole"/>
