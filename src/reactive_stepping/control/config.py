@@ -143,6 +143,8 @@ class SteppingConfig:
         collision_height_m: L_d, the triangle's height (not given in the paper). L_0 = L_d gives
             a 45° half-angle: a target beyond the support foot is moved in front of its toe (or
             behind its heel), far enough for a 0.22 m foot to pass the support foot.
+        swing_foot_rule: "farther" (paper: the foot farther from the target stepping point,
+            which makes lateral steps cross-over steps) or "nearer" (side steps).
         landing_clearance_m: with avoidance on, s_des is also kept this far from the support
             sole (same-size soles), so that the foot does not land on or against it.
         collision_apex_at_liftoff: the triangle's apex is the swing foot's ground point at
@@ -196,6 +198,7 @@ class SteppingConfig:
     collision_height_m: float = 0.6
     collision_apex_at_liftoff: bool = True
     landing_clearance_m: float = 0.04
+    swing_foot_rule: str = "farther"
     com_stiffness: Vec3 = (10.0, 10.0, 40.0)
     angular_damping: Vec3 = (10.0, 10.0, 10.0)
     preparatory_com_stiffness: Vec3 = (40.0, 40.0, 40.0)

@@ -111,6 +111,14 @@ class BalanceController:
         self.contacts = ContactEstimator(description.foot_names, self.config.contact)
         standing = model.compute(model.standing_configuration(), np.zeros(model.nv))
         self.standing_com_height_m = float(standing.com_position_in_world_m[2])
+        #: (foot, support) -> foot's sole centre relative to the support sole, support frame.
+        self.stance_offsets = {
+            (a, b): standing.feet[b].rotation_in_world.T
+            @ (standing.feet[a].position_in_world_m - standing.feet[b].position_in_world_m)
+            for a in standing.feet
+            for b in standing.feet
+            if a != b
+        }
         self.step_in_progress: ReactiveStep | None = None
 
     def reset(self) -> None:
@@ -158,7 +166,12 @@ class BalanceController:
 
         if tick is None:
             inputs: MomentumInputs = postural_inputs(
-                dynamics, in_contact, self.standing_com_height_m, upper, self.config.postural
+                dynamics,
+                in_contact,
+                self.standing_com_height_m,
+                upper,
+                self.config.postural,
+                self.stance_offsets,
             )
             phase = Phase.POSTURAL
         else:

@@ -8,7 +8,8 @@ leans (the angular part gives way), the behaviour of the paper's Fig. 1a.
 
 A foot that is off the ground during postural balance (the back foot unloaded and lifted while
 the body brakes on the front foot after a step) is not left to the weak posture term: it is
-given a swing target straight below it, level, so that it settles back onto the ground.
+given a swing target beside the support foot, where it stands in the standing pose, so that
+the robot returns to standing.
 """
 
 from __future__ import annotations
@@ -34,8 +35,13 @@ def postural_inputs(
     com_height_m: float,
     upper_body_accelerations: np.ndarray,
     config: PosturalConfig,
+    stance_offsets: dict[tuple[str, str], np.ndarray] | None = None,
 ) -> MomentumInputs:
-    """Inputs that hold the CoM above the middle of the supporting feet and damp both momenta."""
+    """Inputs that hold the CoM above the middle of the supporting feet and damp both momenta.
+
+    ``stance_offsets[(foot, support)]`` is where ``foot`` stands relative to ``support`` in the
+    standing pose, in the support sole's frame; an airborne foot is put down there.
+    """
     com_target = feet_midpoint(dynamics, support_feet or None)
     com_target[2] = com_height_m
     mass = dynamics.mass_kg
@@ -48,7 +54,10 @@ def postural_inputs(
     airborne = [f for f in dynamics.feet if f not in support_feet]
     swing = None
     if airborne and support_feet:
-        swing = settle_foot(dynamics, airborne[0], support_feet[0])
+        offset = (
+            None if stance_offsets is None else stance_offsets.get((airborne[0], support_feet[0]))
+        )
+        swing = settle_foot(dynamics, airborne[0], support_feet[0], offset)
     return MomentumInputs(
         linear_momentum_rate_n=l_rate,
         angular_momentum_rate_nm=k_rate,
@@ -59,14 +68,26 @@ def postural_inputs(
     )
 
 
-def settle_foot(dynamics: DynamicsSnapshot, foot: str, support_foot: str) -> SwingFootTarget:
-    """Swing target that puts ``foot`` down where it is: its ground projection, level with the
-    support foot's heading, at rest."""
-    position = dynamics.feet[foot].position_in_world_m.copy()
+def settle_foot(
+    dynamics: DynamicsSnapshot,
+    foot: str,
+    support_foot: str,
+    stance_offset_in_support: np.ndarray | None = None,
+) -> SwingFootTarget:
+    """Swing target that puts ``foot`` down, level with the support foot's heading, at rest:
+    beside the support foot as in the standing pose when ``stance_offset_in_support`` is given
+    (the robot returns to standing), else straight below where it is."""
+    heading = level_heading_rotation([dynamics.feet[support_foot].rotation_in_world])
+    if stance_offset_in_support is None:
+        position = dynamics.feet[foot].position_in_world_m.copy()
+    else:
+        position = (
+            dynamics.feet[support_foot].position_in_world_m + heading @ stance_offset_in_support
+        )
     position[2] = 0.0
     return SwingFootTarget(
         foot=foot,
         position_in_world_m=position,
-        rotation_in_world=level_heading_rotation([dynamics.feet[support_foot].rotation_in_world]),
+        rotation_in_world=heading,
         velocity_in_world=np.zeros(6),
     )

@@ -134,7 +134,8 @@ class ReactiveStep:
 
     @staticmethod
     def choose_swing_foot(dynamics: DynamicsSnapshot, config: ControllerConfig) -> tuple[str, str]:
-        """(swing, support): the swing foot is the foot farther from the target stepping point."""
+        """(swing, support): the swing foot is the foot farther from the target stepping point
+        (paper), or the nearer one with ``stepping.swing_foot_rule = "nearer"``."""
         target = desired_cop(
             dynamics.com_position_in_world_m,
             dynamics.centroidal_momentum,
@@ -147,6 +148,8 @@ class ReactiveStep:
                 np.linalg.norm(dynamics.feet[f].position_in_world_m[:2] - target[:2])
             ),
         )
+        if config.stepping.swing_foot_rule == "nearer":
+            return names[0], names[-1]
         return names[-1], names[0]
 
     def swing_target(

@@ -140,9 +140,8 @@ def run_scenario(
             hook.on_step(sim, out.record)
         if fall_time is None and sim.fallen():
             fall_time = state.time_s
-            fall_reason = (
-                f"pelvis at {sim.pelvis_height_m():.3f} m; on the ground: "
-                + (", ".join(sim.non_sole_floor_contacts()) or "soles only")
+            fall_reason = f"pelvis at {sim.pelvis_height_m():.3f} m; on the ground: " + (
+                ", ".join(sim.non_sole_floor_contacts()) or "soles only"
             )
         if fall_time is not None and state.time_s - fall_time >= scenario.stop_on_fall_s:
             break
