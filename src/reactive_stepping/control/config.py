@@ -144,7 +144,11 @@ class SteppingConfig:
             a 45° half-angle: a target beyond the support foot is moved in front of its toe (or
             behind its heel), far enough for a 0.22 m foot to pass the support foot.
         swing_foot_rule: "farther" (paper: the foot farther from the target stepping point,
-            which makes lateral steps cross-over steps) or "nearer" (side steps).
+            which makes lateral steps cross-over steps), "nearer", or "no_crossover" (default):
+            the farther foot unless its step would cross over the other foot, then a side step
+            with the nearer one. Cross-over steps of this robot catch the support leg even with
+            the collision triangle (its 0.22 m soles must pass a 0.22 m sole); the paper's rule
+            stays available, e.g. for the Fig. 10 comparison.
         landing_clearance_m: with avoidance on, s_des is also kept this far from the support
             sole (same-size soles), so that the foot does not land on or against it.
         collision_apex_at_liftoff: the triangle's apex is the swing foot's ground point at
@@ -198,7 +202,7 @@ class SteppingConfig:
     collision_height_m: float = 0.6
     collision_apex_at_liftoff: bool = True
     landing_clearance_m: float = 0.04
-    swing_foot_rule: str = "farther"
+    swing_foot_rule: str = "no_crossover"
     com_stiffness: Vec3 = (10.0, 10.0, 40.0)
     angular_damping: Vec3 = (10.0, 10.0, 10.0)
     preparatory_com_stiffness: Vec3 = (40.0, 40.0, 40.0)

@@ -233,7 +233,7 @@ class BalanceController:
             return None
         if not needs_step(dynamics, in_contact, self.corners_in_sole, self.config):
             return None
-        swing, support = ReactiveStep.choose_swing_foot(dynamics, self.config)
+        swing, support = ReactiveStep.choose_swing_foot(dynamics, self.config, self.corners_in_sole)
         self.step_in_progress = ReactiveStep(
             self.config, self.corners_in_sole, swing, support, self.standing_com_height_m
         )

@@ -92,6 +92,22 @@ def sole_corners_xyz(
     return kin.position_in_world_m + corners_in_sole[foot] @ kin.rotation_in_world.T
 
 
+def _crosses_over(
+    dynamics: DynamicsSnapshot, swing: str, support: str, target: np.ndarray, half_width_m: float
+) -> bool:
+    """Whether stepping ``swing`` to ``target`` crosses over ``support``: the target lies across
+    the support foot's line of heading from the swing foot, by more than a sole half-width (a
+    forward step that drifts a little inward is not a cross-over)."""
+    support_kin = dynamics.feet[support]
+    heading = support_kin.rotation_in_world[:2, 0]
+    heading = heading / max(float(np.linalg.norm(heading)), 1e-9)
+    lateral = np.array([-heading[1], heading[0]])
+    origin = support_kin.position_in_world_m[:2]
+    swing_side = float(lateral @ (dynamics.feet[swing].position_in_world_m[:2] - origin))
+    target_side = float(lateral @ (target[:2] - origin))
+    return swing_side * target_side < 0.0 and abs(target_side) > half_width_m
+
+
 class ReactiveStep:
     """State machine of one reactive step, from trigger to touchdown."""
 
@@ -133,9 +149,14 @@ class ReactiveStep:
         return np.concatenate([self._target_velocity, np.zeros(3)])
 
     @staticmethod
-    def choose_swing_foot(dynamics: DynamicsSnapshot, config: ControllerConfig) -> tuple[str, str]:
-        """(swing, support): the swing foot is the foot farther from the target stepping point
-        (paper), or the nearer one with ``stepping.swing_foot_rule = "nearer"``."""
+    def choose_swing_foot(
+        dynamics: DynamicsSnapshot,
+        config: ControllerConfig,
+        corners_in_sole: dict[str, np.ndarray],
+    ) -> tuple[str, str]:
+        """(swing, support) by ``stepping.swing_foot_rule``: "farther", the foot farther from the
+        target stepping point (paper); "nearer"; or "no_crossover", the farther foot unless that
+        step would cross over the other foot, then the nearer one (a side step)."""
         target = desired_cop(
             dynamics.com_position_in_world_m,
             dynamics.centroidal_momentum,
@@ -148,9 +169,14 @@ class ReactiveStep:
                 np.linalg.norm(dynamics.feet[f].position_in_world_m[:2] - target[:2])
             ),
         )
-        if config.stepping.swing_foot_rule == "nearer":
-            return names[0], names[-1]
-        return names[-1], names[0]
+        farther, nearer = names[-1], names[0]
+        rule = config.stepping.swing_foot_rule
+        if rule == "nearer":
+            return nearer, farther
+        half_width = float(np.max(corners_in_sole[nearer][:, 1]))
+        if rule == "no_crossover" and _crosses_over(dynamics, farther, nearer, target, half_width):
+            return nearer, farther
+        return farther, nearer
 
     def swing_target(
         self, com: np.ndarray, target: np.ndarray, support_pos: np.ndarray, phase: Phase
