@@ -96,8 +96,8 @@ def _crosses_over(
     dynamics: DynamicsSnapshot, swing: str, support: str, target: np.ndarray, half_width_m: float
 ) -> bool:
     """Whether stepping ``swing`` to ``target`` crosses over ``support``: the target lies across
-    the support foot's line of heading from the swing foot, by more than a sole half-width (a
-    forward step that drifts a little inward is not a cross-over)."""
+    the support foot's line of heading from the swing foot, by more than a sole width (a forward
+    step that drifts a little inward is not a cross-over)."""
     support_kin = dynamics.feet[support]
     heading = support_kin.rotation_in_world[:2, 0]
     heading = heading / max(float(np.linalg.norm(heading)), 1e-9)
@@ -105,7 +105,7 @@ def _crosses_over(
     origin = support_kin.position_in_world_m[:2]
     swing_side = float(lateral @ (dynamics.feet[swing].position_in_world_m[:2] - origin))
     target_side = float(lateral @ (target[:2] - origin))
-    return swing_side * target_side < 0.0 and abs(target_side) > half_width_m
+    return swing_side * target_side < 0.0 and abs(target_side) > 2.0 * half_width_m
 
 
 class ReactiveStep:
