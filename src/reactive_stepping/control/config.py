@@ -143,6 +143,13 @@ class SteppingConfig:
         collision_height_m: L_d, the triangle's height (not given in the paper). L_0 = L_d gives
             a 45° half-angle: a target beyond the support foot is moved in front of its toe (or
             behind its heel), far enough for a 0.22 m foot to pass the support foot.
+        stage2_momentum_weights: the momentum controller's stage-2 row weights while stepping
+            (angular momentum respected; see MomentumControllerConfig): k̇_x and k̇_y soft (1),
+            the rest hard. With every row hard, a fast swing leg must be balanced by whipping
+            the upper body at several times its torque limits; with the pitch and roll rows
+            soft, the admissible wrenches are re-fitted to the motion (stage 3 stays
+            consistent) and the trunk takes the swing's reaction. Yaw stays hard: a soft yaw row
+            asks the support sole for more friction torque than it has, and it spins.
         swing_foot_rule: "farther" (paper: the foot farther from the target stepping point,
             which makes lateral steps cross-over steps), "nearer", or "no_crossover" (default):
             the farther foot unless its step would cross over the other foot, then a side step
@@ -203,6 +210,14 @@ class SteppingConfig:
     collision_apex_at_liftoff: bool = True
     landing_clearance_m: float = 0.04
     swing_foot_rule: str = "no_crossover"
+    stage2_momentum_weights: tuple[float, float, float, float, float, float] = (
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+        1.0,
+        0.0,
+    )
     com_stiffness: Vec3 = (10.0, 10.0, 40.0)
     angular_damping: Vec3 = (10.0, 10.0, 10.0)
     preparatory_com_stiffness: Vec3 = (40.0, 40.0, 40.0)

@@ -7,6 +7,7 @@ Imports no simulator; hand it a :class:`RobotState` and it answers.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -107,6 +108,15 @@ class BalanceController:
         description = model.description
         self.corners_in_sole = {f.name: f.sole_corners_in_sole for f in description.feet}
         self.momentum = MomentumController(model, self.config.momentum)
+        # While stepping, stage 2 trades the pitch/roll rate of ḣ_a for the swing foot (see
+        # SteppingConfig.stage2_momentum_weights); postural balance keeps every row hard.
+        self.stepping_momentum = MomentumController(
+            model,
+            dataclasses.replace(
+                self.config.momentum,
+                momentum_weights_angular_respected=self.config.stepping.stage2_momentum_weights,
+            ),
+        )
         self.upper_body = UpperBodyPose(model, self.config.momentum)
         self.contacts = ContactEstimator(description.foot_names, self.config.contact)
         standing = model.compute(model.standing_configuration(), np.zeros(model.nv))
@@ -177,7 +187,8 @@ class BalanceController:
         else:
             inputs = tick.inputs
             phase = tick.phase
-        result = self.momentum.compute(dynamics, inputs)
+        controller = self.momentum if tick is None else self.stepping_momentum
+        result = controller.compute(dynamics, inputs)
         t2 = time.perf_counter()
         times = dict(result.stage_times_us)
         times["dynamics"] = (t1 - t0) * 1e6
