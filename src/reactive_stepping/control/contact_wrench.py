@@ -22,6 +22,13 @@ its edge, e.g. under a 50 N lateral push).
 
 The problem is built (:func:`build_contact_wrench_problem`) apart from solved
 (:func:`solve_contact_wrench`), so that solvers can be swapped and problems inspected.
+
+Speed (``docs/performance.md``). Everything that does not change between ticks (the pyramid
+edges and inset corners in the sole frame, and the wrenches they make about the sole origin) is
+computed once per robot and configuration. Per tick, a foot's columns are the sole-frame wrenches
+moved to the CoM: ``Φ_f = [R F; [p − r_G]× R F + R T]`` with ``F = (β_e)``, ``T = (c_j × β_e)``.
+The second (spreading) least squares is solved from a warm start through its 6-dimensional dual
+(see :func:`solve_contact_wrench`); the exact NNLS of the two stages is the fallback.
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 from scipy.optimize import nnls
 
 from ..model.description import FootDescription, RobotDescription
@@ -84,6 +92,9 @@ class ContactWrenchProblem:
         gravity_wrench: [m g; 0] (6,).
         minimum_weights: ρ₀ (n_ρ,), the lower bound of ρ that gives every supporting foot its
             minimum normal force.
+        sole_wrench_basis: optional (n_feet, 6, n_c n_e): per foot, the wrench about its sole
+            origin (world axes) of each of its unit basis forces; the solution's per-foot
+            wrenches are then one product (computed from the corners and edges without it).
     """
 
     basis: np.ndarray
@@ -96,6 +107,7 @@ class ContactWrenchProblem:
     sole_origins_in_world: np.ndarray
     gravity_wrench: np.ndarray
     minimum_weights: np.ndarray
+    sole_wrench_basis: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -137,6 +149,74 @@ class ContactWrenchSolution:
     cop_in_world_m: np.ndarray | None
 
 
+@dataclass(frozen=True)
+class _SupportConstants:
+    """Per robot, configuration and support set: the tick-invariant parts of Φ (sole frame).
+
+    Attributes:
+        description: the robot the constants belong to (checked by identity on lookup).
+        corners_in_sole: (n_feet, n_c, 3) inset corners.
+        force_torque_in_sole: (n_feet, 2, 3, m), m = n_c n_e: ``[F; T]``, column (j, e) of F
+            is ``β_e`` and of T is ``c_j × β_e``, both in the sole frame.
+        n_corners, n_edges: n_c, n_e.
+    """
+
+    description: RobotDescription
+    corners_in_sole: np.ndarray
+    force_torque_in_sole: np.ndarray
+    n_corners: int
+    n_edges: int
+
+
+_SUPPORT_CONSTANTS: dict[tuple[int, tuple[str, ...], float, int, float], _SupportConstants] = {}
+#: ``skew(x) = (x @ _SKEW_GENERATORS).reshape(3, 3)``, i.e. ``skew(x) @ y = x × y``.
+_SKEW_GENERATORS = np.array(
+    [
+        [0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0],
+        [0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    ]
+)
+
+
+#: Flat indices into a 3 × 3 matrix P with (P[_CROSS_PLUS] − P[_CROSS_MINUS]) = vec of P − Pᵀ.
+_CROSS_PLUS = np.array([5, 6, 1])
+_CROSS_MINUS = np.array([7, 2, 3])
+
+
+def _support_constants(
+    description: RobotDescription,
+    feet: tuple[str, ...],
+    mu: float,
+    count: int,
+    margin_m: float,
+) -> _SupportConstants:
+    """The cached :class:`_SupportConstants` of ``feet`` (built on first use)."""
+    key = (id(description), feet, mu, count, margin_m)
+    cached = _SUPPORT_CONSTANTS.get(key)
+    if cached is not None and cached.description is description:
+        return cached
+    edges = friction_pyramid_edges(mu, count)
+    corners = np.array([_inset_corners(description.foot(name), margin_m) for name in feet])
+    n_c, n_e = corners.shape[1], edges.shape[0]
+    blocks = []
+    for foot_corners in corners.reshape(len(feet), n_c, 3):
+        force = np.tile(edges, (n_c, 1))  # rows (corner, edge)
+        torque = np.cross(np.repeat(foot_corners, n_e, axis=0), force)
+        blocks.append([force.T, torque.T])
+    constants = _SupportConstants(
+        description=description,
+        corners_in_sole=corners.reshape(len(feet), n_c, 3),
+        force_torque_in_sole=np.asarray(blocks, dtype=float).reshape(len(feet), 2, 3, n_c * n_e),
+        n_corners=n_c,
+        n_edges=n_e,
+    )
+    if len(_SUPPORT_CONSTANTS) > 64:  # many descriptions or configurations: start over
+        _SUPPORT_CONSTANTS.clear()
+    _SUPPORT_CONSTANTS[key] = constants
+    return constants
+
+
 def build_contact_wrench_problem(
     description: RobotDescription,
     dynamics: DynamicsSnapshot,
@@ -144,56 +224,129 @@ def build_contact_wrench_problem(
     config: MomentumControllerConfig,
 ) -> ContactWrenchProblem:
     """Assemble Φ, ξ_d and W for the supporting feet of ``inputs``."""
-    mu = description.friction_coefficient * config.friction_margin
-    edges_in_sole = friction_pyramid_edges(mu, config.friction_basis_per_corner)
-    com = dynamics.com_position_in_world_m
     feet = inputs.support_feet
-    corners, edges, origins = [], [], []
-    for name in feet:
-        kin = dynamics.feet[name]
-        rot = kin.rotation_in_world
-        corners.append(
-            kin.position_in_world_m
-            + _inset_corners(description.foot(name), config.cop_margin_m) @ rot.T
-        )
-        edges.append(edges_in_sole @ rot.T)
-        origins.append(kin.position_in_world_m)
-    n_e = edges_in_sole.shape[0]
-    n_c = description.feet[0].sole_corners_in_sole.shape[0]
-    corners_arr = np.asarray(corners).reshape(len(feet), n_c, 3)
-    edges_arr = np.asarray(edges).reshape(len(feet), n_e, 3)
-    # Columns ordered (foot, corner, edge).
-    force_cols = np.broadcast_to(edges_arr[:, None, :, :], (len(feet), n_c, n_e, 3))
-    lever = np.broadcast_to((corners_arr - com)[:, :, None, :], force_cols.shape)
-    torque_cols = np.cross(lever, force_cols)
-    basis = np.concatenate([force_cols.reshape(-1, 3), torque_cols.reshape(-1, 3)], axis=1).T
+    n_feet = len(feet)
     mg = dynamics.mass_kg * GRAVITY_IN_WORLD
     gravity_wrench = np.concatenate([mg, np.zeros(3)])
     target = inputs.momentum_rate - gravity_wrench
+    weights = respected_weights(inputs.respected, config.respected_weight)
+    if n_feet == 0:
+        n_c = description.feet[0].sole_corners_in_sole.shape[0]
+        n_e = config.friction_basis_per_corner
+        return ContactWrenchProblem(
+            basis=np.zeros((6, 0)),
+            target=target,
+            weights=weights,
+            regularization=config.force_regularization,
+            feet=feet,
+            corners_in_world=np.zeros((0, n_c, 3)),
+            edges_in_world=np.zeros((0, n_e, 3)),
+            sole_origins_in_world=np.zeros((0, 3)),
+            gravity_wrench=gravity_wrench,
+            minimum_weights=np.zeros(0),
+        )
+    constants = _support_constants(
+        description,
+        feet,
+        description.friction_coefficient * config.friction_margin,
+        config.friction_basis_per_corner,
+        config.cop_margin_m,
+    )
+    n_c, n_e = constants.n_corners, constants.n_edges
+    m = n_c * n_e
+    kins = [dynamics.feet[name] for name in feet]
+    rot = np.array([k.rotation_in_world for k in kins])  # (n_feet, 3, 3)
+    origins = np.array([k.position_in_world_m for k in kins])  # (n_feet, 3)
+    # Per foot, the world wrench about the sole origin of each unit basis force: [R F; R T].
+    sole_wrenches = (rot[:, None] @ constants.force_torque_in_sole).reshape(n_feet, 6, m)
+    forces = sole_wrenches[:, :3]
+    skew = ((origins - dynamics.com_position_in_world_m) @ _SKEW_GENERATORS).reshape(n_feet, 3, 3)
+    blocks = sole_wrenches.copy()
+    blocks[:, 3:] += skew @ forces  # moved from the sole origin to the CoM
+    # Columns ordered (foot, corner, edge).
+    basis = blocks.transpose(1, 0, 2).reshape(6, n_feet * m)
+    rot_t = rot.transpose(0, 2, 1)
+    # ρ₀: min_normal_force_n per foot, spread evenly over its n_c n_e columns (world z of β_e).
+    per_column = config.min_normal_force_n / m
     return ContactWrenchProblem(
-        basis=np.ascontiguousarray(basis),
+        basis=basis,
         target=target,
-        weights=respected_weights(inputs.respected, config.respected_weight),
+        weights=weights,
         regularization=config.force_regularization,
         feet=feet,
-        corners_in_world=corners_arr,
-        edges_in_world=edges_arr,
-        sole_origins_in_world=np.asarray(origins).reshape(len(feet), 3),
+        corners_in_world=origins[:, None, :] + constants.corners_in_sole @ rot_t,
+        edges_in_world=forces[:, :, :n_e].transpose(0, 2, 1),
+        sole_origins_in_world=origins,
         gravity_wrench=gravity_wrench,
-        minimum_weights=_minimum_weights(edges_arr, n_c, config.min_normal_force_n),
+        minimum_weights=(per_column / forces[:, 2, :]).reshape(-1),
+        sole_wrench_basis=sole_wrenches,
     )
 
 
-def _minimum_weights(edges_in_world: np.ndarray, n_corners: int, force_n: float) -> np.ndarray:
-    """ρ₀: ``force_n`` of normal force per foot, spread evenly over its corners and edges."""
-    n_feet, n_edges, _ = edges_in_world.shape
-    per_column = force_n / (n_corners * n_edges)
-    vertical = np.broadcast_to(edges_in_world[:, None, :, 2], (n_feet, n_corners, n_edges))
-    return (per_column / vertical).reshape(-1)
+class ContactWrenchWarmStart:
+    """What one tick's stage-1 solve leaves for the next one (a warm start).
+
+    Attributes:
+        feet: the support set it was computed for (a new set starts cold).
+        free: (n_ρ,) the columns with ρ' > 0 last time, or None.
+        admissible: whether ξ_d − Φ ρ₀ lay in the cone of Φ last time (the first least squares
+            then has zero residual and needs no solve).
+    """
+
+    def __init__(self) -> None:
+        self.feet: tuple[str, ...] | None = None
+        self.free: np.ndarray | None = None
+        self.admissible = True
 
 
-def solve_contact_wrench(problem: ContactWrenchProblem) -> ContactWrenchSolution:
-    """Solve stage 1 lexicographically with SciPy's active-set NNLS (Lawson-Hanson).
+#: The fast path's dual iterations before it gives way to the NNLS.
+_DUAL_MAX_ITERATIONS = 4
+#: The fast path accepts a problem as admissible when the regularised solution misses the target
+#: by at most this fraction of it (admissible targets: ~1e-14; inadmissible ones: ≥ 1e-5).
+_ADMISSIBLE_TOLERANCE = 1e-11
+#: The fast path is used only while its 6 × 6 dual system is this well conditioned (an estimate
+#: from the Cholesky pivots): its error is about the condition number times the rounding error.
+_DUAL_MAX_CONDITION = 1e8
+#: Sign tolerance of the dual's active-set test, relative to the largest weight.
+_DUAL_SIGN_TOLERANCE = 1e-12
+
+
+def _spread_weights_dual(
+    basis: np.ndarray, wrench: np.ndarray, delta: float, free: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """ρ' = argmin_{ρ≥0} ‖Φ ρ − w‖² + δ ‖ρ‖², by its dual, from the free-set guess ``free``.
+
+    Optimality: ρ' = max(0, Φᵀ y) with (Φ_F Φ_Fᵀ + δ I) y = w, F = {Φᵀ y > 0}; for a given F
+    that is one 6 × 6 Cholesky solve (the primal-dual active-set / semismooth Newton iteration
+    on the free set). Returns (ρ', y), or None if it does not settle within
+    :data:`_DUAL_MAX_ITERATIONS` or the 6 × 6 system is too badly conditioned to trust.
+    """
+    for _ in range(_DUAL_MAX_ITERATIONS):
+        gram = (basis * free) @ basis.T
+        gram.flat[::7] += delta
+        factor, y, info = lapack.dposv(gram, wrench)
+        if info != 0:
+            return None
+        pivots = factor.diagonal().tolist()  # G = UᵀU: the pivots are diag(U)²
+        if min(pivots) ** 2 * _DUAL_MAX_CONDITION < max(pivots) ** 2:
+            return None
+        s = y @ basis
+        positive = s > 0.0
+        mismatch = positive ^ free
+        if not mismatch.any():
+            return s * positive, y
+        # Columns within rounding of zero do not count as a change of the free set.
+        tol = _DUAL_SIGN_TOLERANCE * float(np.abs(s).max())
+        if not (np.abs(s[mismatch]) > tol).any():
+            return s * (positive & free), y
+        free = positive
+    return None
+
+
+def solve_contact_wrench(
+    problem: ContactWrenchProblem, warm_start: ContactWrenchWarmStart | None = None
+) -> ContactWrenchSolution:
+    """Solve stage 1 lexicographically (two non-negative least squares).
 
     With ρ = ρ₀ + ρ', where ρ₀ ≥ 0 spreads each supporting foot's minimum normal force evenly
     over its basis columns, and ρ' ≥ 0:
@@ -202,37 +355,92 @@ def solve_contact_wrench(problem: ContactWrenchProblem) -> ContactWrenchSolution
     2. ρ' = argmin K² ‖Φ ρ' − w*‖² + ε ‖ρ'‖²: the most evenly spread weights producing it.
 
     The regulariser thus never biases ḣ_a (a single regularised solve would, by ε |ρ| / W²).
+
+    Solvers. Both steps have an exact active-set solution, SciPy's NNLS (Lawson-Hanson), used
+    as the reference and fallback. Faster, from ``warm_start`` (the previous tick's free set):
+    when ξ_d − Φ ρ₀ is admissible (in the cone of Φ), w* is that target itself and step 1 needs
+    no solve; step 2's unique solution is found through its 6-dimensional dual
+    (:func:`_spread_weights_dual`) and accepted only if it satisfies the optimality conditions,
+    misses the target by no more than rounding, and its 6 × 6 system is well conditioned. The
+    result equals the NNLS one to solver tolerance (~1e-11 relative; tests/control/
+    test_speed_equivalence.py). ``warm_start`` is updated in place.
     """
     n_rho = problem.basis.shape[1]
     if n_rho == 0:  # flight: no admissible wrench but gravity
         return ContactWrenchSolution(np.zeros(0), problem.gravity_wrench.copy(), {}, None)
+    basis = problem.basis
     rho0 = problem.minimum_weights
-    target = problem.target - problem.basis @ rho0
-    weighted = problem.weights[:, None] * problem.basis
-    first, _ = nnls(weighted, problem.weights * target, maxiter=50 * n_rho)
-    best = problem.basis @ first
-    a = np.vstack(
-        [LEXICOGRAPHIC_WEIGHT * problem.basis, np.sqrt(problem.regularization) * np.eye(n_rho)]
-    )
-    b = np.concatenate([LEXICOGRAPHIC_WEIGHT * best, np.zeros(n_rho)])
-    rho, _ = nnls(a, b, maxiter=50 * n_rho)
-    rho = rho + rho0
+    target = problem.target - basis @ rho0
+    delta = problem.regularization / LEXICOGRAPHIC_WEIGHT**2
+    if warm_start is None:
+        warm_start = ContactWrenchWarmStart()
+    if warm_start.feet != problem.feet or warm_start.free is None:
+        warm_start.feet = problem.feet
+        warm_start.free = np.ones(n_rho, dtype=bool)
+        warm_start.admissible = True
+    spread = None
+    if warm_start.admissible:
+        dual = _spread_weights_dual(basis, target, delta, warm_start.free)
+        if dual is not None:
+            weights, y = dual
+            miss = delta * float(np.linalg.norm(y))
+            if miss <= _ADMISSIBLE_TOLERANCE * float(np.linalg.norm(target)):
+                spread = weights
+    if spread is None:
+        weighted = problem.weights[:, None] * basis
+        first, _ = nnls(weighted, problem.weights * target, maxiter=50 * n_rho)
+        best = basis @ first
+        admissible = bool(
+            np.linalg.norm(best - target) <= _ADMISSIBLE_TOLERANCE * np.linalg.norm(target)
+        )
+        warm_start.admissible = admissible
+        dual = _spread_weights_dual(basis, best, delta, warm_start.free) if admissible else None
+        if dual is not None:
+            spread = dual[0]
+        else:
+            a = np.vstack(
+                [LEXICOGRAPHIC_WEIGHT * basis, np.sqrt(problem.regularization) * np.eye(n_rho)]
+            )
+            b = np.concatenate([LEXICOGRAPHIC_WEIGHT * best, np.zeros(n_rho)])
+            spread, _ = nnls(a, b, maxiter=50 * n_rho)
+    warm_start.free = spread > 0.0
+    rho = spread + rho0
+    return _solution(problem, rho)
+
+
+def _solution(problem: ContactWrenchProblem, rho: np.ndarray) -> ContactWrenchSolution:
+    """ḣ_a, the per-foot reactions and the net CoP of the weights ``rho``."""
     admissible = problem.basis @ rho + problem.gravity_wrench
-    n_feet, n_c, _ = problem.corners_in_world.shape
-    rho_fce = rho.reshape(n_feet, n_c, problem.edges_in_world.shape[1])
-    corner_forces = np.einsum("fce,fek->fck", rho_fce, problem.edges_in_world)
-    reactions: dict[str, FootReaction] = {}
-    total_fz = 0.0
-    cop_sum = np.zeros(3)
-    for i, name in enumerate(problem.feet):
-        forces = corner_forces[i]
-        corners = problem.corners_in_world[i]
-        force = forces.sum(axis=0)
-        torque = np.cross(corners - problem.sole_origins_in_world[i], forces).sum(axis=0)
-        fz = forces[:, 2].sum()
-        cop = (corners * forces[:, 2:3]).sum(axis=0) / fz if fz > 1e-9 else corners.mean(axis=0)
-        reactions[name] = FootReaction(force, torque, cop, forces)
-        total_fz += max(fz, 0.0)
-        cop_sum += cop * max(fz, 0.0)
-    net_cop = cop_sum / total_fz if total_fz > 1e-9 else None
+    corners_in_world = problem.corners_in_world
+    edges_in_world = problem.edges_in_world
+    origins = problem.sole_origins_in_world
+    n_feet, n_c, _ = corners_in_world.shape
+    n_e = edges_in_world.shape[1]
+    # Per foot, the corner forces (n_c, 3) and their sum and moment about the sole origin.
+    corner_forces = rho.reshape(n_feet, n_c, n_e) @ edges_in_world
+    if problem.sole_wrench_basis is not None:
+        wrenches = (problem.sole_wrench_basis @ rho.reshape(n_feet, -1, 1))[:, :, 0]
+        forces, torques = wrenches[:, :3], wrenches[:, 3:]
+    else:
+        forces = corner_forces.sum(axis=1)
+        # Σ_j l_j × f_j (l_j = c_j − o) from P = Σ_j l_j f_jᵀ: (P₁₂ − P₂₁, P₂₀ − P₀₂, P₀₁ − P₁₀).
+        levers = (corners_in_world - origins[:, None, :]).transpose(0, 2, 1)
+        outer = (levers @ corner_forces).reshape(n_feet, 9)
+        torques = outer[:, _CROSS_PLUS] - outer[:, _CROSS_MINUS]
+    corner_fz = corner_forces[:, :, 2]
+    fz = corner_fz.sum(axis=1)
+    fz_list = fz.tolist()
+    cops = (corner_fz[:, None, :] @ corners_in_world)[:, 0, :]
+    if min(fz_list) > 1e-9:
+        cops /= fz[:, None]
+    else:
+        for i, fz_i in enumerate(fz_list):
+            cops[i] = cops[i] / fz_i if fz_i > 1e-9 else corners_in_world[i].mean(axis=0)
+    reactions = {
+        name: FootReaction(forces[i], torques[i], cops[i], corner_forces[i])
+        for i, name in enumerate(problem.feet)
+    }
+    loads = [max(fz_i, 0.0) for fz_i in fz_list]
+    total_fz = sum(loads)
+    net_cop = (np.array(loads) @ cops) / total_fz if total_fz > 1e-9 else None
     return ContactWrenchSolution(rho, admissible, reactions, net_cop)

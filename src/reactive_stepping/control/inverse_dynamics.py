@@ -10,6 +10,7 @@ consistent; their norm is returned as a diagnostic. Torques are clipped to the m
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,14 +43,32 @@ def inverse_dynamics(
     torque_limits_nm: np.ndarray,
 ) -> InverseDynamicsResult:
     """τ for the given v̇ and contact reactions, clipped to ``±torque_limits_nm``."""
-    generalized = dynamics.mass_matrix @ joint_accelerations + dynamics.nonlinear_effects
+    contact_force = np.zeros(dynamics.v.shape[0])
     for name, reaction in reactions.items():
-        generalized = generalized - dynamics.feet[name].jacobian.T @ reaction.wrench
+        contact_force += dynamics.feet[name].jacobian.T @ reaction.wrench
+    return inverse_dynamics_from_contact_force(
+        dynamics, joint_accelerations, contact_force, torque_limits_nm
+    )
+
+
+def inverse_dynamics_from_contact_force(
+    dynamics: DynamicsSnapshot,
+    joint_accelerations: np.ndarray,
+    contact_generalized_force: np.ndarray,
+    torque_limits_nm: np.ndarray,
+) -> InverseDynamicsResult:
+    """:func:`inverse_dynamics` with Σ_i J_iᵀ w_i (nv,) already summed (stage 2 has it)."""
+    generalized = (
+        dynamics.mass_matrix @ joint_accelerations
+        + dynamics.nonlinear_effects
+        - contact_generalized_force
+    )
     raw = generalized[6:]
-    clipped = np.clip(raw, -torque_limits_nm, torque_limits_nm)
+    clipped = np.minimum(np.maximum(raw, -torque_limits_nm), torque_limits_nm)
+    base = generalized[:6]
     return InverseDynamicsResult(
         torques_nm=clipped,
         unclipped_torques_nm=raw,
-        base_residual=float(np.linalg.norm(generalized[:6])),
-        saturated=bool(np.any(clipped != raw)),
+        base_residual=math.sqrt(float(base @ base)),
+        saturated=bool((clipped != raw).any()),
     )

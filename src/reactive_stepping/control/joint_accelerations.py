@@ -30,11 +30,13 @@ whose small −δI block keeps it solvable when C loses rank (a stretched knee).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 import scipy.linalg
+from scipy.linalg import lapack
 
 from ..model.dynamics import DynamicsSnapshot, RobotModel
 from .config import MomentumControllerConfig
@@ -60,20 +62,29 @@ def rotation_error(desired: np.ndarray, current: np.ndarray) -> np.ndarray:
 
 def clip_norm(vector: np.ndarray, limit: float) -> np.ndarray:
     """``vector`` scaled down to norm ``limit`` if longer (direction kept)."""
-    norm = float(np.linalg.norm(vector))
+    norm = math.sqrt(float(vector @ vector))
     return vector if norm <= limit else vector * (limit / norm)
 
 
 def level_heading_rotation(rotations: list[np.ndarray]) -> np.ndarray:
     """A level rotation (yaw only) whose heading is the mean of the given frames' x axes."""
-    heading = np.sum([r[:, 0] for r in rotations], axis=0)
-    yaw = float(np.arctan2(heading[1], heading[0]))
-    c, s = np.cos(yaw), np.sin(yaw)
+    heading_x = 0.0
+    heading_y = 0.0
+    for r in rotations:
+        heading_x += float(r[0, 0])
+        heading_y += float(r[1, 0])
+    yaw = math.atan2(heading_y, heading_x)
+    c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 class JointAccelerationTasks:
-    """Precomputed index maps for assembling stage 2 on one robot."""
+    """Precomputed index maps for assembling stage 2 on one robot.
+
+    The pelvis, upper-body and posture tasks select coordinates of v̇, so their part of H is
+    diagonal and is added on the diagonal directly (cached per configuration); only the swing,
+    torque and soft-momentum terms are dense products.
+    """
 
     def __init__(self, model: RobotModel) -> None:
         self.model = model
@@ -82,6 +93,35 @@ class JointAccelerationTasks:
         self.default_joint_positions = model.default_joint_positions()
         self.torque_limits_nm = model.torque_limits_nm
         self.nv = model.nv
+        self._upper_unique = np.unique(self.upper_body_indices).size == self.upper_body_indices.size
+        self._diagonal_key: tuple[float, ...] | None = None
+        self._diagonal = np.zeros(self.nv)
+        self._torque_key: float | None = None
+        self._torque_scale = np.zeros(self.nv - 6)
+
+    def _hessian_diagonal(self, config: MomentumControllerConfig) -> np.ndarray:
+        """2 ε + the selection tasks' 2 w on the diagonal of H (cached per weights)."""
+        key = (
+            config.acceleration_regularization,
+            config.pelvis_weight,
+            config.upper_body_weight,
+            config.posture_weight,
+        )
+        if key != self._diagonal_key:
+            diagonal = np.full(self.nv, 2.0 * config.acceleration_regularization)
+            diagonal[3:6] += 2.0 * config.pelvis_weight
+            np.add.at(diagonal, self.upper_body_indices, 2.0 * config.upper_body_weight)
+            diagonal[6:] += 2.0 * config.posture_weight
+            self._diagonal = diagonal
+            self._diagonal_key = key
+        return self._diagonal
+
+    def _torque_row_scale(self, weight: float) -> np.ndarray:
+        """√(2 w_τ) / τ_max per actuated joint (cached per weight)."""
+        if weight != self._torque_key:
+            self._torque_scale = np.sqrt(2.0 * weight) / self.torque_limits_nm
+            self._torque_key = weight
+        return self._torque_scale
 
     def build(
         self,
@@ -98,9 +138,43 @@ class JointAccelerationTasks:
         """
         nv = self.nv
         v = dynamics.v
-        rows_a: list[np.ndarray] = []
-        rows_b: list[np.ndarray] = []
-        weights: list[float] = []
+        diagonal = self._hessian_diagonal(config)
+
+        # Torque task (dense): with A = √(2 w) D M[6:], b = √(2 w) D (Σ Jᵀ w − b)[6:], D = 1/τ_max,
+        # it adds Aᵀ A to H and Aᵀ b to g.
+        if config.torque_weight > 0.0 and contact_generalized_force is not None:
+            scale = self._torque_row_scale(config.torque_weight)
+            rows = dynamics.mass_matrix[6:] * scale[:, None]
+            hessian = rows.T @ rows
+            gradient = rows.T @ (
+                scale * (contact_generalized_force[6:] - dynamics.nonlinear_effects[6:])
+            )
+            hessian.flat[:: nv + 1] += diagonal
+        else:
+            hessian = np.diag(diagonal)
+            gradient = np.zeros(nv)
+
+        # Selection tasks: 2 w b on their coordinates of g (their H part is in ``diagonal``).
+        # Pelvis kept level, heading that of the feet. v[3:6] is ω in the pelvis frame and, for a
+        # free flyer, v̇[3:6] = Rᵀ ω̇_world.
+        rot = dynamics.base_rotation_in_world
+        desired = level_heading_rotation([k.rotation_in_world for k in dynamics.feet.values()])
+        omega_world = rot @ v[3:6]
+        alpha_world = (
+            config.pelvis_kp * rotation_error(desired, rot) - config.pelvis_kd * omega_world
+        )
+        gradient[3:6] += (2.0 * config.pelvis_weight) * (rot.T @ alpha_world)
+        upper = (2.0 * config.upper_body_weight) * np.asarray(
+            inputs.upper_body_accelerations_radps2, dtype=float
+        )
+        if self._upper_unique:
+            gradient[self.upper_body_indices] += upper
+        else:
+            np.add.at(gradient, self.upper_body_indices, upper)
+        gradient[6:] += (2.0 * config.posture_weight) * (
+            config.posture_kp * (self.default_joint_positions - dynamics.q[7:])
+            - config.posture_kd * v[6:]
+        )
 
         if inputs.swing is not None:
             target = inputs.swing
@@ -120,49 +194,10 @@ class JointAccelerationTasks:
                     ),
                 ]
             )
-            rows_a.append(kin.jacobian)
-            rows_b.append(a_sw - kin.bias_acceleration)
-            weights.append(config.swing_weight)
-
-        # Pelvis kept level, heading that of the feet. v[3:6] is ω in the pelvis frame and, for a
-        # free flyer, v̇[3:6] = Rᵀ ω̇_world.
-        rot = dynamics.base_rotation_in_world
-        desired = level_heading_rotation([k.rotation_in_world for k in dynamics.feet.values()])
-        omega_world = rot @ v[3:6]
-        alpha_world = (
-            config.pelvis_kp * rotation_error(desired, rot) - config.pelvis_kd * omega_world
-        )
-        pelvis_a = np.zeros((3, nv))
-        pelvis_a[:, 3:6] = np.eye(3)
-        rows_a.append(pelvis_a)
-        rows_b.append(rot.T @ alpha_world)
-        weights.append(config.pelvis_weight)
-
-        n_u = self.upper_body_indices.size
-        upper_a = np.zeros((n_u, nv))
-        upper_a[np.arange(n_u), self.upper_body_indices] = 1.0
-        rows_a.append(upper_a)
-        rows_b.append(np.asarray(inputs.upper_body_accelerations_radps2, dtype=float))
-        weights.append(config.upper_body_weight)
-
-        joints_q = dynamics.q[7:]
-        joints_v = v[6:]
-        posture_a = np.zeros((nv - 6, nv))
-        posture_a[:, 6:] = np.eye(nv - 6)
-        rows_a.append(posture_a)
-        rows_b.append(
-            config.posture_kp * (self.default_joint_positions - joints_q)
-            - config.posture_kd * joints_v
-        )
-        weights.append(config.posture_weight)
-
-        if config.torque_weight > 0.0 and contact_generalized_force is not None:
-            scale = 1.0 / self.torque_limits_nm[:, None]
-            rows_a.append(scale * dynamics.mass_matrix[6:])
-            rows_b.append(
-                scale[:, 0] * (contact_generalized_force[6:] - dynamics.nonlinear_effects[6:])
-            )
-            weights.append(config.torque_weight)
+            root_weight = math.sqrt(2.0 * config.swing_weight)
+            weighted_jacobian = root_weight * kin.jacobian
+            hessian += weighted_jacobian.T @ weighted_jacobian
+            gradient += weighted_jacobian.T @ (root_weight * (a_sw - kin.bias_acceleration))
 
         momentum_rhs = admissible_momentum_rate - dynamics.centroidal_bias
         soft = np.asarray(
@@ -172,43 +207,52 @@ class JointAccelerationTasks:
             dtype=float,
         )
         soft_rows = soft > 0.0
-        if np.any(soft_rows):
-            rows_a.append(dynamics.centroidal_matrix[soft_rows])
-            rows_b.append(momentum_rhs[soft_rows])
-            weights.append(1.0)  # per-row weights folded in below
-        hessian = 2.0 * config.acceleration_regularization * np.eye(nv)
-        gradient = np.zeros(nv)
-        for a, b, w in zip(rows_a, rows_b, weights, strict=True):
-            if a is rows_a[-1] and np.any(soft_rows):
-                wa = soft[soft_rows][:, None] * a
-                hessian += 2.0 * (a.T @ wa)
-                gradient += 2.0 * (wa.T @ b)
-                continue
-            hessian += 2.0 * w * (a.T @ a)
-            gradient += 2.0 * w * (a.T @ b)
+        support = inputs.support_feet
+        if soft_rows.any():
+            a = dynamics.centroidal_matrix[soft_rows]
+            wa = soft[soft_rows][:, None] * a
+            hessian += 2.0 * (a.T @ wa)
+            gradient += 2.0 * (wa.T @ momentum_rhs[soft_rows])
+            hard_rows = ~soft_rows
+            momentum_rows = dynamics.centroidal_matrix[hard_rows]
+            momentum_rhs = momentum_rhs[hard_rows]
+        else:
+            momentum_rows = dynamics.centroidal_matrix
 
-        constraint_rows = [dynamics.feet[f].jacobian for f in inputs.support_feet]
-        constraint_rhs = [-dynamics.feet[f].bias_acceleration for f in inputs.support_feet]
-        hard_rows = ~soft_rows
-        constraint_rows.append(dynamics.centroidal_matrix[hard_rows])
-        constraint_rhs.append(momentum_rhs[hard_rows])
+        constraint_rows = [dynamics.feet[f].jacobian for f in support]
+        constraint_rows.append(momentum_rows)
+        constraint_rhs = [-dynamics.feet[f].bias_acceleration for f in support]
+        constraint_rhs.append(momentum_rhs)
         return JointAccelerationProblem(
             hessian=hessian,
             gradient=gradient,
-            constraint_matrix=np.vstack(constraint_rows),
+            constraint_matrix=np.concatenate(constraint_rows),
             constraint_vector=np.concatenate(constraint_rhs),
         )
 
 
 def solve_joint_accelerations(problem: JointAccelerationProblem) -> np.ndarray:
-    """Solve the KKT system (LAPACK symmetric indefinite factorisation)."""
-    nv = problem.hessian.shape[0]
-    nc = problem.constraint_matrix.shape[0]
-    kkt = np.zeros((nv + nc, nv + nc))
-    kkt[:nv, :nv] = problem.hessian
-    kkt[:nv, nv:] = problem.constraint_matrix.T
-    kkt[nv:, :nv] = problem.constraint_matrix
-    kkt[nv:, nv:] = -KKT_DUAL_REGULARIZATION * np.eye(nc)
+    """Solve the KKT system (LAPACK symmetric indefinite factorisation, Bunch-Kaufman LDLᵀ).
+
+    Only the upper triangle of the KKT matrix is filled: ``dsysv`` reads no other. A singular
+    system goes to :func:`scipy.linalg.solve`, which raises as before.
+    """
+    hessian = problem.hessian
+    constraints = problem.constraint_matrix
+    nv = hessian.shape[0]
+    nc = constraints.shape[0]
+    n = nv + nc
+    kkt = np.zeros((n, n))
+    kkt[:nv, :nv] = hessian
+    kkt[:nv, nv:] = constraints.T
+    kkt.flat[nv * (n + 1) :: n + 1] = -KKT_DUAL_REGULARIZATION
     rhs = np.concatenate([problem.gradient, problem.constraint_vector])
-    solution = scipy.linalg.solve(kkt, rhs, assume_a="sym", check_finite=False)
-    return solution[:nv]
+    _, _, solution, info = lapack.dsysv(kkt, rhs, lower=0, overwrite_a=1, overwrite_b=1)
+    if info != 0:
+        kkt[nv:, :nv] = constraints
+        kkt[:nv, :nv] = hessian
+        kkt[:nv, nv:] = constraints.T
+        kkt[nv:, nv:] = -KKT_DUAL_REGULARIZATION * np.eye(nc)
+        rhs = np.concatenate([problem.gradient, problem.constraint_vector])
+        solution = scipy.linalg.solve(kkt, rhs, assume_a="sym", check_finite=False)
+    return np.asarray(solution[:nv])

@@ -23,11 +23,13 @@ from ..model.dynamics import DynamicsSnapshot, RobotModel
 from .config import MomentumControllerConfig
 from .contact_wrench import (
     ContactWrenchSolution,
+    ContactWrenchWarmStart,
+    FootReaction,
     build_contact_wrench_problem,
     solve_contact_wrench,
 )
 from .inputs import MomentumInputs, RespectedMomentum
-from .inverse_dynamics import InverseDynamicsResult, inverse_dynamics
+from .inverse_dynamics import InverseDynamicsResult, inverse_dynamics_from_contact_force
 from .joint_accelerations import JointAccelerationTasks, solve_joint_accelerations
 
 
@@ -61,26 +63,43 @@ class MomentumController:
         self._tasks = JointAccelerationTasks(model)
         self._n_upper = len(model.description.upper_body_joints)
         self._known_feet = set(model.description.foot_names)
+        # Stage 1 warm starts (the previous tick's free set): the main solve and the refit.
+        self._warm_start = ContactWrenchWarmStart()
+        self._refit_warm_start = ContactWrenchWarmStart()
 
     def _check_inputs(self, inputs: MomentumInputs) -> None:
-        unknown = [f for f in inputs.support_feet if f not in self._known_feet]
-        if inputs.swing is not None and inputs.swing.foot not in self._known_feet:
-            unknown.append(inputs.swing.foot)
-        if unknown:
-            raise ControllerError(
-                f"unknown feet {unknown}; this robot has {sorted(self._known_feet)}"
-            )
-        if inputs.swing is not None and inputs.swing.foot in inputs.support_feet:
-            raise ControllerError(f"foot {inputs.swing.foot!r} cannot both swing and support")
-        if np.shape(inputs.upper_body_accelerations_radps2) != (self._n_upper,):
+        known = self._known_feet
+        swing = inputs.swing
+        support = inputs.support_feet
+        if not (
+            all(f in known for f in support)
+            and (swing is None or (swing.foot in known and swing.foot not in support))
+        ):
+            unknown = [f for f in support if f not in known]
+            if swing is not None and swing.foot not in known:
+                unknown.append(swing.foot)
+            if unknown:
+                raise ControllerError(f"unknown feet {unknown}; this robot has {sorted(known)}")
+            assert swing is not None
+            raise ControllerError(f"foot {swing.foot!r} cannot both swing and support")
+        upper = inputs.upper_body_accelerations_radps2
+        if np.shape(upper) != (self._n_upper,):
             raise ControllerError(
                 f"upper_body_accelerations_radps2 must have {self._n_upper} values, "
-                f"got shape {np.shape(inputs.upper_body_accelerations_radps2)}"
+                f"got shape {np.shape(upper)}"
             )
-        values = [inputs.momentum_rate, inputs.upper_body_accelerations_radps2]
-        if inputs.swing is not None:
-            values += [inputs.swing.position_in_world_m, inputs.swing.velocity_in_world]
-        if not all(np.all(np.isfinite(x)) for x in values):
+        values = [
+            inputs.linear_momentum_rate_n,
+            inputs.angular_momentum_rate_nm,
+            np.asarray(upper, dtype=float),
+        ]
+        if swing is not None:
+            values += [swing.position_in_world_m, swing.velocity_in_world]
+        try:
+            finite = bool(np.isfinite(np.concatenate(values)).all())
+        except ValueError:  # shapes that do not concatenate: check one by one
+            finite = all(bool(np.all(np.isfinite(x))) for x in values)
+        if not finite:
             raise ControllerError("momentum-controller inputs contain NaN or infinite values")
 
     def _has_soft_rows(self, inputs: MomentumInputs) -> bool:
@@ -91,6 +110,20 @@ class MomentumController:
         )
         return any(w > 0.0 for w in weights)
 
+    def _contact_generalized_force(
+        self, dynamics: DynamicsSnapshot, reactions: dict[str, FootReaction]
+    ) -> np.ndarray:
+        """Σ_i J_iᵀ w_i (nv,) of the given foot reactions."""
+        names = list(reactions)
+        if not names:
+            return np.zeros(self.model.nv)
+        if len(names) == 1:
+            reaction = reactions[names[0]]
+            return dynamics.feet[names[0]].jacobian.T @ reaction.wrench
+        jacobians = np.concatenate([dynamics.feet[n].jacobian for n in names])
+        wrenches = np.concatenate([reactions[n].wrench for n in names])
+        return jacobians.T @ wrenches
+
     def compute(self, dynamics: DynamicsSnapshot, inputs: MomentumInputs) -> MomentumControlResult:
         """Torques realising ``inputs`` as closely as the contacts allow."""
         self._check_inputs(inputs)
@@ -98,21 +131,18 @@ class MomentumController:
         limits = self.model.torque_limits_nm
         t0 = time.perf_counter()
         problem = build_contact_wrench_problem(self.model.description, dynamics, inputs, cfg)
-        contact = solve_contact_wrench(problem)
+        contact = solve_contact_wrench(problem, self._warm_start)
         t1 = time.perf_counter()
-        contact_force = np.zeros(self.model.nv)
-        for name, reaction in contact.reactions.items():
-            contact_force += dynamics.feet[name].jacobian.T @ reaction.wrench
+        contact_force = self._contact_generalized_force(dynamics, contact.reactions)
         accel_problem = self._tasks.build(
             dynamics, inputs, contact.admissible_momentum_rate, cfg, contact_force
         )
         vdot = solve_joint_accelerations(accel_problem)
         t2 = time.perf_counter()
         fallback = False
-        if not np.all(np.isfinite(vdot)):
+        if not np.isfinite(vdot).all():
             vdot = np.zeros(self.model.nv)
             fallback = True
-        reactions = contact.reactions
         if self._has_soft_rows(inputs) and inputs.support_feet:
             # Stage 2 traded part of ḣ_a for its tasks: give stage 3 the admissible wrenches
             # closest to the momentum rate v̇ actually produces, so that the torques and the
@@ -124,11 +154,12 @@ class MomentumController:
                 angular_momentum_rate_nm=produced[3:],
             )
             refit = solve_contact_wrench(
-                build_contact_wrench_problem(self.model.description, dynamics, refit_inputs, cfg)
+                build_contact_wrench_problem(self.model.description, dynamics, refit_inputs, cfg),
+                self._refit_warm_start,
             )
-            reactions = refit.reactions
-        id_result = inverse_dynamics(dynamics, vdot, reactions, limits)
-        if not np.all(np.isfinite(id_result.torques_nm)):
+            contact_force = self._contact_generalized_force(dynamics, refit.reactions)
+        id_result = inverse_dynamics_from_contact_force(dynamics, vdot, contact_force, limits)
+        if not np.isfinite(id_result.torques_nm).all():
             fallback = True
             zero = np.zeros(limits.shape)
             id_result = InverseDynamicsResult(zero, zero, float("nan"), False)

@@ -17,6 +17,8 @@ from .closed_loop import RunOutcome
 
 RECOVERED_COM_SPEED_MPS = 0.05
 COP_CHECK_MIN_FORCE_N = 50.0
+COP_CHECK_MAX_TILT_DEG = 5.0
+COP_CHECK_SETTLE_TICKS = 20  # 20 ms at 1 kHz
 
 
 @dataclass(frozen=True)
@@ -82,7 +84,11 @@ def phase_timeline(outcome: RunOutcome) -> list[dict[str, Any]]:
 def cop_violation_m(outcome: RunOutcome) -> float:
     """Largest distance of a measured foot CoP outside its sole (0 if always inside).
 
-    Counted while the foot carries at least 50 N (below that the CoP of a light touch is noise).
+    Counted while the foot lies flat (sole within 5° of level) and has carried at least 50 N for
+    the last 20 ms: the CoP from the F/T reading, p = o + (−τ_y, τ_x) / f_z, is the sole's CoP
+    only for a flat sole resting on the ground; for a tilted foot it is the force line's
+    crossing of the horizontal plane through the sole origin, and in the first milliseconds of
+    a touchdown the sensor also feels the sole plate's deceleration.
     """
     log = outcome.log
     worst = 0.0
@@ -90,13 +96,17 @@ def cop_violation_m(outcome: RunOutcome) -> float:
     cops = log.array("measured_cop_m")
     for i, name in enumerate(log.foot_names):
         half_l, half_w = outcome.sole_half_sizes_m[name]
-        positions = np.array([r.foot_positions_m[name] for r in log.records])
+        rotations = np.array([r.foot_rotations[name] for r in log.records])
+        flat = rotations[:, 2, 2] >= np.cos(np.radians(COP_CHECK_MAX_TILT_DEG))
         loaded = forces[:, i] >= COP_CHECK_MIN_FORCE_N
-        if not np.any(loaded):
+        window = COP_CHECK_SETTLE_TICKS
+        settled = np.convolve(loaded.astype(int), np.ones(window, dtype=int), "full")[: len(loaded)]
+        counted = (settled >= window) & flat
+        if not np.any(counted):
             continue
-        rotations = np.array([r.foot_rotations[name] for r in log.records])[loaded]
-        offset = cops[loaded, i] - positions[loaded]
-        local = np.einsum("nji,nj->ni", rotations, offset)[:, :2]  # Rᵀ (p − o), sole frame
+        positions = np.array([r.foot_positions_m[name] for r in log.records])[counted]
+        offset = cops[counted, i] - positions
+        local = np.einsum("nji,nj->ni", rotations[counted], offset)[:, :2]  # Rᵀ (p − o)
         excess = np.maximum(np.abs(local) - np.array([half_l, half_w]), 0.0)
         worst = max(worst, float(np.max(np.linalg.norm(excess, axis=1))))
     return worst
