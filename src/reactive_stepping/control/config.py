@@ -143,6 +143,9 @@ class SteppingConfig:
         collision_height_m: L_d, the triangle's height (not given in the paper). L_0 = L_d gives
             a 45° half-angle: a target beyond the support foot is moved in front of its toe (or
             behind its heel), far enough for a 0.22 m foot to pass the support foot.
+        crossover_min_angle_deg: with "no_crossover", a step counts as a cross-over only when
+            its target's direction from the support foot is at least this far off the support
+            foot's heading.
         stage2_momentum_weights: the momentum controller's stage-2 row weights while stepping
             (angular momentum respected; see MomentumControllerConfig): k̇_x and k̇_y soft (1),
             the rest hard. With every row hard, a fast swing leg must be balanced by whipping
@@ -210,6 +213,7 @@ class SteppingConfig:
     collision_apex_at_liftoff: bool = True
     landing_clearance_m: float = 0.04
     swing_foot_rule: str = "no_crossover"
+    crossover_min_angle_deg: float = 0.0
     stage2_momentum_weights: tuple[float, float, float, float, float, float] = (
         0.0,
         0.0,

@@ -93,11 +93,18 @@ def sole_corners_xyz(
 
 
 def _crosses_over(
-    dynamics: DynamicsSnapshot, swing: str, support: str, target: np.ndarray, half_width_m: float
+    dynamics: DynamicsSnapshot,
+    swing: str,
+    support: str,
+    target: np.ndarray,
+    half_width_m: float,
+    min_angle_deg: float,
 ) -> bool:
     """Whether stepping ``swing`` to ``target`` crosses over ``support``: the target lies across
-    the support foot's line of heading from the swing foot, by more than a sole width (a forward
-    step that drifts a little inward is not a cross-over)."""
+    the support foot's line of heading from the swing foot by more than a sole width (a forward
+    step that drifts a little inward is not a cross-over), in a direction at least
+    ``min_angle_deg`` off the support foot's heading (a target well ahead is reached by passing
+    beside the support foot)."""
     support_kin = dynamics.feet[support]
     heading = support_kin.rotation_in_world[:2, 0]
     heading = heading / max(float(np.linalg.norm(heading)), 1e-9)
@@ -105,7 +112,9 @@ def _crosses_over(
     origin = support_kin.position_in_world_m[:2]
     swing_side = float(lateral @ (dynamics.feet[swing].position_in_world_m[:2] - origin))
     target_side = float(lateral @ (target[:2] - origin))
-    return swing_side * target_side < 0.0 and abs(target_side) > 2.0 * half_width_m
+    along = float(heading @ (target[:2] - origin))
+    across = swing_side * target_side < 0.0 and abs(target_side) > 2.0 * half_width_m
+    return across and np.degrees(np.arctan2(abs(target_side), abs(along))) >= min_angle_deg
 
 
 class ReactiveStep:
@@ -174,7 +183,10 @@ class ReactiveStep:
         if rule == "nearer":
             return nearer, farther
         half_width = float(np.max(corners_in_sole[nearer][:, 1]))
-        if rule == "no_crossover" and _crosses_over(dynamics, farther, nearer, target, half_width):
+        angle = config.stepping.crossover_min_angle_deg
+        if rule == "no_crossover" and _crosses_over(
+            dynamics, farther, nearer, target, half_width, angle
+        ):
             return nearer, farther
         return farther, nearer
 
