@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# Set up (.venv) and run the push-recovery demo: the paper's forward push, 170 N for 0.5 s, on the
-# bundled humanoid under the reactive stepping controller. Writes into ./out:
+# Set up (.venv) and run the push-recovery demo: the paper's diagonal push (its Fig. 10), 120 N for
+# 0.5 s toward the robot's front-left, on the bundled humanoid under the reactive stepping
+# controller, which yields to it with a step. Writes into ./out:
 #   out/push.json  the run's summary (fell, recovered, steps, step lengths, impulse, Δv, ...)
 #   out/push.png   CoM, CoP and desired-CoP traces
 #   out/push.mp4   an offscreen video
-# Extra arguments are passed to 'reactive-stepping push' (e.g. --controller postural).
+# Extra arguments are passed to 'reactive-stepping push' (e.g. --controller postural, which falls).
 set -euo pipefail
 # shellcheck source=scripts/setup-env.sh
 source "$(dirname "${BASH_SOURCE[0]}")/setup-env.sh"
@@ -12,7 +13,7 @@ cd "$ROOT"
 mkdir -p out
 tmp="$(mktemp out/.push-XXXXXX.json)"
 trap 'rm -f "$tmp"' EXIT
-reactive-stepping push --force 170 --duration 0.5 --direction 0 \
+reactive-stepping push --force 120 --duration 0.5 --direction 45 --sim-time 4 \
     --json --plot out/push.png --video out/push.mp4 "$@" >"$tmp"
 chmod 0644 "$tmp"
 mv "$tmp" out/push.json
