@@ -1,0 +1,135 @@
+"""The stepping controller's decisions on the real robot model, with no simulator.
+
+States are built from the standing configuration with a chosen base velocity, so that the
+momentum (hence every desired-CoP indicator) is known; each test checks one rule of paper
+Sec. III (or of this project's documented departures from it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from reactive_stepping.config import apply_overrides
+from reactive_stepping.control.config import ControllerConfig
+from reactive_stepping.control.inputs import RespectedMomentum
+from reactive_stepping.control.stepping import Phase, ReactiveStep
+from reactive_stepping.control.supervisor import needs_step
+from reactive_stepping.model.description import load_robot
+from reactive_stepping.model.dynamics import DynamicsSnapshot, RobotModel
+
+
+@pytest.fixture(scope="module")
+def model() -> RobotModel:
+    return RobotModel(load_robot("paper_humanoid"))
+
+
+@pytest.fixture(scope="module")
+def corners(model: RobotModel) -> dict[str, np.ndarray]:
+    return {f.name: f.sole_corners_in_sole for f in model.description.feet}
+
+
+def moving(model: RobotModel, velocity_in_world: tuple[float, float, float]) -> DynamicsSnapshot:
+    """Standing pose, the whole robot translating at ``velocity_in_world`` (base frame = world)."""
+    q = model.standing_configuration()
+    v = np.zeros(model.nv)
+    v[:3] = velocity_in_world
+    return model.compute(q, v)
+
+
+def test_at_rest_no_step_is_needed(model, corners):
+    assert not needs_step(moving(model, (0, 0, 0)), ("left", "right"), corners, ControllerConfig())
+
+
+@pytest.mark.parametrize("velocity", [(0.6, 0.0, 0.0), (0.0, 0.6, 0.0), (-0.6, 0.0, 0.0)])
+def test_a_fast_body_triggers_a_step(model, corners, velocity):
+    # Trigger indicator (4, 4): p = r + 4 r_z v / g ≈ r + 0.33 v, out of the 0.22 × 0.29 m polygon.
+    assert needs_step(moving(model, velocity), ("left", "right"), corners, ControllerConfig())
+
+
+def test_swing_foot_is_the_farther_one_under_the_paper_rule(model, corners):
+    config = apply_overrides(ControllerConfig(), {"stepping.swing_foot_rule": "farther"})
+    swing, support = ReactiveStep.choose_swing_foot(moving(model, (0, 0.9, 0)), config, corners)
+    assert (swing, support) == ("right", "left")  # pushed to the left: the right foot crosses
+
+
+def test_no_crossover_rule_side_steps_with_the_nearer_foot(model, corners):
+    swing, support = ReactiveStep.choose_swing_foot(
+        moving(model, (0, 0.9, 0)), ControllerConfig(), corners
+    )
+    assert (swing, support) == ("left", "right")
+
+
+def test_no_crossover_rule_keeps_the_paper_choice_for_a_forward_push(model, corners):
+    dynamics = moving(model, (0.6, 0.05, 0))  # drifting slightly left: the left foot is nearer
+    swing, support = ReactiveStep.choose_swing_foot(dynamics, ControllerConfig(), corners)
+    assert (swing, support) == ("right", "left")
+
+
+def preparatory_step(model, corners, config: ControllerConfig) -> ReactiveStep:
+    return ReactiveStep(config, corners, "right", "left", 0.8)
+
+
+def test_preparatory_phase_shifts_toward_the_support_foot(model, corners):
+    config = ControllerConfig()
+    step = preparatory_step(model, corners, config)
+    dynamics = moving(model, (0.05, 0.0, 0.0))  # slow: the lift indicator stays inside
+    upper = np.zeros(len(model.description.upper_body_joints))
+    tick = step.tick(dynamics, {"left": True, "right": True}, upper)
+    assert tick.phase is Phase.PREPARATORY
+    assert set(tick.inputs.support_feet) == {"left", "right"}
+    assert tick.inputs.respected is RespectedMomentum.ANGULAR
+    # l̇_d points toward the support (left, +y) foot: r_Gd = r*_Gd + α s_lat.
+    assert tick.inputs.linear_momentum_rate_n[1] > 0.0
+    # k_d = 0: k̇_d = −Γ_kd k.
+    gains = np.asarray(config.stepping.angular_damping)
+    np.testing.assert_allclose(
+        tick.inputs.angular_momentum_rate_nm, -gains * dynamics.centroidal_momentum[3:]
+    )
+
+
+def test_lift_starts_when_the_lift_indicator_leaves_the_scaled_polygon(model, corners):
+    step = preparatory_step(model, corners, ControllerConfig())
+    dynamics = moving(model, (0.8, 0.0, 0.0))
+    upper = np.zeros(len(model.description.upper_body_joints))
+    tick = step.tick(dynamics, {"left": True, "right": True}, upper)
+    assert tick.phase is Phase.LIFTING
+    assert tick.inputs.support_feet == ("left",)
+    assert tick.inputs.swing is not None and tick.inputs.swing.foot == "right"
+    # The swing target lies on the ray from the CoM toward s_des, ahead of the body.
+    com = dynamics.com_position_in_world_m
+    s_proj, s_des = tick.swing_target_in_world_m, tick.target_step_in_world_m
+    assert s_proj is not None and s_des is not None
+    assert s_des[0] > com[0] + 0.2
+    assert 0.0 <= s_proj[2] <= ControllerConfig().stepping.max_swing_height_m + 1e-12
+
+
+def test_swing_target_lengths_follow_the_paper_factors(model, corners):
+    config = ControllerConfig()
+    unclamped = dataclasses.replace(
+        config,
+        stepping=dataclasses.replace(
+            config.stepping, max_swing_height_m=10.0, landing_reaches_ground=False
+        ),
+    )
+    step = ReactiveStep(unclamped, corners, "right", "left", 0.8)
+    com = np.array([0.05, 0.0, 0.8])
+    support = np.array([0.0, 0.09, 0.0])
+    target = np.array([0.6, -0.05, 0.0])
+    reach = np.linalg.norm(com - support)
+    lift = step.swing_target(com, target, support, Phase.LIFTING)
+    land = step.swing_target(com, target, support, Phase.LANDING)
+    assert np.linalg.norm(lift - com) == pytest.approx(0.8 * reach)
+    assert np.linalg.norm(land - com) == pytest.approx(1.0 * reach)
+    direction = (target - com) / np.linalg.norm(target - com)
+    np.testing.assert_allclose((lift - com) / np.linalg.norm(lift - com), direction, atol=1e-12)
+
+
+def test_landing_follows_the_ray_down_to_the_target(model, corners):
+    step = ReactiveStep(ControllerConfig(), corners, "right", "left", 0.8)
+    com = np.array([0.05, 0.0, 0.8])
+    target = np.array([0.6, -0.05, 0.0])
+    land = step.swing_target(com, target, np.array([0.0, 0.09, 0.0]), Phase.LANDING)
+    np.testing.assert_allclose(land, target, atol=1e-12)
