@@ -26,7 +26,8 @@ The problem is built (:func:`build_contact_wrench_problem`) apart from solved
 Speed (``docs/performance.md``). Everything that does not change between ticks (the pyramid
 edges and inset corners in the sole frame, and the wrenches they make about the sole origin) is
 computed once per robot and configuration. Per tick, a foot's columns are the sole-frame wrenches
-moved to the CoM: ``Φ_f = [R F; [p − r_G]× R F + R T]`` with ``F = (β_e)``, ``T = (c_j × β_e)``.
+moved to the CoM: ``Φ_f = [R F; [p − r_G]× R F + R T]`` with ``F = (β_e)``, ``T = (c_j × β_e)``,
+all of a foot's per-tick quantities one product with a cached map (:class:`_SupportConstants`).
 The second (spreading) least squares is solved from a warm start through its 6-dimensional dual
 (see :func:`solve_contact_wrench`); the exact NNLS of the two stages is the fallback.
 """
@@ -151,19 +152,26 @@ class ContactWrenchSolution:
 
 @dataclass(frozen=True)
 class _SupportConstants:
-    """Per robot, configuration and support set: the tick-invariant parts of Φ (sole frame).
+    """Per robot, configuration and support set: the tick-invariant parts of Φ.
+
+    Everything stage 1 builds per foot is linear in the features ``x = [vec R, vec S R, p]``
+    (21; R the sole rotation, S = [p − r_G]×, p the sole origin), so it is one product
+    ``x @ feature_map`` per foot. The columns of the product are, in this order:
+
+    - the world wrench about the sole origin of each unit basis force, ``[R F; R T]`` (6 m,
+      row-major (6, m)), where column (j, e) of F is ``β_e`` and of T is ``c_j × β_e``, in
+      the sole frame, m = n_c n_e;
+    - the same wrench about the CoM, ``[R F; S R F + R T]``: the foot's block of Φ (6 m);
+    - the inset corners in the world, ``p + R c_j`` (3 n_c).
 
     Attributes:
         description: the robot the constants belong to (checked by identity on lookup).
-        corners_in_sole: (n_feet, n_c, 3) inset corners.
-        force_torque_in_sole: (n_feet, 2, 3, m), m = n_c n_e: ``[F; T]``, column (j, e) of F
-            is ``β_e`` and of T is ``c_j × β_e``, both in the sole frame.
+        feature_map: (n_feet, 21, 12 m + 3 n_c).
         n_corners, n_edges: n_c, n_e.
     """
 
     description: RobotDescription
-    corners_in_sole: np.ndarray
-    force_torque_in_sole: np.ndarray
+    feature_map: np.ndarray
     n_corners: int
     n_edges: int
 
@@ -177,11 +185,26 @@ _SKEW_GENERATORS = np.array(
         [0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
     ]
 )
-
-
 #: Flat indices into a 3 × 3 matrix P with (P[_CROSS_PLUS] − P[_CROSS_MINUS]) = vec of P − Pᵀ.
 _CROSS_PLUS = np.array([5, 6, 1])
 _CROSS_MINUS = np.array([7, 2, 3])
+
+
+def _foot_outputs(
+    rot: np.ndarray,
+    skew_rot: np.ndarray,
+    origin: np.ndarray,
+    corners: np.ndarray,
+    edges: np.ndarray,
+) -> np.ndarray:
+    """The per-foot outputs of :class:`_SupportConstants`, from R, S R and p (linear in them)."""
+    n_c, n_e = corners.shape[0], edges.shape[0]
+    force = np.tile(edges, (n_c, 1)).T  # (3, m), columns (corner, edge)
+    torque = np.cross(np.repeat(corners, n_e, axis=0), force.T).T
+    sole = np.concatenate([rot @ force, rot @ torque])
+    about_com = np.concatenate([rot @ force, skew_rot @ force + rot @ torque])
+    corners_in_world = origin + corners @ rot.T
+    return np.concatenate([sole.ravel(), about_com.ravel(), corners_in_world.ravel()])
 
 
 def _support_constants(
@@ -197,19 +220,21 @@ def _support_constants(
     if cached is not None and cached.description is description:
         return cached
     edges = friction_pyramid_edges(mu, count)
-    corners = np.array([_inset_corners(description.foot(name), margin_m) for name in feet])
-    n_c, n_e = corners.shape[1], edges.shape[0]
-    blocks = []
-    for foot_corners in corners.reshape(len(feet), n_c, 3):
-        force = np.tile(edges, (n_c, 1))  # rows (corner, edge)
-        torque = np.cross(np.repeat(foot_corners, n_e, axis=0), force)
-        blocks.append([force.T, torque.T])
+    maps = []
+    for name in feet:
+        corners = _inset_corners(description.foot(name), margin_m)
+        unit = np.eye(21)
+        maps.append(
+            [
+                _foot_outputs(x[:9].reshape(3, 3), x[9:18].reshape(3, 3), x[18:], corners, edges)
+                for x in unit
+            ]
+        )
     constants = _SupportConstants(
         description=description,
-        corners_in_sole=corners.reshape(len(feet), n_c, 3),
-        force_torque_in_sole=np.asarray(blocks, dtype=float).reshape(len(feet), 2, 3, n_c * n_e),
-        n_corners=n_c,
-        n_edges=n_e,
+        feature_map=np.asarray(maps, dtype=float),
+        n_corners=corners.shape[0],
+        n_edges=edges.shape[0],
     )
     if len(_SUPPORT_CONSTANTS) > 64:  # many descriptions or configurations: start over
         _SUPPORT_CONSTANTS.clear()
@@ -226,8 +251,7 @@ def build_contact_wrench_problem(
     """Assemble Φ, ξ_d and W for the supporting feet of ``inputs``."""
     feet = inputs.support_feet
     n_feet = len(feet)
-    mg = dynamics.mass_kg * GRAVITY_IN_WORLD
-    gravity_wrench = np.concatenate([mg, np.zeros(3)])
+    gravity_wrench = np.array([0.0, 0.0, dynamics.mass_kg * GRAVITY_IN_WORLD[2], 0.0, 0.0, 0.0])
     target = inputs.momentum_rate - gravity_wrench
     weights = respected_weights(inputs.respected, config.respected_weight)
     if n_feet == 0:
@@ -257,15 +281,14 @@ def build_contact_wrench_problem(
     kins = [dynamics.feet[name] for name in feet]
     rot = np.array([k.rotation_in_world for k in kins])  # (n_feet, 3, 3)
     origins = np.array([k.position_in_world_m for k in kins])  # (n_feet, 3)
-    # Per foot, the world wrench about the sole origin of each unit basis force: [R F; R T].
-    sole_wrenches = (rot[:, None] @ constants.force_torque_in_sole).reshape(n_feet, 6, m)
-    forces = sole_wrenches[:, :3]
     skew = ((origins - dynamics.com_position_in_world_m) @ _SKEW_GENERATORS).reshape(n_feet, 3, 3)
-    blocks = sole_wrenches.copy()
-    blocks[:, 3:] += skew @ forces  # moved from the sole origin to the CoM
-    # Columns ordered (foot, corner, edge).
-    basis = blocks.transpose(1, 0, 2).reshape(6, n_feet * m)
-    rot_t = rot.transpose(0, 2, 1)
+    features = np.concatenate(
+        [rot.reshape(n_feet, 9), (skew @ rot).reshape(n_feet, 9), origins], axis=1
+    )
+    outputs = (features[:, None, :] @ constants.feature_map)[:, 0, :]
+    sole_wrenches = outputs[:, : 6 * m].reshape(n_feet, 6, m)
+    # Φ, columns ordered (foot, corner, edge).
+    basis = outputs[:, 6 * m : 12 * m].reshape(n_feet, 6, m).transpose(1, 0, 2).reshape(6, -1)
     # ρ₀: min_normal_force_n per foot, spread evenly over its n_c n_e columns (world z of β_e).
     per_column = config.min_normal_force_n / m
     return ContactWrenchProblem(
@@ -274,11 +297,11 @@ def build_contact_wrench_problem(
         weights=weights,
         regularization=config.force_regularization,
         feet=feet,
-        corners_in_world=origins[:, None, :] + constants.corners_in_sole @ rot_t,
-        edges_in_world=forces[:, :, :n_e].transpose(0, 2, 1),
+        corners_in_world=outputs[:, 12 * m :].reshape(n_feet, n_c, 3),
+        edges_in_world=sole_wrenches[:, :3, :n_e].transpose(0, 2, 1),
         sole_origins_in_world=origins,
         gravity_wrench=gravity_wrench,
-        minimum_weights=(per_column / forces[:, 2, :]).reshape(-1),
+        minimum_weights=(per_column / sole_wrenches[:, 2, :]).reshape(-1),
         sole_wrench_basis=sole_wrenches,
     )
 
@@ -289,6 +312,7 @@ class ContactWrenchWarmStart:
     Attributes:
         feet: the support set it was computed for (a new set starts cold).
         free: (n_ρ,) the columns with ρ' > 0 last time, or None.
+        all_free: whether ``free`` is all True.
         admissible: whether ξ_d − Φ ρ₀ lay in the cone of Φ last time (the first least squares
             then has zero residual and needs no solve).
     """
@@ -296,6 +320,7 @@ class ContactWrenchWarmStart:
     def __init__(self) -> None:
         self.feet: tuple[str, ...] | None = None
         self.free: np.ndarray | None = None
+        self.all_free = False
         self.admissible = True
 
 
@@ -312,7 +337,7 @@ _DUAL_SIGN_TOLERANCE = 1e-12
 
 
 def _spread_weights_dual(
-    basis: np.ndarray, wrench: np.ndarray, delta: float, free: np.ndarray
+    basis: np.ndarray, wrench: np.ndarray, delta: float, free: np.ndarray, all_free: bool = False
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """ρ' = argmin_{ρ≥0} ‖Φ ρ − w‖² + δ ‖ρ‖², by its dual, from the free-set guess ``free``.
 
@@ -320,9 +345,10 @@ def _spread_weights_dual(
     that is one 6 × 6 Cholesky solve (the primal-dual active-set / semismooth Newton iteration
     on the free set). Returns (ρ', y), or None if it does not settle within
     :data:`_DUAL_MAX_ITERATIONS` or the 6 × 6 system is too badly conditioned to trust.
+    ``all_free`` says that ``free`` is all True (saves masking the columns).
     """
     for _ in range(_DUAL_MAX_ITERATIONS):
-        gram = (basis * free) @ basis.T
+        gram = (basis * free) @ basis.T if not all_free else basis @ basis.T
         gram.flat[::7] += delta
         factor, y, info = lapack.dposv(gram, wrench)
         if info != 0:
@@ -340,6 +366,7 @@ def _spread_weights_dual(
         if not (np.abs(s[mismatch]) > tol).any():
             return s * (positive & free), y
         free = positive
+        all_free = False
     return None
 
 
@@ -374,27 +401,35 @@ def solve_contact_wrench(
     delta = problem.regularization / LEXICOGRAPHIC_WEIGHT**2
     if warm_start is None:
         warm_start = ContactWrenchWarmStart()
-    if warm_start.feet != problem.feet or warm_start.free is None:
+    if (
+        warm_start.feet != problem.feet
+        or warm_start.free is None
+        or warm_start.free.shape != (n_rho,)
+    ):
         warm_start.feet = problem.feet
         warm_start.free = np.ones(n_rho, dtype=bool)
+        warm_start.all_free = True
         warm_start.admissible = True
     spread = None
     if warm_start.admissible:
-        dual = _spread_weights_dual(basis, target, delta, warm_start.free)
+        dual = _spread_weights_dual(basis, target, delta, warm_start.free, warm_start.all_free)
         if dual is not None:
             weights, y = dual
-            miss = delta * float(np.linalg.norm(y))
-            if miss <= _ADMISSIBLE_TOLERANCE * float(np.linalg.norm(target)):
+            # Φ ρ' = target − δ y: admissible when δ |y| is rounding-level.
+            if delta * delta * float(y @ y) <= _ADMISSIBLE_TOLERANCE**2 * float(target @ target):
                 spread = weights
     if spread is None:
         weighted = problem.weights[:, None] * basis
         first, _ = nnls(weighted, problem.weights * target, maxiter=50 * n_rho)
         best = basis @ first
-        admissible = bool(
-            np.linalg.norm(best - target) <= _ADMISSIBLE_TOLERANCE * np.linalg.norm(target)
-        )
+        miss = best - target
+        admissible = float(miss @ miss) <= _ADMISSIBLE_TOLERANCE**2 * float(target @ target)
         warm_start.admissible = admissible
-        dual = _spread_weights_dual(basis, best, delta, warm_start.free) if admissible else None
+        dual = (
+            _spread_weights_dual(basis, best, delta, warm_start.free, warm_start.all_free)
+            if admissible
+            else None
+        )
         if dual is not None:
             spread = dual[0]
         else:
@@ -403,7 +438,9 @@ def solve_contact_wrench(
             )
             b = np.concatenate([LEXICOGRAPHIC_WEIGHT * best, np.zeros(n_rho)])
             spread, _ = nnls(a, b, maxiter=50 * n_rho)
-    warm_start.free = spread > 0.0
+    free = spread > 0.0
+    warm_start.free = free
+    warm_start.all_free = bool(free.all())
     rho = spread + rho0
     return _solution(problem, rho)
 

@@ -25,9 +25,10 @@ def desired_cop(
     gains: IndicatorGains,
 ) -> np.ndarray:
     """Ground point (3,) of the desired CoP for ``gains`` = (d_l, d_k)."""
-    r = com_position_in_world_m
-    l, k = centroidal_momentum[:3], centroidal_momentum[3:]
+    # Plain floats: six numbers in, two out (numpy's per-operation cost would dominate).
+    rx, ry, rz = np.asarray(com_position_in_world_m, dtype=float)[:3].tolist()
+    lx, ly, _, kx, ky, _ = np.asarray(centroidal_momentum, dtype=float)[:6].tolist()
     fz = mass_kg * STANDARD_GRAVITY
-    px = r[0] + (gains.linear * r[2] * l[0] + gains.angular * k[1]) / fz
-    py = r[1] + (gains.linear * r[2] * l[1] - gains.angular * k[0]) / fz
+    px = rx + (gains.linear * rz * lx + gains.angular * ky) / fz
+    py = ry + (gains.linear * rz * ly - gains.angular * kx) / fz
     return np.array([px, py, 0.0])

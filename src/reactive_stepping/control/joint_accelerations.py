@@ -78,12 +78,34 @@ def level_heading_rotation(rotations: list[np.ndarray]) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+@dataclass(frozen=True)
+class _TaskConstants:
+    """What stage 2 needs of one configuration that does not change between ticks.
+
+    Attributes:
+        config: the configuration (kept, so that the identity check on lookup is sound).
+        diagonal: (nv, nv) diag(2 ε + the selection tasks' 2 w): their whole part of H.
+        selection: (nv, 3 + n_u + 2 nv − 6) the selection tasks' part of g is
+            ``selection @ [log3(Rᵀ R_d); θ̈_d^u; θ; v] + selection_offset``.
+        selection_offset: (nv,) the constant part (posture toward the default pose).
+        torque_scale: (nv − 6,) √(2 w_τ) / τ_max.
+        soft: per respected momentum, (row weights, soft rows, hard rows) or None if all hard.
+    """
+
+    config: MomentumControllerConfig
+    diagonal: np.ndarray
+    selection: np.ndarray
+    selection_offset: np.ndarray
+    torque_scale: np.ndarray
+    soft: dict[RespectedMomentum, tuple[np.ndarray, np.ndarray, np.ndarray] | None]
+
+
 class JointAccelerationTasks:
     """Precomputed index maps for assembling stage 2 on one robot.
 
-    The pelvis, upper-body and posture tasks select coordinates of v̇, so their part of H is
-    diagonal and is added on the diagonal directly (cached per configuration); only the swing,
-    torque and soft-momentum terms are dense products.
+    The pelvis, upper-body and posture tasks select coordinates of v̇: their part of H is a
+    constant diagonal and their part of g one product with a constant matrix (both cached per
+    configuration); only the swing, torque and soft-momentum terms are dense products per tick.
     """
 
     def __init__(self, model: RobotModel) -> None:
@@ -93,35 +115,57 @@ class JointAccelerationTasks:
         self.default_joint_positions = model.default_joint_positions()
         self.torque_limits_nm = model.torque_limits_nm
         self.nv = model.nv
-        self._upper_unique = np.unique(self.upper_body_indices).size == self.upper_body_indices.size
-        self._diagonal_key: tuple[float, ...] | None = None
-        self._diagonal = np.zeros(self.nv)
-        self._torque_key: float | None = None
-        self._torque_scale = np.zeros(self.nv - 6)
+        self._constants: _TaskConstants | None = None
 
-    def _hessian_diagonal(self, config: MomentumControllerConfig) -> np.ndarray:
-        """2 ε + the selection tasks' 2 w on the diagonal of H (cached per weights)."""
-        key = (
-            config.acceleration_regularization,
-            config.pelvis_weight,
-            config.upper_body_weight,
-            config.posture_weight,
+    def _task_constants(self, config: MomentumControllerConfig) -> _TaskConstants:
+        """The :class:`_TaskConstants` of ``config`` (cached for the last configuration)."""
+        cached = self._constants
+        if cached is not None and cached.config is config:
+            return cached
+        nv, n_j = self.nv, self.nv - 6
+        upper = self.upper_body_indices
+        n_u = upper.size
+        w_p, w_u, w_q = (
+            2.0 * config.pelvis_weight,
+            2.0 * config.upper_body_weight,
+            2.0 * (config.posture_weight),
         )
-        if key != self._diagonal_key:
-            diagonal = np.full(self.nv, 2.0 * config.acceleration_regularization)
-            diagonal[3:6] += 2.0 * config.pelvis_weight
-            np.add.at(diagonal, self.upper_body_indices, 2.0 * config.upper_body_weight)
-            diagonal[6:] += 2.0 * config.posture_weight
-            self._diagonal = diagonal
-            self._diagonal_key = key
-        return self._diagonal
-
-    def _torque_row_scale(self, weight: float) -> np.ndarray:
-        """√(2 w_τ) / τ_max per actuated joint (cached per weight)."""
-        if weight != self._torque_key:
-            self._torque_scale = np.sqrt(2.0 * weight) / self.torque_limits_nm
-            self._torque_key = weight
-        return self._torque_scale
+        diagonal = np.full(nv, 2.0 * config.acceleration_regularization)
+        diagonal[3:6] += w_p
+        np.add.at(diagonal, upper, w_u)
+        diagonal[6:] += w_q
+        # Columns: pelvis rotation error (3), θ̈_d^u (n_u), θ (n_j), v (nv).
+        selection = np.zeros((nv, 3 + n_u + n_j + nv))
+        selection[3:6, 0:3] = w_p * config.pelvis_kp * np.eye(3)
+        selection[3:6, 3 + n_u + n_j + 3 : 3 + n_u + n_j + 6] = -w_p * config.pelvis_kd * np.eye(3)
+        np.add.at(selection, (upper, 3 + np.arange(n_u)), w_u)
+        joints = np.arange(6, nv)
+        selection[joints, 3 + n_u + np.arange(n_j)] = -w_q * config.posture_kp
+        selection[joints, 3 + n_u + n_j + joints] = -w_q * config.posture_kd
+        offset = np.zeros(nv)
+        offset[6:] = w_q * config.posture_kp * self.default_joint_positions
+        soft: dict[RespectedMomentum, tuple[np.ndarray, np.ndarray, np.ndarray] | None] = {}
+        for respected, weights in (
+            (RespectedMomentum.LINEAR, config.momentum_weights_linear_respected),
+            (RespectedMomentum.ANGULAR, config.momentum_weights_angular_respected),
+        ):
+            row_weights = np.asarray(weights, dtype=float)
+            soft_rows = row_weights > 0.0
+            soft[respected] = (
+                (row_weights[soft_rows], soft_rows, ~soft_rows) if soft_rows.any() else None
+            )
+        constants = _TaskConstants(
+            config=config,
+            diagonal=np.diag(diagonal),
+            selection=selection,
+            selection_offset=offset,
+            torque_scale=np.sqrt(2.0 * config.torque_weight) / self.torque_limits_nm
+            if config.torque_weight > 0.0
+            else np.zeros(n_j),
+            soft=soft,
+        )
+        self._constants = constants
+        return constants
 
     def build(
         self,
@@ -136,45 +180,41 @@ class JointAccelerationTasks:
         ``contact_generalized_force`` is Σ J_iᵀ w_i of the stage-1 wrenches; with it, the torque
         term penalises τ(v̇) = S (M v̇ + b − Σ J_iᵀ w_i) relative to the motor limits.
         """
-        nv = self.nv
+        constants = self._task_constants(config)
         v = dynamics.v
-        diagonal = self._hessian_diagonal(config)
 
         # Torque task (dense): with A = √(2 w) D M[6:], b = √(2 w) D (Σ Jᵀ w − b)[6:], D = 1/τ_max,
         # it adds Aᵀ A to H and Aᵀ b to g.
         if config.torque_weight > 0.0 and contact_generalized_force is not None:
-            scale = self._torque_row_scale(config.torque_weight)
+            scale = constants.torque_scale
             rows = dynamics.mass_matrix[6:] * scale[:, None]
             hessian = rows.T @ rows
+            hessian += constants.diagonal
             gradient = rows.T @ (
                 scale * (contact_generalized_force[6:] - dynamics.nonlinear_effects[6:])
             )
-            hessian.flat[:: nv + 1] += diagonal
         else:
-            hessian = np.diag(diagonal)
-            gradient = np.zeros(nv)
+            hessian = constants.diagonal.copy()
+            gradient = np.zeros(self.nv)
 
-        # Selection tasks: 2 w b on their coordinates of g (their H part is in ``diagonal``).
-        # Pelvis kept level, heading that of the feet. v[3:6] is ω in the pelvis frame and, for a
-        # free flyer, v̇[3:6] = Rᵀ ω̇_world.
+        # Selection tasks (their H part is constants.diagonal):
+        # - pelvis kept level, heading that of the feet: ω̇_pelvis = Kp log3(Rᵀ R_d) − Kd ω in the
+        #   pelvis frame (v[3:6] is ω in the pelvis frame and v̇[3:6] = Rᵀ ω̇_world for a free
+        #   flyer; Rᵀ log3(R_d Rᵀ) = log3(Rᵀ R_d));
+        # - upper body: θ̈^u = θ̈_d^u;
+        # - posture (weak): θ̈ = Kp (θ_default − θ) − Kd θ̇.
         rot = dynamics.base_rotation_in_world
         desired = level_heading_rotation([k.rotation_in_world for k in dynamics.feet.values()])
-        omega_world = rot @ v[3:6]
-        alpha_world = (
-            config.pelvis_kp * rotation_error(desired, rot) - config.pelvis_kd * omega_world
+        task_values = np.concatenate(
+            [
+                rotation_error(rot.T, desired.T),  # log3(Rᵀ R_d)
+                inputs.upper_body_accelerations_radps2,
+                dynamics.q[7:],
+                v,
+            ]
         )
-        gradient[3:6] += (2.0 * config.pelvis_weight) * (rot.T @ alpha_world)
-        upper = (2.0 * config.upper_body_weight) * np.asarray(
-            inputs.upper_body_accelerations_radps2, dtype=float
-        )
-        if self._upper_unique:
-            gradient[self.upper_body_indices] += upper
-        else:
-            np.add.at(gradient, self.upper_body_indices, upper)
-        gradient[6:] += (2.0 * config.posture_weight) * (
-            config.posture_kp * (self.default_joint_positions - dynamics.q[7:])
-            - config.posture_kd * v[6:]
-        )
+        gradient += constants.selection @ task_values
+        gradient += constants.selection_offset
 
         if inputs.swing is not None:
             target = inputs.swing
@@ -199,35 +239,30 @@ class JointAccelerationTasks:
             hessian += weighted_jacobian.T @ weighted_jacobian
             gradient += weighted_jacobian.T @ (root_weight * (a_sw - kin.bias_acceleration))
 
-        momentum_rhs = admissible_momentum_rate - dynamics.centroidal_bias
-        soft = np.asarray(
-            config.momentum_weights_linear_respected
-            if inputs.respected is RespectedMomentum.LINEAR
-            else config.momentum_weights_angular_respected,
-            dtype=float,
-        )
-        soft_rows = soft > 0.0
+        # Momentum rows: hard (constraints) or soft (weighted objective), per configuration.
+        # Constraint right-hand side d = −[J̇_s v ...; Ȧ_G v − ḣ_a].
         support = inputs.support_feet
-        if soft_rows.any():
-            a = dynamics.centroidal_matrix[soft_rows]
-            wa = soft[soft_rows][:, None] * a
-            hessian += 2.0 * (a.T @ wa)
-            gradient += 2.0 * (wa.T @ momentum_rhs[soft_rows])
-            hard_rows = ~soft_rows
-            momentum_rows = dynamics.centroidal_matrix[hard_rows]
-            momentum_rhs = momentum_rhs[hard_rows]
-        else:
+        bias_minus_admissible = dynamics.centroidal_bias - admissible_momentum_rate
+        soft = constants.soft[inputs.respected]
+        if soft is None:
             momentum_rows = dynamics.centroidal_matrix
-
+        else:
+            row_weights, soft_rows, hard_rows = soft
+            a = dynamics.centroidal_matrix[soft_rows]
+            wa = row_weights[:, None] * a
+            hessian += 2.0 * (a.T @ wa)
+            gradient -= 2.0 * (wa.T @ bias_minus_admissible[soft_rows])
+            momentum_rows = dynamics.centroidal_matrix[hard_rows]
+            bias_minus_admissible = bias_minus_admissible[hard_rows]
         constraint_rows = [dynamics.feet[f].jacobian for f in support]
         constraint_rows.append(momentum_rows)
-        constraint_rhs = [-dynamics.feet[f].bias_acceleration for f in support]
-        constraint_rhs.append(momentum_rhs)
+        constraint_rhs = [dynamics.feet[f].bias_acceleration for f in support]
+        constraint_rhs.append(bias_minus_admissible)
         return JointAccelerationProblem(
             hessian=hessian,
             gradient=gradient,
             constraint_matrix=np.concatenate(constraint_rows),
-            constraint_vector=np.concatenate(constraint_rhs),
+            constraint_vector=-np.concatenate(constraint_rhs),
         )
 
 

@@ -55,7 +55,11 @@ class MomentumControlResult:
 
 
 class MomentumController:
-    """Stages 1-3 for one robot model."""
+    """Stages 1-3 for one robot model.
+
+    It keeps the previous tick's stage-1 free set as a warm start (a speed-up only: the
+    result does not depend on it beyond solver tolerance, see docs/performance.md).
+    """
 
     def __init__(self, model: RobotModel, config: MomentumControllerConfig | None = None) -> None:
         self.model = model
@@ -147,16 +151,11 @@ class MomentumController:
             # Stage 2 traded part of ḣ_a for its tasks: give stage 3 the admissible wrenches
             # closest to the momentum rate v̇ actually produces, so that the torques and the
             # contact forces stay consistent.
+            # Same feet, weights and dynamics: the stage-1 problem with only ξ_d replaced
+            # (what build_contact_wrench_problem would build for inputs asking ḣ_d = produced).
             produced = dynamics.centroidal_matrix @ vdot + dynamics.centroidal_bias
-            refit_inputs = dataclasses.replace(
-                inputs,
-                linear_momentum_rate_n=produced[:3],
-                angular_momentum_rate_nm=produced[3:],
-            )
-            refit = solve_contact_wrench(
-                build_contact_wrench_problem(self.model.description, dynamics, refit_inputs, cfg),
-                self._refit_warm_start,
-            )
+            refit_problem = dataclasses.replace(problem, target=produced - problem.gravity_wrench)
+            refit = solve_contact_wrench(refit_problem, self._refit_warm_start)
             contact_force = self._contact_generalized_force(dynamics, refit.reactions)
         id_result = inverse_dynamics_from_contact_force(dynamics, vdot, contact_force, limits)
         if not np.isfinite(id_result.torques_nm).all():

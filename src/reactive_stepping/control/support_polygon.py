@@ -1,18 +1,54 @@
 """Support polygon geometry in the ground plane (x, y).
 
-The support polygon is the convex hull of the sole corners of the feet in contact (SciPy's Qhull).
-A polygon *scaled by s* is scaled by s about its area centroid (the paper tests the lift
-indicator against the support polygon scaled to 70 %). The area centroid, not the mean of the
-vertices: two nearly aligned soles give hull vertices bunched on one side, whose mean is off
-centre.
+The support polygon is the convex hull of the sole corners of the feet in contact. A polygon
+*scaled by s* is scaled by s about its area centroid (the paper tests the lift indicator
+against the support polygon scaled to 70 %). The area centroid, not the mean of the vertices:
+two nearly aligned soles give hull vertices bunched on one side, whose mean is off centre.
+
+Speed: the controller builds a hull of 4-8 sole corners and tests one point against it every
+tick. For so few points Andrew's monotone chain in plain Python floats costs a few µs where
+SciPy's Qhull costs tens (its set-up dominates); larger point sets and degenerate inputs (fewer
+than three hull vertices, for which Qhull raises) go to Qhull. Both give the hull vertices
+counter-clockwise without collinear points (the starting vertex may differ).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import ConvexHull
+
+#: Point sets up to this size use the monotone chain; larger ones Qhull.
+_SMALL_HULL = 32
+#: Three points count as collinear when |cross| ≤ this × the product of the two edge lengths
+#: (an angle of 1e-12 rad): rounding must not turn a straight edge into a vertex.
+_COLLINEAR_TOLERANCE = 1e-12
+
+
+def _turns_left(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> bool:
+    """Whether o → a → b turns strictly counter-clockwise (collinear within tolerance: no)."""
+    ax, ay = a[0] - o[0], a[1] - o[1]
+    bx, by = b[0] - o[0], b[1] - o[1]
+    cross = ax * by - ay * bx
+    return cross > _COLLINEAR_TOLERANCE * math.sqrt((ax * ax + ay * ay) * (bx * bx + by * by))
+
+
+def _monotone_chain(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Convex hull vertices, counter-clockwise from the lowest-x point (Andrew's algorithm)."""
+    ordered = sorted(points)
+    lower: list[tuple[float, float]] = []
+    for p in ordered:
+        while len(lower) >= 2 and not _turns_left(lower[-2], lower[-1], p):
+            lower.pop()
+        lower.append(p)
+    upper: list[tuple[float, float]] = []
+    for p in reversed(ordered):
+        while len(upper) >= 2 and not _turns_left(upper[-2], upper[-1], p):
+            upper.pop()
+        upper.append(p)
+    return lower[:-1] + upper[:-1]
 
 
 @dataclass(frozen=True)
@@ -25,42 +61,54 @@ class SupportPolygon:
     def from_points(cls, points_xy: np.ndarray) -> SupportPolygon:
         """Convex hull of ground points (m, 2 or 3; z ignored)."""
         pts = np.asarray(points_xy, dtype=float)[:, :2]
-        hull = ConvexHull(pts)
-        return cls(pts[hull.vertices])  # Qhull returns 2-D hull vertices counter-clockwise
+        if pts.shape[0] <= _SMALL_HULL and np.isfinite(pts).all():
+            hull = _monotone_chain([(x, y) for x, y in pts.tolist()])
+            if len(hull) >= 3:
+                return cls(np.array(hull))
+        qhull = ConvexHull(pts)  # raises on degenerate input
+        return cls(pts[qhull.vertices])  # Qhull returns 2-D hull vertices counter-clockwise
 
     @property
     def centroid(self) -> np.ndarray:
         """Area centroid: c = Σ (v_i + v_{i+1}) (v_i × v_{i+1}) / (6 A)."""
-        v = self.vertices
-        w = np.roll(v, -1, axis=0)
-        cross = v[:, 0] * w[:, 1] - w[:, 0] * v[:, 1]
-        area = cross.sum() / 2.0
-        if abs(area) < 1e-12:
-            return v.mean(axis=0)
-        return ((v + w) * cross[:, None]).sum(axis=0) / (6.0 * area)
+        vertices = self.vertices.tolist()
+        area2 = cx = cy = 0.0
+        x0, y0 = vertices[-1]
+        for x1, y1 in vertices:
+            cross = x0 * y1 - x1 * y0
+            area2 += cross
+            cx += (x0 + x1) * cross
+            cy += (y0 + y1) * cross
+            x0, y0 = x1, y1
+        if abs(area2) < 2e-12:
+            return self.vertices.mean(axis=0)
+        return np.array([cx, cy]) / (3.0 * area2)
 
     def scaled(self, factor: float) -> SupportPolygon:
         """The polygon scaled by ``factor`` about its area centroid."""
         c = self.centroid
         return SupportPolygon(c + factor * (self.vertices - c))
 
-    def _edges(self) -> tuple[np.ndarray, np.ndarray]:
-        start = self.vertices
-        end = np.roll(self.vertices, -1, axis=0)
-        return start, end
-
     def signed_distance(self, point_xy: np.ndarray) -> float:
         """Distance from the boundary, negative inside, positive outside (m)."""
-        p = np.asarray(point_xy, dtype=float)[:2]
-        start, end = self._edges()
-        edge = end - start
-        length = np.linalg.norm(edge, axis=1)
-        normal_out = np.column_stack([edge[:, 1], -edge[:, 0]]) / length[:, None]
-        offsets = np.einsum("ij,ij->i", p - start, normal_out)
-        t = np.clip(np.einsum("ij,ij->i", p - start, edge) / length**2, 0.0, 1.0)
-        nearest = start + t[:, None] * edge
-        distance = float(np.min(np.linalg.norm(p - nearest, axis=1)))
-        return distance if np.any(offsets > 0.0) else -distance
+        px, py = (float(c) for c in np.asarray(point_xy, dtype=float)[:2])
+        vertices = self.vertices.tolist()
+        outside = False
+        nearest_sq = math.inf
+        x0, y0 = vertices[-1]
+        for x1, y1 in vertices:
+            # Edge (x0, y0) -> (x1, y1); counter-clockwise, so the outward normal is (ey, -ex).
+            ex, ey = x1 - x0, y1 - y0
+            dx, dy = px - x0, py - y0
+            length_sq = ex * ex + ey * ey
+            if ey * dx - ex * dy > 0.0:
+                outside = True
+            t = min(max((dx * ex + dy * ey) / length_sq, 0.0), 1.0)
+            rx, ry = dx - t * ex, dy - t * ey
+            nearest_sq = min(nearest_sq, rx * rx + ry * ry)
+            x0, y0 = x1, y1
+        distance = math.sqrt(nearest_sq)
+        return distance if outside else -distance
 
     def contains(self, point_xy: np.ndarray) -> bool:
         """Whether the point is inside or on the boundary."""

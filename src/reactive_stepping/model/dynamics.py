@@ -283,21 +283,25 @@ class RobotModel:
 
     # ---------------------------------------------------------------------------------- compute
     def compute(self, q: np.ndarray, v: np.ndarray) -> DynamicsSnapshot:
-        """All dynamics quantities at ``(q, v)`` (Pinocchio layout, see the module docstring)."""
-        q = np.asarray(q, dtype=float)
-        v = np.asarray(v, dtype=float)
+        """All dynamics quantities at ``(q, v)`` (Pinocchio layout, see the module docstring).
+
+        The snapshot owns its arrays (none aliases Pinocchio's buffers, which the next call
+        overwrites), so snapshots can be kept.
+        """
+        q = np.array(q, dtype=float)  # copies: the snapshot owns q and v
+        v = np.array(v, dtype=float)
         if q.shape != (self.nq,) or v.shape != (self.nv,):
             raise InvalidInputError(
                 f"q and v must have shapes ({self.nq},) and ({self.nv},), "
                 f"got {q.shape} and {v.shape}"
             )
         model, data = self._model, self._data
-        # One pass: kinematics, M (upper triangle), b, joint Jacobians, CoM, A_G (ccrba).
+        # One pass: kinematics (data.v and data.a at v̇ = 0), M (upper triangle), b, joint
+        # Jacobians, CoM, A_G (ccrba).
         pin.computeAllTerms(model, data, q, v)
-        # Second-order kinematics at v̇ = 0: data.a, and dhg = Ȧ_G v.
-        centroidal_bias = pin.computeCentroidalMomentumTimeVariation(
-            model, data, q, v, self._zero_acceleration
-        ).vector.copy()
+        # dhg = Ȧ_G v from the second-order kinematics computeAllTerms left in data (v̇ = 0),
+        # without a second forward pass.
+        centroidal_bias = pin.computeCentroidalMomentumTimeVariation(model, data).vector.copy()
         # Pinocchio fills only the upper triangle of M; mirror it (the mask is precomputed).
         mass_matrix = np.where(self._strictly_lower, data.M.T, data.M)
         centroidal_matrix = data.Ag.copy()
@@ -305,7 +309,7 @@ class RobotModel:
         feet = {}
         for name, fid in self._sole_frames:
             placement = pin.updateFramePlacement(model, data, fid)
-            jacobian = pin.getFrameJacobian(model, data, fid, _LWA)
+            jacobian = pin.getFrameJacobian(model, data, fid, _LWA)  # a new array
             feet[name] = FootKinematics(
                 position_in_world_m=placement.translation.copy(),
                 rotation_in_world=placement.rotation.copy(),
@@ -316,8 +320,8 @@ class RobotModel:
                 ).vector.copy(),
             )
         return DynamicsSnapshot(
-            q=q.copy(),
-            v=v.copy(),
+            q=q,
+            v=v,
             mass_kg=self.mass_kg,
             com_position_in_world_m=data.com[0].copy(),
             com_velocity_in_world_mps=momentum[:3] / self.mass_kg,

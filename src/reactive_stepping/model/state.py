@@ -12,6 +12,7 @@ whose linear and angular parts are both in the base (local) frame: ``v_lin_local
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,7 +69,13 @@ class RobotState:
             self.joint_positions_rad,
             self.joint_velocities_radps,
         )
-        return bool(np.isfinite(self.time_s) and all(np.all(np.isfinite(a)) for a in arrays))
+        if not math.isfinite(self.time_s):
+            return False
+        try:
+            # One vectorised check (once per control tick) instead of one per array.
+            return bool(np.isfinite(np.concatenate(arrays)).all())
+        except ValueError:  # arrays that do not concatenate (not 1-D): check them one by one
+            return all(bool(np.all(np.isfinite(a))) for a in arrays)
 
 
 def quaternion_xyzw_to_rotation(quat_xyzw: np.ndarray) -> np.ndarray:
@@ -83,15 +90,23 @@ def to_pinocchio(state: RobotState) -> tuple[np.ndarray, np.ndarray]:
 
     ``q = [p_world, quat_xyzw, joints]``; ``v = [Rᵀ v_world, ω_base, joint velocities]``.
     """
-    quat = np.asarray(state.base_orientation_xyzw, dtype=float)
-    quat = quat / np.linalg.norm(quat)
-    rotation = quaternion_xyzw_to_rotation(quat)
-    q = np.concatenate([state.base_position_in_world_m, quat, state.joint_positions_rad])
+    x, y, z, w = np.asarray(state.base_orientation_xyzw, dtype=float).tolist()
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    # Rᵀ v for the unit quaternion (x, y, z, w), in plain floats (three numbers: numpy's
+    # per-operation cost would dominate): Rᵀ v = v + 2 w (v × u) + 2 u × (u × v), u = (x, y, z).
+    vx, vy, vz = np.asarray(state.base_linear_velocity_in_world_mps, dtype=float).tolist()
+    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx  # u × v
+    local = [
+        vx - 2.0 * w * cx + 2.0 * (y * cz - z * cy),
+        vy - 2.0 * w * cy + 2.0 * (z * cx - x * cz),
+        vz - 2.0 * w * cz + 2.0 * (x * cy - y * cx),
+    ]
+    q = np.concatenate(
+        [state.base_position_in_world_m, [x, y, z, w], state.joint_positions_rad], dtype=float
+    )
     v = np.concatenate(
-        [
-            rotation.T @ state.base_linear_velocity_in_world_mps,
-            state.base_angular_velocity_in_base_radps,
-            state.joint_velocities_radps,
-        ]
+        [local, state.base_angular_velocity_in_base_radps, state.joint_velocities_radps],
+        dtype=float,
     )
     return q, v
