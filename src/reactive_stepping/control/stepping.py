@@ -101,12 +101,13 @@ def _crosses_over(
     min_angle_deg: float,
 ) -> bool:
     """Whether stepping ``swing`` to ``target`` crosses over ``support``: the target lies across
-    the support foot's line of heading from the swing foot by more than a sole width (a forward
+    the line through the support foot along the pelvis's heading from the swing foot, by more
+    than a sole width (a forward
     step that drifts a little inward is not a cross-over), in a direction at least
     ``min_angle_deg`` off the support foot's heading (a target well ahead is reached by passing
     beside the support foot)."""
     support_kin = dynamics.feet[support]
-    heading = support_kin.rotation_in_world[:2, 0]
+    heading = dynamics.base_rotation_in_world[:2, 0]  # the pelvis: steadier than a yawed sole
     heading = heading / max(float(np.linalg.norm(heading)), 1e-9)
     lateral = np.array([-heading[1], heading[0]])
     origin = support_kin.position_in_world_m[:2]
