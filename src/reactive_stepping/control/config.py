@@ -159,6 +159,10 @@ class SteppingConfig:
             with the nearer one. Cross-over steps of this robot catch the support leg even with
             the collision triangle (its 0.22 m soles must pass a 0.22 m sole); the paper's rule
             stays available, e.g. for the Fig. 10 comparison.
+        max_step_length_m: s_des is kept within this distance of the support sole's centre (the
+            legs' reach; DESIGN §5's l_max). The desired CoP of a strong push can lie a metre
+            ahead, where the swing foot hovers at full extension while the body falls; a
+            reachable step lands sooner and another step follows if needed. Large = paper.
         landing_clearance_m: with avoidance on, s_des is also kept this far from the support
             sole (same-size soles), so that the foot does not land on or against it.
         collision_apex_at_liftoff: the triangle's apex is the swing foot's ground point at
@@ -212,6 +216,7 @@ class SteppingConfig:
     collision_height_m: float = 0.6
     collision_apex_at_liftoff: bool = True
     landing_clearance_m: float = 0.04
+    max_step_length_m: float = 0.6
     swing_foot_rule: str = "no_crossover"
     crossover_min_angle_deg: float = 0.0
     stage2_momentum_weights: tuple[float, float, float, float, float, float] = (

@@ -312,12 +312,16 @@ class ReactiveStep:
         avoided = False
         support_pos = dynamics.feet[self.support_foot].position_in_world_m
         swing_pos = dynamics.feet[self.swing_foot].position_in_world_m
+        reach = target[:2] - support_pos[:2]
+        distance = float(np.linalg.norm(reach))
+        if distance > cfg.max_step_length_m:
+            target[:2] = support_pos[:2] + reach * (cfg.max_step_length_m / distance)
         if self._liftoff_xy is None:
             self._liftoff_xy = swing_pos[:2].copy()
         if cfg.collision_avoidance:
             apex = self._liftoff_xy if cfg.collision_apex_at_liftoff else swing_pos[:2]
             xy, avoided, self._avoid_side = avoid_support_foot(
-                raw_target[:2],
+                target[:2],
                 apex,
                 support_pos[:2],
                 cfg.collision_height_m,
