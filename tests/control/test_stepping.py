@@ -133,3 +133,21 @@ def test_landing_follows_the_ray_down_to_the_target(model, corners):
     target = np.array([0.6, -0.05, 0.0])
     land = step.swing_target(com, target, np.array([0.0, 0.09, 0.0]), Phase.LANDING)
     np.testing.assert_allclose(land, target, atol=1e-12)
+
+
+def test_support_polygon_clamp_of_the_postural_rate():
+    from reactive_stepping.control.postural import clamp_horizontal_rate
+    from reactive_stepping.control.support_polygon import SupportPolygon
+
+    polygon = SupportPolygon.from_points(
+        np.array([[0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1], [0.1, -0.1]])
+    )
+    com = np.array([0.0, 0.0, 0.8])
+    mass = 50.0
+    small = np.array([-100.0, 0.0, 0.0])  # CoP 0.8 × 100 / 490.5 = 0.16 m ahead: outside
+    clamped = clamp_horizontal_rate(small, com, mass, polygon)
+    # The CoP of the clamped rate is on the polygon's front edge (x = 0.1).
+    fz = mass * 9.81
+    assert com[0] - com[2] * clamped[0] / fz == pytest.approx(0.1)
+    gentle = np.array([-20.0, 10.0, 0.0])  # CoP inside: unchanged
+    np.testing.assert_allclose(clamp_horizontal_rate(gentle, com, mass, polygon), gentle[:2])

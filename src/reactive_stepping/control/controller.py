@@ -24,6 +24,7 @@ from .momentum_controller import MomentumController, MomentumControlResult
 from .postural import postural_inputs
 from .stepping import Phase, ReactiveStep, StepTick
 from .supervisor import needs_step, trigger_indicator
+from .support_polygon import SupportPolygon
 from .upper_body import UpperBodyPose
 
 CONTROLLER_KINDS = ("postural", "stepping")
@@ -182,6 +183,9 @@ class BalanceController:
                 upper,
                 self.config.postural,
                 self.stance_offsets,
+                self._inset_support_polygon(dynamics, in_contact)
+                if self.config.postural.clamp_to_support_polygon
+                else None,
             )
             phase = Phase.POSTURAL
         else:
@@ -230,6 +234,23 @@ class BalanceController:
             fallback=result.fallback,
         )
         return ControlOutput(result.torques_nm, record, result)
+
+    def _inset_support_polygon(
+        self, dynamics: DynamicsSnapshot, feet: tuple[str, ...]
+    ) -> SupportPolygon | None:
+        """Support polygon of ``feet`` with the sole corners inset by the stage-1 CoP margin."""
+        if not feet:
+            return None
+        margin = self.config.momentum.cop_margin_m
+        points = []
+        for name in feet:
+            foot = self.model.description.foot(name)
+            a = max(foot.sole_half_length_m - margin, 0.0)
+            b = max(foot.sole_half_width_m - margin, 0.0)
+            corners = np.array([[a, b, 0.0], [-a, b, 0.0], [-a, -b, 0.0], [a, -b, 0.0]])
+            kin = dynamics.feet[name]
+            points.append(kin.position_in_world_m + corners @ kin.rotation_in_world.T)
+        return SupportPolygon.from_points(np.vstack(points))
 
     def _maybe_start_step(
         self,

@@ -18,8 +18,10 @@ import numpy as np
 
 from ..model.dynamics import DynamicsSnapshot
 from .config import PosturalConfig
+from .desired_cop import STANDARD_GRAVITY
 from .inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
 from .joint_accelerations import level_heading_rotation
+from .support_polygon import SupportPolygon
 
 
 def feet_midpoint(dynamics: DynamicsSnapshot, feet: tuple[str, ...] | None = None) -> np.ndarray:
@@ -36,6 +38,7 @@ def postural_inputs(
     upper_body_accelerations: np.ndarray,
     config: PosturalConfig,
     stance_offsets: dict[tuple[str, str], np.ndarray] | None = None,
+    support_polygon: SupportPolygon | None = None,
 ) -> MomentumInputs:
     """Inputs that hold the CoM above the middle of the supporting feet and damp both momenta.
 
@@ -50,6 +53,10 @@ def postural_inputs(
         np.asarray(config.com_stiffness) * mass * (com_target - dynamics.com_position_in_world_m)
         - np.asarray(config.com_damping) * l
     )
+    if support_polygon is not None and config.clamp_to_support_polygon:
+        l_rate[:2] = clamp_horizontal_rate(
+            l_rate, dynamics.com_position_in_world_m, mass, support_polygon
+        )
     k_rate = -np.asarray(config.angular_damping) * k
     airborne = [f for f in dynamics.feet if f not in support_feet]
     swing = None
@@ -66,6 +73,23 @@ def postural_inputs(
         swing=swing,
         respected=RespectedMomentum.LINEAR,
     )
+
+
+def clamp_horizontal_rate(
+    linear_rate_n: np.ndarray, com_m: np.ndarray, mass_kg: float, polygon: SupportPolygon
+) -> np.ndarray:
+    """l̇_xy limited to what a CoP inside ``polygon`` gives without pitching the body.
+
+    With k̇ = 0 the CoP is p = r_xy − r_z l̇_xy / f_z (f_z = l̇_z + m g). If that p lies outside the
+    polygon it is moved to the nearest boundary point and l̇_xy = (r_xy − p) f_z / r_z. Asking for
+    more, with the linear momentum respected, is paid for in pitch: the body leans into the
+    braking and its angular momentum grows without bound.
+    """
+    fz = max(float(linear_rate_n[2]) + mass_kg * STANDARD_GRAVITY, 1e-6)
+    height = max(float(com_m[2]), 1e-6)
+    cop = com_m[:2] - height * linear_rate_n[:2] / fz
+    clamped = polygon.clamp(cop)
+    return (com_m[:2] - clamped) * fz / height
 
 
 def settle_foot(

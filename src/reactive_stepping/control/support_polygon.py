@@ -113,3 +113,16 @@ class SupportPolygon:
     def contains(self, point_xy: np.ndarray) -> bool:
         """Whether the point is inside or on the boundary."""
         return self.signed_distance(point_xy) <= 0.0
+
+    def clamp(self, point_xy: np.ndarray) -> np.ndarray:
+        """The point itself if inside, else the nearest point of the boundary (2,)."""
+        p = np.asarray(point_xy, dtype=float)[:2]
+        if self.contains(p):
+            return p.copy()
+        start = self.vertices
+        edge = np.roll(self.vertices, -1, axis=0) - start
+        t = np.clip(
+            np.einsum("ij,ij->i", p - start, edge) / np.einsum("ij,ij->i", edge, edge), 0, 1
+        )
+        candidates = start + t[:, None] * edge
+        return candidates[int(np.argmin(np.linalg.norm(candidates - p, axis=1)))]
