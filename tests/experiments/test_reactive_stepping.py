@@ -1,7 +1,7 @@
 """Reactive stepping in the real closed loop (MuJoCo): the pushes the controller recovers today.
 
-These pin down what works so far (issue 3 is still open: the forward pushes of the paper's
-Fig. 9 are not yet recovered). Every run asserts the outcome, the steps taken and the checks
+These pin down what works so far (issue 3 is still open: the paper's 170 N forward push is not
+yet recovered). Every run asserts the outcome, the steps taken and the checks
 that hold throughout: CoP inside the soles, torques within limits and finite.
 """
 
@@ -35,7 +35,15 @@ def stepping_run(force_n: float, direction_deg: float) -> dict:
 
 @pytest.mark.parametrize(
     ("force_n", "direction_deg"),
-    [(100.0, 180.0), (100.0, 90.0), (100.0, 270.0), (120.0, 45.0), (110.0, 0.0)],
+    [
+        (100.0, 180.0),
+        (100.0, 90.0),
+        (100.0, 270.0),
+        (120.0, 45.0),
+        (120.0, 315.0),
+        (110.0, 0.0),
+        (140.0, 0.0),
+    ],
 )
 def test_stepping_recovers(force_n, direction_deg):
     result = stepping_run(force_n, direction_deg)

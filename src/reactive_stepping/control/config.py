@@ -101,9 +101,10 @@ class PosturalConfig:
     clamp_to_support_polygon: limit the horizontal l̇_d so that its CoP (with k̇ = 0) stays in the
     support polygon of the inset sole corners. Beyond that, respecting the linear momentum can
     only be paid for in forward pitch, which grows without bound (after a step the body still
-    moves at ~1 m/s and the damping alone asks for ~500 N of braking). Off by default for now:
-    on the stepping case set (scripts/stepping_cases.py) it makes the 140 N forward push
-    recoverable but loses the 120 N diagonal ones (5/8 instead of 6/8).
+    moves at ~1 m/s and the damping alone asks for ~500 N of braking), and the desired-CoP
+    indicators, which weigh the angular momentum by d_k, then send the next step far away. On
+    the stepping case set (scripts/stepping_cases.py) it turns 6/8 recovered pushes into 7/8,
+    most with a single step.
 
     Gains are diagonal (x, y, z). Γ_lp = 40 s⁻² and Γ_ld = 12.6 s⁻¹ make the CoM a critically
     damped second-order system (ω_n ≈ 6.3 rad/s); Γ_kd = 10 s⁻¹ damps angular momentum.
@@ -112,7 +113,7 @@ class PosturalConfig:
     com_stiffness: Vec3 = (40.0, 40.0, 40.0)
     com_damping: Vec3 = (12.6, 12.6, 12.6)
     angular_damping: Vec3 = (10.0, 10.0, 10.0)
-    clamp_to_support_polygon: bool = False
+    clamp_to_support_polygon: bool = True
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,8 @@ leans (the angular part gives way), the behaviour of the paper's Fig. 1a.
 
 A foot that is off the ground during postural balance (the back foot unloaded and lifted while
 the body brakes on the front foot after a step) is not left to the weak posture term: it is
-given a swing target beside the support foot, where it stands in the standing pose, so that
-the robot returns to standing.
+given a swing target below where it is (moved toward its standing-pose place beside the
+support foot when it is out of reach), so that it settles back onto the ground.
 """
 
 from __future__ import annotations
@@ -22,6 +22,9 @@ from .desired_cop import STANDARD_GRAVITY
 from .inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
 from .joint_accelerations import level_heading_rotation
 from .support_polygon import SupportPolygon
+
+#: An airborne foot is put down where it is if within this distance of the support foot.
+SETTLE_REACH_M = 0.45
 
 
 def feet_midpoint(dynamics: DynamicsSnapshot, feet: tuple[str, ...] | None = None) -> np.ndarray:
@@ -97,17 +100,32 @@ def settle_foot(
     foot: str,
     support_foot: str,
     stance_offset_in_support: np.ndarray | None = None,
+    reach_m: float = SETTLE_REACH_M,
 ) -> SwingFootTarget:
-    """Swing target that puts ``foot`` down, level with the support foot's heading, at rest:
-    beside the support foot as in the standing pose when ``stance_offset_in_support`` is given
-    (the robot returns to standing), else straight below where it is."""
+    """Swing target that puts ``foot`` down, level with the support foot's heading, at rest.
+
+    Straight below where it is, if that is within ``reach_m`` of the support foot; otherwise
+    moved toward its standing-pose place beside the support foot (``stance_offset_in_support``,
+    or the support foot itself) until it is within reach. Putting it down where it is keeps the
+    support polygon under the body; a foot left far behind cannot reach the ground and would
+    hover there.
+    """
     heading = level_heading_rotation([dynamics.feet[support_foot].rotation_in_world])
-    if stance_offset_in_support is None:
-        position = dynamics.feet[foot].position_in_world_m.copy()
-    else:
-        position = (
-            dynamics.feet[support_foot].position_in_world_m + heading @ stance_offset_in_support
-        )
+    support = dynamics.feet[support_foot].position_in_world_m
+    position = dynamics.feet[foot].position_in_world_m.copy()
+    home = support + (
+        heading @ stance_offset_in_support if stance_offset_in_support is not None else 0.0
+    )
+    offset = position[:2] - support[:2]
+    distance = float(np.linalg.norm(offset))
+    if distance > reach_m:
+        # Slide along the line to the home position until within reach of the support foot.
+        home_offset = home[:2] - support[:2]
+        for fraction in np.linspace(0.0, 1.0, 21):
+            candidate = offset + fraction * (home_offset - offset)
+            if float(np.linalg.norm(candidate)) <= reach_m:
+                break
+        position[:2] = support[:2] + candidate
     position[2] = 0.0
     return SwingFootTarget(
         foot=foot,
