@@ -203,6 +203,10 @@ class SteppingConfig:
             the ray is still above the ground, follow the ray down to s_des. The paper's rule
             alone leaves the foot hovering until the CoM has travelled about half-way to s_des,
             which a receding s_des (the body still accelerating) may never allow.
+        landing_descent_slope: in landing, the swing target is kept at least this × the
+            horizontal distance still to go above the ground (capped by max_swing_height_m), so
+            that the foot comes down near s_des rather than on a straight line from its lift
+            height, which touches down short. 0 turns it off.
         switch_on_height: also go from lifting to landing once the swing foot has risen to within
             the switch distance of s_proj's height. s_proj runs ahead with the body during a
             strong push; the foot then trails it by several cm in the horizontal and may never
@@ -246,6 +250,7 @@ class SteppingConfig:
     max_swing_height_m: float = 0.10
     landing_reaches_ground: bool = True
     switch_on_height: bool = True
+    landing_descent_slope: float = 0.0
     touchdown_max_tilt_deg: float = 10.0
     liftoff_clearance_m: float = 0.01
     touchdown_height_m: float = 0.01

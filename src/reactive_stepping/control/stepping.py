@@ -192,7 +192,12 @@ class ReactiveStep:
         return farther, nearer
 
     def swing_target(
-        self, com: np.ndarray, target: np.ndarray, support_pos: np.ndarray, phase: Phase
+        self,
+        com: np.ndarray,
+        target: np.ndarray,
+        support_pos: np.ndarray,
+        phase: Phase,
+        swing_pos: np.ndarray | None = None,
     ) -> np.ndarray:
         """s_proj: on the ray from the CoM toward s_des, at L = factor × |r_G − p_support|.
 
@@ -209,6 +214,11 @@ class ReactiveStep:
             length = max(length, distance)
         s_proj = com + length * ray / distance
         s_proj[2] = min(s_proj[2], cfg.max_swing_height_m)
+        if phase is Phase.LANDING and swing_pos is not None and cfg.landing_descent_slope > 0.0:
+            # Come down only near the target: height at most slope × horizontal distance to go.
+            remaining = float(np.linalg.norm(s_proj[:2] - swing_pos[:2]))
+            floor = min(cfg.landing_descent_slope * remaining, cfg.max_swing_height_m)
+            s_proj[2] = max(s_proj[2], floor)
         return s_proj
 
     def _flat(self, dynamics: DynamicsSnapshot) -> bool:
@@ -339,11 +349,11 @@ class ReactiveStep:
             )
             avoided = avoided or cleared
             target[:2] = xy
-        s_proj = self.swing_target(com, target, support_pos, self.phase)
+        s_proj = self.swing_target(com, target, support_pos, self.phase, swing_pos)
         if self.phase is Phase.LIFTING and self._left_ground and self._lifted(swing_pos, s_proj):
             self.phase = Phase.LANDING
             self._previous_target = None  # s_proj jumps with L: no velocity across the switch
-            s_proj = self.swing_target(com, target, support_pos, self.phase)
+            s_proj = self.swing_target(com, target, support_pos, self.phase, swing_pos)
         swing = SwingFootTarget(
             foot=self.swing_foot,
             position_in_world_m=s_proj,
