@@ -108,6 +108,20 @@ class BalanceController:
         self.kind = kind
         description = model.description
         self.corners_in_sole = {f.name: f.sole_corners_in_sole for f in description.feet}
+        margin = self.config.momentum.cop_margin_m
+        self._inset_corners = {
+            f.name: np.array(
+                [
+                    [
+                        sx * max(f.sole_half_length_m - margin, 0.0),
+                        sy * max(f.sole_half_width_m - margin, 0.0),
+                        0.0,
+                    ]
+                    for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))
+                ]
+            )
+            for f in description.feet
+        }
         self.momentum = MomentumController(model, self.config.momentum)
         # While stepping, stage 2 trades the pitch/roll rate of ḣ_a for the swing foot (see
         # SteppingConfig.stage2_momentum_weights); postural balance keeps every row hard.
@@ -241,15 +255,11 @@ class BalanceController:
         """Support polygon of ``feet`` with the sole corners inset by the stage-1 CoP margin."""
         if not feet:
             return None
-        margin = self.config.momentum.cop_margin_m
-        points = []
-        for name in feet:
-            foot = self.model.description.foot(name)
-            a = max(foot.sole_half_length_m - margin, 0.0)
-            b = max(foot.sole_half_width_m - margin, 0.0)
-            corners = np.array([[a, b, 0.0], [-a, b, 0.0], [-a, -b, 0.0], [a, -b, 0.0]])
-            kin = dynamics.feet[name]
-            points.append(kin.position_in_world_m + corners @ kin.rotation_in_world.T)
+        points = [
+            dynamics.feet[name].position_in_world_m
+            + self._inset_corners[name] @ dynamics.feet[name].rotation_in_world.T
+            for name in feet
+        ]
         return SupportPolygon.from_points(np.vstack(points))
 
     def _maybe_start_step(
