@@ -284,18 +284,13 @@ class ReactiveStep:
                 )
                 if np.dot(lateral, to_support) < 0.0:
                     lateral = -lateral
-                l_rate, k_rate = self._momentum_rates(
-                    dynamics, com_star + cfg.alpha_m * lateral, cfg.preparatory_com_stiffness
-                )
-                inputs = MomentumInputs(
-                    l_rate,
-                    k_rate,
+                return self._double_support(
+                    dynamics,
+                    com_star + cfg.alpha_m * lateral,
+                    cfg.preparatory_com_stiffness,
                     upper_body_accelerations,
-                    (self.swing_foot, self.support_foot),
-                    None,
-                    RespectedMomentum.ANGULAR,
+                    touchdown=False,
                 )
-                return StepTick(inputs, Phase.PREPARATORY, None, None, None, False, False)
             self.phase = Phase.LIFTING
 
         swing_loaded = contacts.get(self.swing_foot, False)
@@ -313,7 +308,9 @@ class ReactiveStep:
             and on_ground
             and self._flat(dynamics)
         ):
-            return self._touchdown(dynamics, com_star, upper_body_accelerations)
+            return self._double_support(
+                dynamics, com_star, cfg.com_stiffness, upper_body_accelerations, touchdown=True
+            )
 
         raw_target = desired_cop(
             com, dynamics.centroidal_momentum, dynamics.mass_kg, self.config.indicators.target
@@ -373,12 +370,17 @@ class ReactiveStep:
         )
         return StepTick(inputs, self.phase, target, raw_target, s_proj, avoided, False)
 
-    def _touchdown(
-        self, dynamics: DynamicsSnapshot, com_star: np.ndarray, upper_body_accelerations: np.ndarray
+    def _double_support(
+        self,
+        dynamics: DynamicsSnapshot,
+        com_target: np.ndarray,
+        stiffness: tuple[float, ...],
+        upper_body_accelerations: np.ndarray,
+        touchdown: bool,
     ) -> StepTick:
-        l_rate, k_rate = self._momentum_rates(
-            dynamics, com_star, self.config.stepping.com_stiffness
-        )
+        """Both feet supporting, angular momentum respected: the preparatory phase, or the
+        touchdown tick that ends the landing."""
+        l_rate, k_rate = self._momentum_rates(dynamics, com_target, stiffness)
         inputs = MomentumInputs(
             l_rate,
             k_rate,
@@ -387,4 +389,5 @@ class ReactiveStep:
             None,
             RespectedMomentum.ANGULAR,
         )
-        return StepTick(inputs, Phase.LANDING, None, None, None, False, True)
+        phase = Phase.LANDING if touchdown else Phase.PREPARATORY
+        return StepTick(inputs, phase, None, None, None, False, touchdown)
