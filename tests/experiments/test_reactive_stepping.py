@@ -67,3 +67,19 @@ def test_postural_controller_falls_where_stepping_recovers():
     push = Push(100.0, 0.5, 90.0, 0.5)
     outcome = run_scenario(Scenario(controller="postural", sim_time_s=3.0, pushes=(push,)))
     assert summary(outcome)["fell"]
+
+
+def test_a_second_push_during_lifting_is_followed():
+    first = Push(110.0, 0.5, 0.0, 0.5)
+    second = Push(60.0, 0.3, 45.0, 0.75)  # arrives while the first step's foot is in the air
+    outcome = run_scenario(
+        Scenario(controller="stepping", sim_time_s=RUN_S, pushes=(first, second))
+    )
+    result = summary(outcome)
+    lifting = [p for p in result["phase_timeline"] if p["phase"] == "lifting"]
+    assert lifting and lifting[0]["start"] < second.start_s <= lifting[0]["end"]
+    assert not result["fell"], result["fall_reason"]
+    assert result["recovered"]
+    assert result["steps"] >= 1
+    # The second push has a leftward component: the robot ends up left of where it started.
+    assert outcome.log.records[-1].com_position_m[1] > 0.02
