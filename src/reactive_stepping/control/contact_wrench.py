@@ -59,7 +59,7 @@ def friction_pyramid_edges(mu: float, count: int) -> np.ndarray:
     return edges / np.linalg.norm(edges, axis=1, keepdims=True)
 
 
-def _inset_corners(foot: FootDescription, margin_m: float) -> np.ndarray:
+def inset_sole_corners(foot: FootDescription, margin_m: float) -> np.ndarray:
     """The sole corners moved ``margin_m`` inward along both sole axes (a CoP safety margin)."""
     a = max(foot.sole_half_length_m - margin_m, 0.0)
     b = max(foot.sole_half_width_m - margin_m, 0.0)
@@ -222,7 +222,7 @@ def _support_constants(
     edges = friction_pyramid_edges(mu, count)
     maps = []
     for name in feet:
-        corners = _inset_corners(description.foot(name), margin_m)
+        corners = inset_sole_corners(description.foot(name), margin_m)
         unit = np.eye(21)
         maps.append(
             [

@@ -18,11 +18,12 @@ from ..model.dynamics import DynamicsSnapshot, RobotModel
 from ..model.state import RobotState, to_pinocchio
 from .config import ControllerConfig
 from .contact_estimation import ContactEstimator
+from .contact_wrench import inset_sole_corners
 from .desired_cop import desired_cop
 from .inputs import MomentumInputs
 from .momentum_controller import MomentumController, MomentumControlResult
 from .postural import postural_inputs
-from .stepping import Phase, ReactiveStep, StepTick
+from .stepping import Phase, ReactiveStep, StepTick, sole_corners_xyz
 from .supervisor import needs_step, trigger_indicator
 from .support_polygon import SupportPolygon
 from .upper_body import UpperBodyPose
@@ -109,19 +110,7 @@ class BalanceController:
         description = model.description
         self.corners_in_sole = {f.name: f.sole_corners_in_sole for f in description.feet}
         margin = self.config.momentum.cop_margin_m
-        self._inset_corners = {
-            f.name: np.array(
-                [
-                    [
-                        sx * max(f.sole_half_length_m - margin, 0.0),
-                        sy * max(f.sole_half_width_m - margin, 0.0),
-                        0.0,
-                    ]
-                    for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))
-                ]
-            )
-            for f in description.feet
-        }
+        self._inset_corners = {f.name: inset_sole_corners(f, margin) for f in description.feet}
         self.momentum = MomentumController(model, self.config.momentum)
         # While stepping, stage 2 trades the pitch/roll rate of ḣ_a for the swing foot (see
         # SteppingConfig.stage2_momentum_weights); postural balance keeps every row hard.
@@ -161,15 +150,8 @@ class BalanceController:
         t1 = time.perf_counter()
         contacts = self.contacts.update(state)
         heights = {
-            f.name: float(
-                np.min(
-                    (
-                        dynamics.feet[f.name].position_in_world_m
-                        + f.sole_corners_in_sole @ dynamics.feet[f.name].rotation_in_world.T
-                    )[:, 2]
-                )
-            )
-            for f in self.model.description.feet
+            name: float(np.min(sole_corners_xyz(dynamics, self.corners_in_sole, name)[:, 2]))
+            for name in self.model.description.foot_names
         }
         on_ground = self.contacts.on_ground(contacts, heights)
         in_contact = tuple(f for f in self.model.description.foot_names if on_ground[f])
