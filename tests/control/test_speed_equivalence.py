@@ -28,6 +28,9 @@ from scipy.optimize import nnls
 from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
+from reactive_stepping.control import contact_wrench as contact_wrench_module
+from reactive_stepping.control import inverse_dynamics as inverse_dynamics_module
+from reactive_stepping.control import joint_accelerations as joint_accelerations_module
 from reactive_stepping.control.config import MomentumControllerConfig
 from reactive_stepping.control.contact_wrench import (
     LEXICOGRAPHIC_WEIGHT,
@@ -603,3 +606,137 @@ def test_support_polygon_matches_qhull() -> None:
             distance = np.min(np.linalg.norm(rel - t[:, None] * edge, axis=1))
             signed = distance if np.any(outward > 0.0) else -distance
             assert polygon.signed_distance(point) == pytest.approx(signed, abs=1e-12)
+
+
+# ------------------------------------------------------------ compiled kernels (numba)
+KERNEL_MODULES = (contact_wrench_module, joint_accelerations_module, inverse_dynamics_module)
+
+
+@pytest.fixture
+def numpy_path(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """Run stages 1-3 on their NumPy implementation (the compiled kernels turned off)."""
+    for module in KERNEL_MODULES:
+        monkeypatch.setattr(module, "_USE_KERNELS", False)
+    yield
+
+
+def run_stages(
+    model: RobotModel, config: MomentumControllerConfig, seeds: range
+) -> list[tuple[str, ContactWrenchSolution, ContactWrenchSolution, dict[str, np.ndarray]]]:
+    """Per state and input: stage 1 cold and warm, then stage 2's H, g, C, d, v̇ and stage 3's τ."""
+    tasks = JointAccelerationTasks(model)
+    warm: dict[tuple[str, ...], ContactWrenchWarmStart] = {}
+    out = []
+    for seed in seeds:
+        dynamics = model.compute(*random_state(model, seed))
+        for label, inputs in random_inputs(model, dynamics, seed):
+            problem = build_contact_wrench_problem(model.description, dynamics, inputs, config)
+            cold = solve_contact_wrench(problem)
+            start = warm.setdefault(inputs.support_feet, ContactWrenchWarmStart())
+            solution = solve_contact_wrench(problem, start)
+            force = np.zeros(model.nv)
+            for name, reaction in solution.reactions.items():
+                force += dynamics.feet[name].jacobian.T @ reaction.wrench
+            built = tasks.build(dynamics, inputs, solution.admissible_momentum_rate, config, force)
+            vdot = solve_joint_accelerations(built)
+            torques = inverse_dynamics(
+                dynamics, vdot, solution.reactions, model.torque_limits_nm
+            ).torques_nm
+            arrays = {
+                "H": built.hessian,
+                "g": built.gradient,
+                "C": built.constraint_matrix,
+                "d": built.constraint_vector,
+                "vdot": vdot,
+                "tau": torques,
+            }
+            out.append((f"seed {seed}, {label}", cold, solution, arrays))
+    return out
+
+
+def test_compiled_kernels_match_the_numpy_path(
+    model: RobotModel, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Stages 1-3 compiled (the default) and in NumPy compute the same, cold and warm."""
+    assert all(module._USE_KERNELS for module in KERNEL_MODULES), "numba kernels not in use"
+    config = dataclasses.replace(
+        MomentumControllerConfig(), momentum_weights_angular_respected=SOFT_PITCH_ROLL
+    )
+    compiled = run_stages(model, config, range(8))
+    for module in KERNEL_MODULES:
+        monkeypatch.setattr(module, "_USE_KERNELS", False)
+    plain = run_stages(model, config, range(8))
+    weight_n = model.mass_kg * 9.81
+    worst: dict[str, float] = {}
+    for (label, cold, warm, arrays), (_, cold_np, warm_np, arrays_np) in zip(
+        compiled, plain, strict=True
+    ):
+        for kind, a, b in (("cold", cold, cold_np), ("warm", warm, warm_np)):
+            reference = ReferenceContact(
+                b.admissible_momentum_rate,
+                {n: r.wrench for n, r in b.reactions.items()},
+                {n: r.cop_in_world_m for n, r in b.reactions.items()},
+            )
+            assert_contact_matches(f"{label}, {kind}", a, reference, weight_n)
+            if b.cop_in_world_m is not None:
+                assert a.cop_in_world_m is not None
+                assert relative(a.cop_in_world_m, b.cop_in_world_m, 1.0) <= TOLERANCE
+        for key, value in arrays.items():
+            error = relative(value, arrays_np[key])
+            worst[key] = max(worst.get(key, 0.0), error)
+            # H and C do not depend on stage 1's solution; g, d, v̇ and τ do (to its 1e-11).
+            limit = 1e-12 if key in ("H", "C") else TOLERANCE
+            assert error <= limit, f"{label}: {key} differs by {error:.2e}"
+    print(f"compiled vs NumPy: worst relative differences {worst}")
+
+
+def test_numpy_path_matches_the_reference(model: RobotModel, numpy_path: None) -> None:
+    """The NumPy implementation (REACTIVE_STEPPING_JIT=0) also matches the references."""
+    test_stage1_matches_the_reference_nnls(model)
+    test_stage2_matches_the_dense_reference(model, soft=True)
+
+
+def test_nnls_kernel_matches_scipy_on_stage1_problems(model: RobotModel) -> None:
+    """The compiled Lawson-Hanson NNLS (warm-started) reaches SciPy's optimum on both
+    lexicographic steps of stage 1, on the problems stage 1 meets."""
+    config = MomentumControllerConfig()
+    nnls_kernel = contact_wrench_module._k_nnls
+    worst = 0.0
+    settled = 0
+    for seed in range(N_STATES):
+        dynamics = model.compute(*random_state(model, seed))
+        for _, inputs in random_inputs(model, dynamics, seed):
+            problem = build_contact_wrench_problem(model.description, dynamics, inputs, config)
+            basis, w = problem.basis, problem.weights
+            n = basis.shape[1]
+            target = problem.target - basis @ problem.minimum_weights
+            a1, b1 = w[:, None] * basis, w * target
+            a2 = np.vstack(
+                [LEXICOGRAPHIC_WEIGHT * basis, np.sqrt(problem.regularization) * np.eye(n)]
+            )
+            for start in (np.zeros(n, dtype=bool), np.ones(n, dtype=bool)):
+                status, x1, _ = nnls_kernel(a1, b1, start, 50 * n)
+                expected1, _ = nnls(a1, b1, maxiter=50 * n)
+                best = basis @ expected1
+                if status:
+                    settled += 1
+                    # The closest admissible wrench is unique (its weights need not be).
+                    worst = max(worst, relative(basis @ x1, best, float(np.linalg.norm(target))))
+                b2 = np.concatenate([LEXICOGRAPHIC_WEIGHT * best, np.zeros(n)])
+                status, x2, _ = nnls_kernel(a2, b2, start, 50 * n)
+                expected2, _ = nnls(a2, b2, maxiter=50 * n)
+                if status:
+                    settled += 1
+                    worst = max(worst, relative(x2, expected2))
+    assert settled > 0
+    assert worst <= TOLERANCE, f"NNLS kernel differs from SciPy by {worst:.2e}"
+    print(f"NNLS kernel: {settled} solves settled, worst relative difference {worst:.2e}")
+
+
+def test_inverse_dynamics_kernel_keeps_nan(model: RobotModel) -> None:
+    """A NaN acceleration gives NaN torques (the controller's fallback then takes over),
+    as NumPy's clipping does, not a clipped finite value."""
+    dynamics = model.compute(*random_state(model, 1))
+    vdot = np.full(model.nv, np.nan)
+    result = inverse_dynamics(dynamics, vdot, {}, model.torque_limits_nm)
+    assert np.isnan(result.torques_nm).all() and result.saturated

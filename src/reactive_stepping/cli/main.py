@@ -24,6 +24,9 @@ from ..control.controller import CONTROLLER_KINDS
 from ..errors import InvalidInputError, ReactiveSteppingError
 from ..experiments.scenario import DEFAULT_ROBOT, Scenario, load_scenario
 from ..model.description import available_robots, load_robot
+from .envelope import COMMANDS as ENVELOPE_COMMANDS
+from .envelope import add_commands as add_envelope_commands
+from .envelope import run as run_envelope
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -226,6 +229,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="a few hundred ticks per run instead of seconds (CI smoke test)",
     )
     _add_robot(bench)
+    add_envelope_commands(sub)
     return parser
 
 
@@ -558,6 +562,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "bench":
             return _bench(args)
+        if args.command in ENVELOPE_COMMANDS:
+            return run_envelope(args)
         return _simulate(args)
     except InvalidInputError as exc:
         print(f"{prefix} {exc}", file=sys.stderr)

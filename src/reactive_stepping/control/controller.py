@@ -19,16 +19,16 @@ from ..model.state import RobotState, to_pinocchio
 from .config import ControllerConfig
 from .contact_estimation import ContactEstimator
 from .contact_wrench import inset_sole_corners
-from .desired_cop import desired_cop
+from .desired_cop import desired_cops
 from .inputs import MomentumInputs
 from .momentum_controller import MomentumController, MomentumControlResult
 from .postural import postural_inputs
-from .stepping import Phase, ReactiveStep, StepTick, sole_corners_xyz
-from .supervisor import needs_step, trigger_indicator
+from .stepping import Phase, ReactiveStep, StepTick
+from .supervisor import needs_step
 from .support_polygon import SupportPolygon
 from .upper_body import UpperBodyPose
 
-CONTROLLER_KINDS = ("postural", "stepping")
+CONTROLLER_KINDS = ("postural", "stepping", "capture-point")
 
 
 @dataclass(frozen=True)
@@ -111,6 +111,9 @@ class BalanceController:
         self.corners_in_sole = {f.name: f.sole_corners_in_sole for f in description.feet}
         margin = self.config.momentum.cop_margin_m
         self._inset_corners = {f.name: inset_sole_corners(f, margin) for f in description.feet}
+        # The same corners as plain floats: per-tick sole heights and inset polygon (speed).
+        self._corner_floats = {name: c.tolist() for name, c in self.corners_in_sole.items()}
+        self._inset_corner_floats = {n: c.tolist() for n, c in self._inset_corners.items()}
         self.momentum = MomentumController(model, self.config.momentum)
         # While stepping, stage 2 trades the pitch/roll rate of ḣ_a for the swing foot (see
         # SteppingConfig.stage2_momentum_weights); postural balance keeps every row hard.
@@ -150,7 +153,7 @@ class BalanceController:
         t1 = time.perf_counter()
         contacts = self.contacts.update(state)
         heights = {
-            name: float(np.min(sole_corners_xyz(dynamics, self.corners_in_sole, name)[:, 2]))
+            name: self._lowest_corner_z(dynamics, name)
             for name in self.model.description.foot_names
         }
         on_ground = self.contacts.on_ground(contacts, heights)
@@ -193,7 +196,13 @@ class BalanceController:
         times = dict(result.stage_times_us)
         times["dynamics"] = (t1 - t0) * 1e6
         times["total"] = (t2 - t0) * 1e6
-        momentum = dynamics.centroidal_momentum
+        indicators = self.config.indicators
+        trigger_cop, lift_cop, target_cop = desired_cops(
+            dynamics.com_position_in_world_m,
+            dynamics.centroidal_momentum,
+            dynamics.mass_kg,
+            (indicators.trigger, indicators.lift, indicators.target),
+        )
         record = ControlRecord(
             time_s=state.time_s,
             phase=phase,
@@ -204,19 +213,9 @@ class BalanceController:
             com_velocity_mps=dynamics.com_velocity_in_world_mps,
             foot_positions_m={f: k.position_in_world_m for f, k in dynamics.feet.items()},
             foot_rotations={f: k.rotation_in_world for f, k in dynamics.feet.items()},
-            trigger_cop_m=trigger_indicator(dynamics, self.config),
-            lift_cop_m=desired_cop(
-                dynamics.com_position_in_world_m,
-                momentum,
-                dynamics.mass_kg,
-                self.config.indicators.lift,
-            ),
-            target_cop_m=desired_cop(
-                dynamics.com_position_in_world_m,
-                momentum,
-                dynamics.mass_kg,
-                self.config.indicators.target,
-            ),
+            trigger_cop_m=trigger_cop,
+            lift_cop_m=lift_cop,
+            target_cop_m=target_cop,
             cop_m=result.contact.cop_in_world_m,
             foot_cops_m={f: r.cop_in_world_m for f, r in result.contact.reactions.items()},
             target_step_m=None if tick is None else tick.target_step_in_world_m,
@@ -237,12 +236,23 @@ class BalanceController:
         """Support polygon of ``feet`` with the sole corners inset by the stage-1 CoP margin."""
         if not feet:
             return None
-        points = [
-            dynamics.feet[name].position_in_world_m
-            + self._inset_corners[name] @ dynamics.feet[name].rotation_in_world.T
-            for name in feet
-        ]
-        return SupportPolygon.from_points(np.vstack(points))
+        points: list[tuple[float, float]] = []
+        for name in feet:  # p + R c, x and y, in plain floats (a few numbers per corner)
+            kin = dynamics.feet[name]
+            (r00, r01, r02), (r10, r11, r12), _ = kin.rotation_in_world.tolist()
+            px, py, _ = kin.position_in_world_m.tolist()
+            points += [
+                (px + (r00 * x + r01 * y + r02 * z), py + (r10 * x + r11 * y + r12 * z))
+                for x, y, z in self._inset_corner_floats[name]
+            ]
+        return SupportPolygon.from_xy(points)
+
+    def _lowest_corner_z(self, dynamics: DynamicsSnapshot, name: str) -> float:
+        """Height of the foot's lowest sole corner: p_z + min_j R₂ · c_j."""
+        kin = dynamics.feet[name]
+        r20, r21, r22 = kin.rotation_in_world[2].tolist()
+        pz = float(kin.position_in_world_m[2])
+        return pz + min(r20 * x + r21 * y + r22 * z for x, y, z in self._corner_floats[name])
 
     def _maybe_start_step(
         self,

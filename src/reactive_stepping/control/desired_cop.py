@@ -32,3 +32,25 @@ def desired_cop(
     px = rx + (gains.linear * rz * lx + gains.angular * ky) / fz
     py = ry + (gains.linear * rz * ly - gains.angular * kx) / fz
     return np.array([px, py, 0.0])
+
+
+def desired_cops(
+    com_position_in_world_m: np.ndarray,
+    centroidal_momentum: np.ndarray,
+    mass_kg: float,
+    gains: tuple[IndicatorGains, ...],
+) -> list[np.ndarray]:
+    """:func:`desired_cop` for several gains at once (the state read once)."""
+    rx, ry, rz = np.asarray(com_position_in_world_m, dtype=float)[:3].tolist()
+    lx, ly, _, kx, ky, _ = np.asarray(centroidal_momentum, dtype=float)[:6].tolist()
+    fz = mass_kg * STANDARD_GRAVITY
+    return [
+        np.array(
+            [
+                rx + (g.linear * rz * lx + g.angular * ky) / fz,
+                ry + (g.linear * rz * ly - g.angular * kx) / fz,
+                0.0,
+            ]
+        )
+        for g in gains
+    ]

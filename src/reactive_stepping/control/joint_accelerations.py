@@ -31,16 +31,18 @@ whose small −δI block keeps it solvable when C loses rank (a stretched knee).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 import scipy.linalg
 from scipy.linalg import lapack
 
-from ..model.dynamics import DynamicsSnapshot, RobotModel
+from ..model.dynamics import DynamicsSnapshot, FootKinematics, RobotModel
 from .config import MomentumControllerConfig
-from .inputs import MomentumInputs, RespectedMomentum
+from .inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
 
 KKT_DUAL_REGULARIZATION = 1e-12
 
@@ -84,12 +86,15 @@ class _TaskConstants:
 
     Attributes:
         config: the configuration (kept, so that the identity check on lookup is sound).
-        diagonal: (nv, nv) diag(2 ε + the selection tasks' 2 w): their whole part of H.
+        diagonal: (nv,) diag(2 ε + the selection tasks' 2 w): their whole part of H.
         selection: (nv, 3 + n_u + 2 nv − 6) the selection tasks' part of g is
             ``selection @ [log3(Rᵀ R_d); θ̈_d^u; θ; v] + selection_offset``.
         selection_offset: (nv,) the constant part (posture toward the default pose).
         torque_scale: (nv − 6,) √(2 w_τ) / τ_max.
-        soft: per respected momentum, (row weights, soft rows, hard rows) or None if all hard.
+        torque_scale_column: the same as a column (nv − 6, 1).
+        soft: per respected momentum, (√(2 w) of the soft rows as a column, soft rows, hard
+            rows) or None if all hard.
+        soft_root_weights: per respected momentum, (6,) √(2 w) of each momentum row (0: hard).
     """
 
     config: MomentumControllerConfig
@@ -97,7 +102,9 @@ class _TaskConstants:
     selection: np.ndarray
     selection_offset: np.ndarray
     torque_scale: np.ndarray
+    torque_scale_column: np.ndarray
     soft: dict[RespectedMomentum, tuple[np.ndarray, np.ndarray, np.ndarray] | None]
+    soft_root_weights: dict[RespectedMomentum, np.ndarray]
 
 
 class JointAccelerationTasks:
@@ -105,7 +112,9 @@ class JointAccelerationTasks:
 
     The pelvis, upper-body and posture tasks select coordinates of v̇: their part of H is a
     constant diagonal and their part of g one product with a constant matrix (both cached per
-    configuration); only the swing, torque and soft-momentum terms are dense products per tick.
+    configuration). The dense tasks (torque, swing foot, soft momentum rows) are one stacked
+    least squares ``‖A v̇ − b‖²`` with the square roots of their weights folded into the rows
+    of A and b, so that their part of H is one ``Aᵀ A`` and of g one ``Aᵀ b``.
     """
 
     def __init__(self, model: RobotModel) -> None:
@@ -145,24 +154,35 @@ class JointAccelerationTasks:
         offset = np.zeros(nv)
         offset[6:] = w_q * config.posture_kp * self.default_joint_positions
         soft: dict[RespectedMomentum, tuple[np.ndarray, np.ndarray, np.ndarray] | None] = {}
+        soft_root_weights: dict[RespectedMomentum, np.ndarray] = {}
         for respected, weights in (
             (RespectedMomentum.LINEAR, config.momentum_weights_linear_respected),
             (RespectedMomentum.ANGULAR, config.momentum_weights_angular_respected),
         ):
             row_weights = np.asarray(weights, dtype=float)
             soft_rows = row_weights > 0.0
-            soft[respected] = (
-                (row_weights[soft_rows], soft_rows, ~soft_rows) if soft_rows.any() else None
+            soft_root_weights[respected] = np.where(
+                soft_rows, np.sqrt(2.0 * np.maximum(row_weights, 0.0)), 0.0
             )
+            soft[respected] = (
+                (np.sqrt(2.0 * row_weights[soft_rows])[:, None], soft_rows, ~soft_rows)
+                if soft_rows.any()
+                else None
+            )
+        torque_scale = (
+            np.sqrt(2.0 * config.torque_weight) / self.torque_limits_nm
+            if config.torque_weight > 0.0
+            else np.zeros(n_j)
+        )
         constants = _TaskConstants(
             config=config,
-            diagonal=np.diag(diagonal),
+            diagonal=diagonal,
             selection=selection,
             selection_offset=offset,
-            torque_scale=np.sqrt(2.0 * config.torque_weight) / self.torque_limits_nm
-            if config.torque_weight > 0.0
-            else np.zeros(n_j),
+            torque_scale=torque_scale,
+            torque_scale_column=torque_scale[:, None].copy(),
             soft=soft,
+            soft_root_weights=soft_root_weights,
         )
         self._constants = constants
         return constants
@@ -174,28 +194,72 @@ class JointAccelerationTasks:
         admissible_momentum_rate: np.ndarray,
         config: MomentumControllerConfig,
         contact_generalized_force: np.ndarray | None = None,
+        support_jacobian: np.ndarray | None = None,
     ) -> JointAccelerationProblem:
         """Assemble H, g, C, d for this tick.
 
         ``contact_generalized_force`` is Σ J_iᵀ w_i of the stage-1 wrenches; with it, the torque
         term penalises τ(v̇) = S (M v̇ + b − Σ J_iᵀ w_i) relative to the motor limits.
+        ``support_jacobian``, if given, is the supporting feet's Jacobians stacked in
+        ``inputs.support_feet`` order (the caller has it already).
         """
         constants = self._task_constants(config)
-        v = dynamics.v
-
-        # Torque task (dense): with A = √(2 w) D M[6:], b = √(2 w) D (Σ Jᵀ w − b)[6:], D = 1/τ_max,
-        # it adds Aᵀ A to H and Aᵀ b to g.
-        if config.torque_weight > 0.0 and contact_generalized_force is not None:
-            scale = constants.torque_scale
-            rows = dynamics.mass_matrix[6:] * scale[:, None]
-            hessian = rows.T @ rows
-            hessian += constants.diagonal
-            gradient = rows.T @ (
-                scale * (contact_generalized_force[6:] - dynamics.nonlinear_effects[6:])
+        if _USE_KERNELS:
+            return _build_with_kernel_impl(
+                self,
+                constants,
+                dynamics,
+                inputs,
+                admissible_momentum_rate,
+                config,
+                contact_generalized_force,
+                support_jacobian,
             )
+        nv = self.nv
+        swing = inputs.swing
+        soft = constants.soft[inputs.respected]
+        support = inputs.support_feet
+        bias_minus_admissible = dynamics.centroidal_bias - admissible_momentum_rate
+
+        # The dense tasks, stacked: ‖A v̇ − b‖² adds Aᵀ A to H and Aᵀ b to g.
+        # - torque: A = √(2 w) D M[6:], b = √(2 w) D (Σ Jᵀ w − b)[6:], D = 1/τ_max;
+        # - swing foot: A = √(2 w) J_sw, b = √(2 w) (a_sw − J̇_sw v);
+        # - soft momentum rows r: A = √(2 w_r) A_G[r], b = √(2 w_r) (ḣ_a − Ȧ_G v)[r].
+        torque = config.torque_weight > 0.0 and contact_generalized_force is not None
+        n_torque = nv - 6 if torque else 0
+        n_rows = n_torque + (6 if swing is not None else 0)
+        if soft is not None:
+            n_rows += soft[0].shape[0]
+        rows = np.empty((n_rows, nv))
+        rhs = np.empty(n_rows)
+        if torque and contact_generalized_force is not None:
+            scale = constants.torque_scale_column
+            np.multiply(dynamics.mass_matrix[6:], scale, out=rows[:n_torque])
+            np.subtract(
+                contact_generalized_force[6:], dynamics.nonlinear_effects[6:], out=rhs[:n_torque]
+            )
+            rhs[:n_torque] *= constants.torque_scale
+        k = n_torque
+        if swing is not None:
+            kin = dynamics.feet[swing.foot]
+            root_weight = math.sqrt(2.0 * config.swing_weight)
+            np.multiply(kin.jacobian, root_weight, out=rows[k : k + 6])
+            rhs[k : k + 6] = _swing_acceleration(swing, kin, config)
+            rhs[k : k + 6] -= kin.bias_acceleration
+            rhs[k : k + 6] *= root_weight
+            k += 6
+        if soft is not None:
+            root_weights, soft_rows, _ = soft
+            np.multiply(dynamics.centroidal_matrix[soft_rows], root_weights, out=rows[k:])
+            np.multiply(bias_minus_admissible[soft_rows], root_weights[:, 0], out=rhs[k:])
+            np.negative(rhs[k:], out=rhs[k:])  # √(2 w) (ḣ_a − Ȧ_G v)
+        if n_rows:
+            hessian = rows.T @ rows
+            gradient = rows.T @ rhs
         else:
-            hessian = constants.diagonal.copy()
-            gradient = np.zeros(self.nv)
+            hessian = np.zeros((nv, nv))
+            gradient = np.zeros(nv)
+        hessian.flat[:: nv + 1] += constants.diagonal
 
         # Selection tasks (their H part is constants.diagonal):
         # - pelvis kept level, heading that of the feet: ω̇_pelvis = Kp log3(Rᵀ R_d) − Kd ω in the
@@ -203,67 +267,163 @@ class JointAccelerationTasks:
         #   flyer; Rᵀ log3(R_d Rᵀ) = log3(Rᵀ R_d));
         # - upper body: θ̈^u = θ̈_d^u;
         # - posture (weak): θ̈ = Kp (θ_default − θ) − Kd θ̇.
-        rot = dynamics.base_rotation_in_world
-        desired = level_heading_rotation([k.rotation_in_world for k in dynamics.feet.values()])
-        task_values = np.concatenate(
-            [
-                rotation_error(rot.T, desired.T),  # log3(Rᵀ R_d)
-                inputs.upper_body_accelerations_radps2,
-                dynamics.q[7:],
-                v,
-            ]
-        )
-        gradient += constants.selection @ task_values
+        gradient += constants.selection @ _selection_task_values(dynamics, inputs)
         gradient += constants.selection_offset
 
-        if inputs.swing is not None:
-            target = inputs.swing
-            kin = dynamics.feet[target.foot]
-            pos_err = target.position_in_world_m - kin.position_in_world_m
-            rot_err = rotation_error(target.rotation_in_world, kin.rotation_in_world)
-            vel_err = target.velocity_in_world - kin.velocity_in_world
-            a_sw = np.concatenate(
-                [
-                    clip_norm(
-                        config.swing_kp * pos_err + config.swing_kd * vel_err[:3],
-                        config.swing_max_acceleration_mps2,
-                    ),
-                    clip_norm(
-                        config.swing_rotation_kp * rot_err + config.swing_rotation_kd * vel_err[3:],
-                        config.swing_max_angular_acceleration_radps2,
-                    ),
-                ]
-            )
-            root_weight = math.sqrt(2.0 * config.swing_weight)
-            weighted_jacobian = root_weight * kin.jacobian
-            hessian += weighted_jacobian.T @ weighted_jacobian
-            gradient += weighted_jacobian.T @ (root_weight * (a_sw - kin.bias_acceleration))
-
-        # Momentum rows: hard (constraints) or soft (weighted objective), per configuration.
+        # Momentum rows: hard (constraints) or soft (weighted objective, above).
         # Constraint right-hand side d = −[J̇_s v ...; Ȧ_G v − ḣ_a].
-        support = inputs.support_feet
-        bias_minus_admissible = dynamics.centroidal_bias - admissible_momentum_rate
-        soft = constants.soft[inputs.respected]
         if soft is None:
             momentum_rows = dynamics.centroidal_matrix
         else:
-            row_weights, soft_rows, hard_rows = soft
-            a = dynamics.centroidal_matrix[soft_rows]
-            wa = row_weights[:, None] * a
-            hessian += 2.0 * (a.T @ wa)
-            gradient -= 2.0 * (wa.T @ bias_minus_admissible[soft_rows])
-            momentum_rows = dynamics.centroidal_matrix[hard_rows]
-            bias_minus_admissible = bias_minus_admissible[hard_rows]
-        constraint_rows = [dynamics.feet[f].jacobian for f in support]
-        constraint_rows.append(momentum_rows)
+            momentum_rows = dynamics.centroidal_matrix[soft[2]]
+            bias_minus_admissible = bias_minus_admissible[soft[2]]
+        if support_jacobian is None:
+            constraint_rows = [dynamics.feet[f].jacobian for f in support]
+            constraint_rows.append(momentum_rows)
+            constraint_matrix = np.concatenate(constraint_rows)
+        else:
+            constraint_matrix = np.concatenate([support_jacobian, momentum_rows])
         constraint_rhs = [dynamics.feet[f].bias_acceleration for f in support]
         constraint_rhs.append(bias_minus_admissible)
+        constraint_vector = np.concatenate(constraint_rhs)
+        np.negative(constraint_vector, out=constraint_vector)
         return JointAccelerationProblem(
             hessian=hessian,
             gradient=gradient,
-            constraint_matrix=np.concatenate(constraint_rows),
-            constraint_vector=-np.concatenate(constraint_rhs),
+            constraint_matrix=constraint_matrix,
+            constraint_vector=constraint_vector,
         )
+
+
+def _build_with_kernel_impl(
+    tasks: JointAccelerationTasks,
+    constants: _TaskConstants,
+    dynamics: DynamicsSnapshot,
+    inputs: MomentumInputs,
+    admissible_momentum_rate: np.ndarray,
+    config: MomentumControllerConfig,
+    contact_generalized_force: np.ndarray | None,
+    support_jacobian: np.ndarray | None,
+) -> JointAccelerationProblem:
+    """:meth:`JointAccelerationTasks.build` on the compiled kernel."""
+    nv = tasks.nv
+    torque = config.torque_weight > 0.0 and contact_generalized_force is not None
+    swing = inputs.swing
+    if swing is not None:
+        kin = dynamics.feet[swing.foot]
+        swing_jacobian = kin.jacobian
+        swing_rhs = np.subtract(_swing_acceleration(swing, kin, config), kin.bias_acceleration)
+        root_weight = math.sqrt(2.0 * config.swing_weight)
+    else:
+        swing_jacobian = _empty_rows(nv)
+        swing_rhs = _EMPTY
+        root_weight = 0.0
+    support = inputs.support_feet
+    if support_jacobian is None:
+        support_jacobian = (
+            np.concatenate([dynamics.feet[f].jacobian for f in support])
+            if support
+            else _empty_rows(nv)
+        )
+    support_bias = (
+        np.concatenate([dynamics.feet[f].bias_acceleration for f in support])
+        if len(support) > 1
+        else dynamics.feet[support[0]].bias_acceleration
+        if support
+        else _EMPTY
+    )
+    hessian, gradient, constraints, vector = _k_build(
+        dynamics.mass_matrix,
+        dynamics.nonlinear_effects,
+        contact_generalized_force if torque and contact_generalized_force is not None else _EMPTY,
+        constants.torque_scale,
+        swing_jacobian,
+        swing_rhs,
+        root_weight,
+        dynamics.centroidal_matrix,
+        dynamics.centroidal_bias - admissible_momentum_rate,
+        constants.soft_root_weights[inputs.respected],
+        constants.diagonal,
+        constants.selection,
+        _selection_task_values(dynamics, inputs),
+        constants.selection_offset,
+        support_jacobian,
+        support_bias,
+    )
+    return JointAccelerationProblem(hessian, gradient, constraints, vector)
+
+
+_EMPTY = np.zeros(0)
+_EMPTY_ROWS: dict[int, np.ndarray] = {}
+
+
+def _empty_rows(nv: int) -> np.ndarray:
+    """A shared (0, nv) array."""
+    rows = _EMPTY_ROWS.get(nv)
+    if rows is None:
+        rows = _EMPTY_ROWS[nv] = np.zeros((0, nv))
+    return rows
+
+
+def _selection_task_values(dynamics: DynamicsSnapshot, inputs: MomentumInputs) -> np.ndarray:
+    """[log3(Rᵀ R_d); θ̈_d^u; θ; v], the selection tasks' inputs (R_d: the feet's level heading)."""
+    rot = dynamics.base_rotation_in_world
+    desired = level_heading_rotation([f.rotation_in_world for f in dynamics.feet.values()])
+    return np.concatenate(
+        [
+            rotation_error(rot.T, desired.T),  # log3(Rᵀ R_d)
+            inputs.upper_body_accelerations_radps2,
+            dynamics.q[7:],
+            dynamics.v,
+        ]
+    )
+
+
+def _swing_acceleration(
+    swing: SwingFootTarget, kin: FootKinematics, config: MomentumControllerConfig
+) -> list[float]:
+    """a_sw = [clip(K_p Δp + K_d Δv); clip(K_p,R log(R_d Rᵀ) + K_d,R Δω)] in plain floats."""
+    px, py, pz = (swing.position_in_world_m - kin.position_in_world_m).tolist()
+    rx, ry, rz = rotation_error(swing.rotation_in_world, kin.rotation_in_world).tolist()
+    vx, vy, vz, wx, wy, wz = (swing.velocity_in_world - kin.velocity_in_world).tolist()
+    kp, kd = config.swing_kp, config.swing_kd
+    linear = _clip3(
+        kp * px + kd * vx, kp * py + kd * vy, kp * pz + kd * vz, config.swing_max_acceleration_mps2
+    )
+    kp, kd = config.swing_rotation_kp, config.swing_rotation_kd
+    angular = _clip3(
+        kp * rx + kd * wx,
+        kp * ry + kd * wy,
+        kp * rz + kd * wz,
+        config.swing_max_angular_acceleration_radps2,
+    )
+    return linear + angular
+
+
+def _clip3(x: float, y: float, z: float, limit: float) -> list[float]:
+    """:func:`clip_norm` of the 3-vector (x, y, z), in plain floats."""
+    norm = math.sqrt(x * x + y * y + z * z)
+    if norm <= limit:
+        return [x, y, z]
+    scale = limit / norm
+    return [x * scale, y * scale, z * scale]
+
+
+#: Per KKT size n: a Fortran-ordered (n, n) work matrix and the (nc, nc) −δ I block. LAPACK
+#: factorises a Fortran-ordered matrix in place, so the KKT matrix is assembled in this buffer
+#: (refilled every call) instead of a new C-ordered one that the wrapper would transpose-copy.
+_KKT_BUFFERS: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _kkt_buffer(nv: int, nc: int) -> tuple[np.ndarray, np.ndarray]:
+    buffers = _KKT_BUFFERS.get((nv, nc))
+    if buffers is None:
+        n = nv + nc
+        buffers = (np.zeros((n, n), order="F"), -KKT_DUAL_REGULARIZATION * np.eye(nc))
+        if len(_KKT_BUFFERS) > 32:
+            _KKT_BUFFERS.clear()
+        _KKT_BUFFERS[(nv, nc)] = buffers
+    return buffers
 
 
 def solve_joint_accelerations(problem: JointAccelerationProblem) -> np.ndarray:
@@ -276,18 +436,181 @@ def solve_joint_accelerations(problem: JointAccelerationProblem) -> np.ndarray:
     constraints = problem.constraint_matrix
     nv = hessian.shape[0]
     nc = constraints.shape[0]
-    n = nv + nc
-    kkt = np.zeros((n, n))
+    if _USE_KERNELS:
+        vdot, info = _k_solve(
+            hessian,
+            constraints,
+            problem.gradient,
+            problem.constraint_vector,
+            KKT_DUAL_REGULARIZATION,
+        )
+        if info == 0:
+            return np.asarray(vdot)
+    kkt, dual_block = _kkt_buffer(nv, nc)
     kkt[:nv, :nv] = hessian
     kkt[:nv, nv:] = constraints.T
-    kkt.flat[nv * (n + 1) :: n + 1] = -KKT_DUAL_REGULARIZATION
+    kkt[nv:, nv:] = dual_block  # dsysv overwrote the upper triangle last time
     rhs = np.concatenate([problem.gradient, problem.constraint_vector])
     _, _, solution, info = lapack.dsysv(kkt, rhs, lower=0, overwrite_a=1, overwrite_b=1)
     if info != 0:
-        kkt[nv:, :nv] = constraints
-        kkt[:nv, :nv] = hessian
-        kkt[:nv, nv:] = constraints.T
-        kkt[nv:, nv:] = -KKT_DUAL_REGULARIZATION * np.eye(nc)
+        n = nv + nc
+        full = np.zeros((n, n))
+        full[nv:, :nv] = constraints
+        full[:nv, :nv] = hessian
+        full[:nv, nv:] = constraints.T
+        full[nv:, nv:] = -KKT_DUAL_REGULARIZATION * np.eye(nc)
         rhs = np.concatenate([problem.gradient, problem.constraint_vector])
-        solution = scipy.linalg.solve(kkt, rhs, assume_a="sym", check_finite=False)
-    return np.asarray(solution[:nv])
+        solution = scipy.linalg.solve(full, rhs, assume_a="sym", check_finite=False)
+    return np.array(solution[:nv])
+
+
+# ------------------------------------------------------------------------- compiled kernels
+# The same assembly and the same LAPACK factorisation as above, without the ~30 NumPy calls
+# whose fixed cost is most of stage 2's time at these sizes (docs/performance.md).
+# ``dsysv`` is SciPy's own LAPACK (scipy.linalg.cython_lapack), called by name so that the
+# compiled code can be cached on disk.
+
+try:
+    import llvmlite.binding as _llvm
+    import numba
+    from numba import types as _nb_types
+    from numba.extending import get_cython_function_address
+except ImportError:  # pragma: no cover - numba is a dependency
+    numba = None  # type: ignore[assignment]
+
+#: Whether stage 2 runs its compiled kernels (``REACTIVE_STEPPING_JIT=0``: the NumPy code).
+_USE_KERNELS = numba is not None and os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+
+if _USE_KERNELS:
+    _llvm.add_symbol(
+        "reactive_stepping_dsysv",
+        get_cython_function_address("scipy.linalg.cython_lapack", "dsysv"),
+    )
+    _pointer = _nb_types.voidptr
+    _dsysv: Any = _nb_types.ExternalFunction(
+        "reactive_stepping_dsysv", _nb_types.void(*([_pointer] * 11))
+    )
+
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def _k_build(  # pragma: no cover - compiled
+        mass_matrix: np.ndarray,
+        nonlinear_effects: np.ndarray,
+        contact_force: np.ndarray,
+        torque_scale: np.ndarray,
+        swing_jacobian: np.ndarray,
+        swing_rhs: np.ndarray,
+        swing_root_weight: float,
+        centroidal_matrix: np.ndarray,
+        bias_minus_admissible: np.ndarray,
+        soft_root_weights: np.ndarray,
+        diagonal: np.ndarray,
+        selection: np.ndarray,
+        task_values: np.ndarray,
+        selection_offset: np.ndarray,
+        support_jacobian: np.ndarray,
+        support_bias: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """H, g, C, d of :meth:`JointAccelerationTasks.build` (its docstring has the math).
+
+        ``contact_force`` empty: no torque term; ``swing_jacobian`` with no rows: no swing
+        task; ``soft_root_weights[r] > 0``: momentum row r soft with weight (that)² / 2.
+        """
+        nv = mass_matrix.shape[0]
+        n_torque = torque_scale.shape[0] if contact_force.shape[0] > 0 else 0
+        n_swing = swing_jacobian.shape[0]
+        n_soft = 0
+        for r in range(6):
+            if soft_root_weights[r] > 0.0:
+                n_soft += 1
+        n_rows = n_torque + n_swing + n_soft
+        rows = np.empty((n_rows, nv))
+        rhs = np.empty(n_rows)
+        for i in range(n_torque):
+            s = torque_scale[i]
+            for c in range(nv):
+                rows[i, c] = mass_matrix[6 + i, c] * s
+            rhs[i] = (contact_force[6 + i] - nonlinear_effects[6 + i]) * s
+        k = n_torque
+        for i in range(n_swing):
+            for c in range(nv):
+                rows[k, c] = swing_jacobian[i, c] * swing_root_weight
+            rhs[k] = swing_rhs[i] * swing_root_weight
+            k += 1
+        for r in range(6):
+            w = soft_root_weights[r]
+            if w > 0.0:
+                for c in range(nv):
+                    rows[k, c] = centroidal_matrix[r, c] * w
+                rhs[k] = -(bias_minus_admissible[r] * w)
+                k += 1
+        if n_rows > 0:
+            hessian = np.dot(rows.T, rows)
+            gradient = np.dot(rows.T, rhs)
+        else:
+            hessian = np.zeros((nv, nv))
+            gradient = np.zeros(nv)
+        for c in range(nv):
+            hessian[c, c] += diagonal[c]
+        gradient += np.dot(selection, task_values)
+        gradient += selection_offset
+        n_support = support_jacobian.shape[0]
+        nc = n_support + 6 - n_soft
+        constraints = np.empty((nc, nv))
+        vector = np.empty(nc)
+        for i in range(n_support):
+            for c in range(nv):
+                constraints[i, c] = support_jacobian[i, c]
+            vector[i] = -support_bias[i]
+        k = n_support
+        for r in range(6):
+            if not soft_root_weights[r] > 0.0:
+                for c in range(nv):
+                    constraints[k, c] = centroidal_matrix[r, c]
+                vector[k] = -bias_minus_admissible[r]
+                k += 1
+        return hessian, gradient, constraints, vector
+
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def _k_solve(  # pragma: no cover - compiled
+        hessian: np.ndarray,
+        constraints: np.ndarray,
+        gradient: np.ndarray,
+        vector: np.ndarray,
+        dual_regularization: float,
+    ) -> tuple[np.ndarray, int]:
+        """v̇ of the KKT system by LAPACK ``dsysv`` (upper triangle, lwork = n, as
+        :func:`solve_joint_accelerations`); returns (v̇, info)."""
+        nv = hessian.shape[0]
+        nc = constraints.shape[0]
+        n = nv + nc
+        # C-ordered a[j, i] is the Fortran-ordered element (i, j): fill its upper triangle.
+        a = np.zeros((n, n))
+        for j in range(nv):
+            for i in range(j + 1):
+                a[j, i] = hessian[i, j]
+        for r in range(nc):
+            j = nv + r
+            for i in range(nv):
+                a[j, i] = constraints[r, i]
+            a[j, j] = -dual_regularization
+        b = np.empty(n)
+        b[:nv] = gradient
+        b[nv:] = vector
+        uplo = np.array([85], dtype=np.uint8)  # "U"
+        ints = np.array([n, 1, n, n, n, 0], dtype=np.int32)  # n, nrhs, lda, ldb, lwork, info
+        pivots = np.empty(n, dtype=np.int32)
+        work = np.empty(n)
+        _dsysv(
+            uplo.ctypes,
+            ints[0:].ctypes,
+            ints[1:].ctypes,
+            a.ctypes,
+            ints[2:].ctypes,
+            pivots.ctypes,
+            b.ctypes,
+            ints[3:].ctypes,
+            work.ctypes,
+            ints[4:].ctypes,
+            ints[5:].ctypes,
+        )
+        return b[:nv].copy(), int(ints[5])

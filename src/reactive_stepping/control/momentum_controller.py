@@ -12,7 +12,6 @@ compensation with zero acceleration, and the result says so.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -115,9 +114,19 @@ class MomentumController:
         return any(w > 0.0 for w in weights)
 
     def _contact_generalized_force(
-        self, dynamics: DynamicsSnapshot, reactions: dict[str, FootReaction]
+        self,
+        dynamics: DynamicsSnapshot,
+        reactions: dict[str, FootReaction],
+        support_jacobian: np.ndarray | None = None,
+        foot_wrenches: np.ndarray | None = None,
     ) -> np.ndarray:
-        """Σ_i J_iᵀ w_i (nv,) of the given foot reactions."""
+        """Σ_i J_iᵀ w_i (nv,) of the given foot reactions.
+
+        With ``support_jacobian`` (the feet's Jacobians stacked in ``reactions``' order) and
+        ``foot_wrenches`` (their wrenches as rows) it is the one product ``J_sᵀ vec(w)``.
+        """
+        if support_jacobian is not None and foot_wrenches is not None:
+            return support_jacobian.T @ foot_wrenches.reshape(-1)
         names = list(reactions)
         if not names:
             return np.zeros(self.model.nv)
@@ -137,9 +146,25 @@ class MomentumController:
         problem = build_contact_wrench_problem(self.model.description, dynamics, inputs, cfg)
         contact = solve_contact_wrench(problem, self._warm_start)
         t1 = time.perf_counter()
-        contact_force = self._contact_generalized_force(dynamics, contact.reactions)
+        # The supporting feet's stacked Jacobian J_s: Σ J_iᵀ w_i here and stage 2's constraints.
+        support = inputs.support_feet
+        support_jacobian = (
+            np.concatenate([dynamics.feet[f].jacobian for f in support])
+            if len(support) > 1
+            else dynamics.feet[support[0]].jacobian
+            if support
+            else None
+        )
+        contact_force = self._contact_generalized_force(
+            dynamics, contact.reactions, support_jacobian, contact.foot_wrenches
+        )
         accel_problem = self._tasks.build(
-            dynamics, inputs, contact.admissible_momentum_rate, cfg, contact_force
+            dynamics,
+            inputs,
+            contact.admissible_momentum_rate,
+            cfg,
+            contact_force,
+            support_jacobian=support_jacobian,
         )
         vdot = solve_joint_accelerations(accel_problem)
         t2 = time.perf_counter()
@@ -153,10 +178,13 @@ class MomentumController:
             # contact forces stay consistent.
             # Same feet, weights and dynamics: the stage-1 problem with only ξ_d replaced
             # (what build_contact_wrench_problem would build for inputs asking ḣ_d = produced).
-            produced = dynamics.centroidal_matrix @ vdot + dynamics.centroidal_bias
-            refit_problem = dataclasses.replace(problem, target=produced - problem.gravity_wrench)
-            refit = solve_contact_wrench(refit_problem, self._refit_warm_start)
-            contact_force = self._contact_generalized_force(dynamics, refit.reactions)
+            produced = dynamics.centroidal_matrix @ vdot
+            produced += dynamics.centroidal_bias
+            produced -= problem.gravity_wrench
+            refit = solve_contact_wrench(problem, self._refit_warm_start, target=produced)
+            contact_force = self._contact_generalized_force(
+                dynamics, refit.reactions, support_jacobian, refit.foot_wrenches
+            )
         id_result = inverse_dynamics_from_contact_force(dynamics, vdot, contact_force, limits)
         if not np.isfinite(id_result.torques_nm).all():
             fallback = True

@@ -15,6 +15,7 @@ counter-clockwise without collinear points (the starting vertex may differ).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,11 +63,29 @@ class SupportPolygon:
         """Convex hull of ground points (m, 2 or 3; z ignored)."""
         pts = np.asarray(points_xy, dtype=float)[:, :2]
         if pts.shape[0] <= _SMALL_HULL and np.isfinite(pts).all():
-            hull = _monotone_chain([(x, y) for x, y in pts.tolist()])
-            if len(hull) >= 3:
-                return cls(np.array(hull))
+            if _USE_KERNELS:
+                vertices = _k_monotone_chain(np.ascontiguousarray(pts), _COLLINEAR_TOLERANCE)
+                if vertices.shape[0] >= 3:
+                    return cls(vertices)
+            else:
+                hull = _monotone_chain([(x, y) for x, y in pts.tolist()])
+                if len(hull) >= 3:
+                    return cls(np.array(hull))
         qhull = ConvexHull(pts)  # raises on degenerate input
         return cls(pts[qhull.vertices])  # Qhull returns 2-D hull vertices counter-clockwise
+
+    @classmethod
+    def from_xy(cls, points_xy: list[tuple[float, float]]) -> SupportPolygon:
+        """:meth:`from_points` of ground points given as plain (x, y) floats."""
+        if _USE_KERNELS:
+            return cls.from_points(np.array(points_xy, dtype=float).reshape(-1, 2))
+        if len(points_xy) <= _SMALL_HULL and all(
+            math.isfinite(x) and math.isfinite(y) for x, y in points_xy
+        ):
+            hull = _monotone_chain(points_xy)
+            if len(hull) >= 3:
+                return cls(np.array(hull))
+        return cls.from_points(np.array(points_xy, dtype=float).reshape(-1, 2))
 
     @property
     def centroid(self) -> np.ndarray:
@@ -92,6 +111,8 @@ class SupportPolygon:
     def signed_distance(self, point_xy: np.ndarray) -> float:
         """Distance from the boundary, negative inside, positive outside (m)."""
         px, py = (float(c) for c in np.asarray(point_xy, dtype=float)[:2])
+        if _USE_KERNELS:
+            return float(_k_signed_distance(self.vertices, px, py))
         vertices = self.vertices.tolist()
         outside = False
         nearest_sq = math.inf
@@ -117,6 +138,9 @@ class SupportPolygon:
     def clamp(self, point_xy: np.ndarray) -> np.ndarray:
         """The point itself if inside, else the nearest point of the boundary (2,)."""
         p = np.asarray(point_xy, dtype=float)[:2]
+        if _USE_KERNELS:
+            px, py = p.tolist()
+            return np.asarray(_k_clamp(self.vertices, px, py))
         if self.contains(p):
             return p.copy()
         start = self.vertices
@@ -126,3 +150,130 @@ class SupportPolygon:
         )
         candidates = start + t[:, None] * edge
         return candidates[int(np.argmin(np.linalg.norm(candidates - p, axis=1)))]
+
+
+# ------------------------------------------------------------------------- compiled kernels
+# The same algorithms as above (monotone chain with the same collinearity tolerance, the
+# same distance and nearest-point rules), compiled: the controller builds a hull and tests a
+# point against it every tick, and in Python that is some 20 µs of small calls.
+
+try:
+    import numba
+except ImportError:  # pragma: no cover - numba is a dependency
+    numba = None  # type: ignore[assignment]
+
+#: Whether the polygon uses its compiled kernels (``REACTIVE_STEPPING_JIT=0``: plain Python).
+_USE_KERNELS = numba is not None and os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+
+if _USE_KERNELS:
+
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def _k_turns_left(  # pragma: no cover - compiled
+        ox: float, oy: float, ax: float, ay: float, bx: float, by: float, tolerance: float
+    ) -> bool:
+        ax, ay = ax - ox, ay - oy
+        bx, by = bx - ox, by - oy
+        cross = ax * by - ay * bx
+        return cross > tolerance * math.sqrt((ax * ax + ay * ay) * (bx * bx + by * by))
+
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def _k_monotone_chain(  # pragma: no cover - compiled
+        points: np.ndarray, tolerance: float
+    ) -> np.ndarray:
+        """:func:`_monotone_chain` of (m, 2) points: the hull vertices (k, 2)."""
+        m = points.shape[0]
+        order = np.arange(m)
+        for i in range(1, m):  # insertion sort by (x, y), stable like sorted()
+            j = i
+            while j > 0:
+                a, b = order[j - 1], order[j]
+                if points[a, 0] > points[b, 0] or (
+                    points[a, 0] == points[b, 0] and points[a, 1] > points[b, 1]
+                ):
+                    order[j - 1], order[j] = b, a
+                    j -= 1
+                else:
+                    break
+        chain = np.empty(2 * m + 1, dtype=np.int64)
+        k = 0
+        for i in range(m):  # lower hull
+            p = order[i]
+            while k >= 2 and not _k_turns_left(
+                points[chain[k - 2], 0], points[chain[k - 2], 1],
+                points[chain[k - 1], 0], points[chain[k - 1], 1],
+                points[p, 0], points[p, 1], tolerance,
+            ):
+                k -= 1
+            chain[k] = p
+            k += 1
+        lower = k
+        start = k
+        k_upper = 0
+        for i in range(m - 1, -1, -1):  # upper hull
+            p = order[i]
+            while k_upper >= 2 and not _k_turns_left(
+                points[chain[start + k_upper - 2], 0], points[chain[start + k_upper - 2], 1],
+                points[chain[start + k_upper - 1], 0], points[chain[start + k_upper - 1], 1],
+                points[p, 0], points[p, 1], tolerance,
+            ):
+                k_upper -= 1
+            chain[start + k_upper] = p
+            k_upper += 1
+        n_lower = max(lower - 1, 0)
+        n_upper = max(k_upper - 1, 0)
+        vertices = np.empty((n_lower + n_upper, 2))
+        for i in range(n_lower):
+            vertices[i, 0] = points[chain[i], 0]
+            vertices[i, 1] = points[chain[i], 1]
+        for i in range(n_upper):
+            vertices[n_lower + i, 0] = points[chain[start + i], 0]
+            vertices[n_lower + i, 1] = points[chain[start + i], 1]
+        return vertices
+
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def _k_signed_distance(  # pragma: no cover - compiled
+        vertices: np.ndarray, px: float, py: float
+    ) -> float:
+        """:meth:`SupportPolygon.signed_distance`."""
+        n = vertices.shape[0]
+        outside = False
+        nearest_sq = math.inf
+        x0, y0 = vertices[n - 1, 0], vertices[n - 1, 1]
+        for i in range(n):
+            x1, y1 = vertices[i, 0], vertices[i, 1]
+            ex, ey = x1 - x0, y1 - y0
+            dx, dy = px - x0, py - y0
+            length_sq = ex * ex + ey * ey
+            if ey * dx - ex * dy > 0.0:
+                outside = True
+            t = min(max((dx * ex + dy * ey) / length_sq, 0.0), 1.0)
+            rx, ry = dx - t * ex, dy - t * ey
+            nearest_sq = min(nearest_sq, rx * rx + ry * ry)
+            x0, y0 = x1, y1
+        distance = math.sqrt(nearest_sq)
+        return distance if outside else -distance
+
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def _k_clamp(  # pragma: no cover - compiled
+        vertices: np.ndarray, px: float, py: float
+    ) -> np.ndarray:
+        """:meth:`SupportPolygon.clamp`: the point if inside, else the nearest boundary point
+        (the first edge's, on a tie, as np.argmin)."""
+        out = np.empty(2)
+        if _k_signed_distance(vertices, px, py) <= 0.0:
+            out[0], out[1] = px, py
+            return out
+        n = vertices.shape[0]
+        best = math.inf
+        for i in range(n):
+            sx, sy = vertices[i, 0], vertices[i, 1]
+            j = (i + 1) % n
+            ex, ey = vertices[j, 0] - sx, vertices[j, 1] - sy
+            t = ((px - sx) * ex + (py - sy) * ey) / (ex * ex + ey * ey)
+            t = min(max(t, 0.0), 1.0)
+            cx, cy = sx + t * ex, sy + t * ey
+            distance = math.sqrt((cx - px) ** 2 + (cy - py) ** 2)
+            if distance < best:
+                best = distance
+                out[0], out[1] = cx, cy
+        return out

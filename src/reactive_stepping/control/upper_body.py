@@ -21,8 +21,19 @@ class UpperBodyPose:
         defaults = model.default_joint_positions()
         self._default = defaults[self._v_index - 6]
         self.config = config
+        # Consecutive joints (the usual MJCF layout): slices instead of index arrays (speed).
+        first = int(self._v_index[0]) if self._v_index.size else 0
+        consecutive = bool(
+            np.array_equal(self._v_index, np.arange(first, first + self._v_index.size))
+        )
+        self._v_slice = slice(first, first + self._v_index.size) if consecutive else None
 
     def accelerations(self, dynamics: DynamicsSnapshot) -> np.ndarray:
-        q = dynamics.q[self._q_index]
-        v = dynamics.v[self._v_index]
+        if self._v_slice is not None:
+            v_slice = self._v_slice
+            q = dynamics.q[v_slice.start + 1 : v_slice.stop + 1]
+            v = dynamics.v[v_slice]
+        else:
+            q = dynamics.q[self._q_index]
+            v = dynamics.v[self._v_index]
         return self.config.upper_body_kp * (self._default - q) - self.config.upper_body_kd * v

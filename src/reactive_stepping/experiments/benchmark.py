@@ -20,6 +20,13 @@ Per tick:
   supervisor, stepping phases, the record);
 - ``physics``: ``MujocoSimulation.step`` alone; ``read_state``: reading the next measurement.
 
+Sweep throughput: a fixed batch of pushes (:data:`SWEEP_PUSHES`, stepping controller) run through
+:func:`~reactive_stepping.experiments.closed_loop.run_scenario` by a
+:class:`concurrent.futures.ProcessPoolExecutor` with 1 and with 2 worker processes; pushes
+simulated per minute = batch size / wall time of the batch × 60. The workers are started and
+warmed up (imports, one model load) before the clock starts, so the figure is the steady rate
+of a long sweep.
+
 The closed loop's real-time factor is simulated time over wall time, everything included
 (controller, physics, state reading, loop bookkeeping); above 1 is faster than real time. The first
 :data:`WARMUP_TICKS` ticks of each run (first-call allocations) are left out of the statistics.
@@ -28,10 +35,12 @@ The closed loop's real-time factor is simulated time over wall time, everything 
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 import platform
 import time
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -41,7 +50,7 @@ from ..errors import UnknownNameError
 from ..model.description import available_robots, load_robot
 from ..sim.disturbances import Push
 from ..sim.mujoco_backend import MujocoSimulation
-from .closed_loop import build_controller
+from .closed_loop import build_controller, run_scenario
 from .scenario import Scenario
 
 #: Stages reported, in order: the controller's own ones, then the rest of the tick.
@@ -65,6 +74,81 @@ class BenchPlan:
 
 FULL_PLAN = BenchPlan(standing_s=5.0, stepping_s=3.0, push_start_s=0.5)
 QUICK_PLAN = BenchPlan(standing_s=0.3, stepping_s=0.4, push_start_s=0.1)
+
+#: The sweep batch: (force N, duration s, direction deg) pushes on the trunk, stepping controller.
+SWEEP_PUSHES = (
+    (120.0, 0.3, 0.0),
+    (120.0, 0.3, 90.0),
+    (120.0, 0.3, 180.0),
+    (120.0, 0.3, 270.0),
+    (90.0, 0.3, 45.0),
+    (90.0, 0.3, 135.0),
+)
+#: Simulated seconds per sweep push (the push starts at SWEEP_PUSH_START_S), full and quick.
+SWEEP_SIM_S = 1.5
+SWEEP_QUICK_SIM_S = 0.15
+SWEEP_QUICK_PUSHES = 2
+SWEEP_PUSH_START_S = 0.1
+SWEEP_WORKERS = (1, 2)
+
+
+def sweep_scenarios(robot: str, quick: bool = False) -> list[Scenario]:
+    """The fixed batch of push scenarios of the sweep-throughput measurement."""
+    body = load_robot(robot).trunk_body
+    pushes = SWEEP_PUSHES[:SWEEP_QUICK_PUSHES] if quick else SWEEP_PUSHES
+    return [
+        Scenario(
+            robot=robot,
+            controller="stepping",
+            sim_time_s=SWEEP_QUICK_SIM_S if quick else SWEEP_SIM_S,
+            pushes=(Push(force, duration, direction, start_s=SWEEP_PUSH_START_S, body=body),),
+        )
+        for force, duration, direction in pushes
+    ]
+
+
+def _sweep_worker_init(robot: str) -> None:
+    """Worker start-up: imports and one model load, before the timed batch."""
+    from ..model.dynamics import RobotModel
+
+    RobotModel(load_robot(robot))
+
+
+def _sweep_warmup(_: int) -> int:
+    return os.getpid()
+
+
+def _sweep_push(scenario: Scenario) -> tuple[bool, float]:
+    """One sweep push: (fell, simulated seconds)."""
+    outcome = run_scenario(scenario)
+    return outcome.fell, float(outcome.log.time_s[-1]) if outcome.log.time_s else 0.0
+
+
+def sweep_throughput(robot: str, workers: int, quick: bool = False) -> dict[str, Any]:
+    """Pushes simulated per minute by ``workers`` processes on the fixed batch."""
+    scenarios = sweep_scenarios(robot, quick)
+    context = multiprocessing.get_context("spawn")  # no fork of a process holding BLAS threads
+    with ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=context,
+        initializer=_sweep_worker_init,
+        initargs=(robot,),
+    ) as pool:
+        list(pool.map(_sweep_warmup, range(workers)))  # start every worker before the clock
+        t0 = time.perf_counter()
+        results = list(pool.map(_sweep_push, scenarios))
+        wall = time.perf_counter() - t0
+    simulated = sum(sim_s for _, sim_s in results)
+    return {
+        "workers": workers,
+        "pushes": len(scenarios),
+        "sim_time_per_push": scenarios[0].sim_time_s,
+        "simulated_s": simulated,
+        "wall_time": wall,
+        "falls": sum(1 for fell, _ in results if fell),
+        "pushes_per_minute": 60.0 * len(scenarios) / wall if wall > 0 else 0.0,
+        "simulated_s_per_wall_s": simulated / wall if wall > 0 else 0.0,
+    }
 
 
 @dataclass
@@ -233,6 +317,9 @@ def benchmark(robot: str, quick: bool = False) -> dict[str, Any]:
     result["stages_us"]["other"] = _stats([x for r in raw for x in r.other])
     for run in runs:
         result[run["name"]] = run
+    sweeps = [sweep_throughput(robot, workers, quick) for workers in SWEEP_WORKERS]
+    result["pushes_per_minute"] = {str(s["workers"]): s["pushes_per_minute"] for s in sweeps}
+    result["sweep"] = sweeps
     return result
 
 
@@ -277,6 +364,13 @@ def format_table(result: dict[str, Any]) -> str:
         f"{result['physics_step_us_median']:.1f} µs; closed-loop real-time factor "
         f"{result['real_time_factor']:.2f}"
     )
+    for sweep in result["sweep"]:
+        lines.append(
+            f"sweep, {sweep['workers']} worker{'s' if sweep['workers'] > 1 else ''}: "
+            f"{sweep['pushes']} pushes of {sweep['sim_time_per_push']:.2f} s in "
+            f"{sweep['wall_time']:.2f} s, {sweep['pushes_per_minute']:.1f} pushes per minute "
+            f"({sweep['simulated_s_per_wall_s']:.2f} simulated s per s; {sweep['falls']} fell)"
+        )
     return "\n".join(lines)
 
 

@@ -26,6 +26,7 @@ the joint layout against the MJCF body by body, so ``v[6 + k]`` is ``joint_names
 
 from __future__ import annotations
 
+import os
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -303,9 +304,12 @@ class RobotModel:
         # without a second forward pass.
         centroidal_bias = pin.computeCentroidalMomentumTimeVariation(model, data).vector.copy()
         # Pinocchio fills only the upper triangle of M; mirror it (the mask is precomputed).
-        mass_matrix = np.where(self._strictly_lower, data.M.T, data.M)
-        centroidal_matrix = data.Ag.copy()
-        momentum = centroidal_matrix @ v
+        if _USE_KERNELS:
+            mass_matrix, centroidal_matrix, momentum = _k_snapshot_arrays(data.M, data.Ag, v)
+        else:
+            mass_matrix = np.where(self._strictly_lower, data.M.T, data.M)
+            centroidal_matrix = data.Ag.copy()
+            momentum = centroidal_matrix @ v
         feet = {}
         for name, fid in self._sole_frames:
             placement = pin.updateFramePlacement(model, data, fid)
@@ -333,3 +337,35 @@ class RobotModel:
             base_rotation_in_world=data.oMi[1].rotation.copy(),
             feet=feet,
         )
+
+
+try:  # a compiled kernel for the snapshot's arrays (docs/performance.md)
+    import numba
+except ImportError:  # pragma: no cover - numba is a dependency
+    numba = None  # type: ignore[assignment]
+
+#: Whether :meth:`RobotModel.compute` uses its compiled kernel (``REACTIVE_STEPPING_JIT=0``: not).
+_USE_KERNELS = numba is not None and os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+
+if _USE_KERNELS:
+
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def _k_snapshot_arrays(  # pragma: no cover - compiled
+        upper_mass_matrix: np.ndarray, centroidal_matrix: np.ndarray, v: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M from its upper triangle, a copy of A_G, h = A_G v), new arrays."""
+        nv = upper_mass_matrix.shape[0]
+        mass_matrix = np.empty((nv, nv))
+        for i in range(nv):
+            for j in range(i, nv):
+                mass_matrix[i, j] = upper_mass_matrix[i, j]
+                mass_matrix[j, i] = upper_mass_matrix[i, j]
+        ag = np.empty((6, nv))
+        momentum = np.zeros(6)
+        for r in range(6):
+            acc = 0.0
+            for c in range(nv):
+                ag[r, c] = centroidal_matrix[r, c]
+                acc += centroidal_matrix[r, c] * v[c]
+            momentum[r] = acc
+        return mass_matrix, ag, momentum
