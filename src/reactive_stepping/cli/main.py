@@ -24,17 +24,12 @@ from ..control.controller import CONTROLLER_KINDS
 from ..errors import InvalidInputError, ReactiveSteppingError
 from ..experiments.scenario import DEFAULT_ROBOT, Scenario, load_scenario
 from ..model.description import available_robots, load_robot
+from . import figure
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
-
-#: Boxes thrown by ``boxes``: one every this many seconds, the first at BOX_FIRST_S, and the
-#: run goes on BOX_SETTLE_S after the last throw.
-BOX_FIRST_S = 0.5
-BOX_INTERVAL_S = 1.5
-BOX_SETTLE_S = 3.0
 
 
 class _Parser(argparse.ArgumentParser):
@@ -77,16 +72,16 @@ def _positive_number(option: str) -> Callable[[str], float]:
     return parse
 
 
-def _count(option: str) -> Callable[[str], int]:
-    """A non-negative integer."""
+def _count(option: str, minimum: int = 0) -> Callable[[str], int]:
+    """An integer >= ``minimum``."""
 
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{option} must be an integer, got {text!r}") from None
-        if value < 0:
-            raise argparse.ArgumentTypeError(f"{option} must be >= 0, got {text!r}")
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"{option} must be >= {minimum}, got {text!r}")
         return value
 
     return parse
@@ -133,6 +128,10 @@ def _add_outputs(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
     p.add_argument("--plot", metavar="PNG", help="write CoM / CoP / desired-CoP traces to a PNG")
     p.add_argument("--video", metavar="MP4", help="render an offscreen video (needs OSMesa or EGL)")
+    _add_config_options(p)
+
+
+def _add_config_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", metavar="FILE", help="TOML file of controller-config overrides")
     p.add_argument(
         "--set",
@@ -226,6 +225,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="a few hundred ticks per run instead of seconds (CI smoke test)",
     )
     _add_robot(bench)
+
+    figure.add_parser(sub, _add_config_options, _count, _positive_number)
     return parser
 
 
@@ -277,24 +278,6 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     return overrides
 
 
-def _box_throws(count: int, seed: int) -> tuple[Any, ...]:
-    import numpy as np
-
-    from ..sim.disturbances import BoxThrow
-
-    rng = np.random.default_rng(seed)
-    return tuple(
-        BoxThrow(
-            mass_kg=float(rng.uniform(2.0, 4.0)),
-            speed_mps=float(rng.uniform(4.0, 6.0)),
-            direction_deg=float(rng.uniform(0.0, 360.0)),
-            height_m=float(rng.uniform(0.95, 1.2)),
-            start_s=BOX_FIRST_S + BOX_INTERVAL_S * i,
-        )
-        for i in range(count)
-    )
-
-
 def _scenario(args: argparse.Namespace) -> Scenario:
     """The scenario the arguments describe, fully validated (names, values, overrides)."""
     from ..sim.disturbances import Push
@@ -342,10 +325,12 @@ def _scenario(args: argparse.Namespace) -> Scenario:
             config_overrides=overrides,
         )
     if args.command == "boxes":
-        throws = _box_throws(args.count, args.seed)
+        from ..sim.disturbances import box_sim_time_s, seeded_box_throws
+
+        throws = seeded_box_throws(args.count, args.seed)
         sim_time = args.sim_time
         if sim_time is None:
-            sim_time = BOX_FIRST_S + BOX_INTERVAL_S * args.count + BOX_SETTLE_S
+            sim_time = box_sim_time_s(args.count)
         return Scenario(
             robot=args.robot,
             controller=args.controller,
@@ -558,6 +543,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "bench":
             return _bench(args)
+        if args.command == "figure":
+            return figure.run(args, _overrides(args), sys.modules[__name__])
         return _simulate(args)
     except InvalidInputError as exc:
         print(f"{prefix} {exc}", file=sys.stderr)

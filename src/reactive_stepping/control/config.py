@@ -155,6 +155,9 @@ class SteppingConfig:
         crossover_min_angle_deg: with "no_crossover", a step counts as a cross-over only when
             its target's direction from the support foot is at least this far off the support
             foot's heading.
+        crossover_margin_m: with "no_crossover", a step counts as a cross-over only when its
+            target lies more than this far across the line through the support foot along the
+            pelvis heading (a forward step that drifts a little inward is not a cross-over).
         stage2_momentum_weights: the momentum controller's stage-2 row weights while stepping
             (angular momentum respected; see MomentumControllerConfig): k̇_x and k̇_y soft (1),
             the rest hard. With every row hard, a fast swing leg must be balanced by whipping
@@ -232,6 +235,7 @@ class SteppingConfig:
     max_step_length_m: float = 0.6
     swing_foot_rule: str = "no_crossover"
     crossover_min_angle_deg: float = 0.0
+    crossover_margin_m: float = 0.11
     stage2_momentum_weights: tuple[float, float, float, float, float, float] = (
         0.0,
         0.0,

@@ -97,13 +97,13 @@ def _crosses_over(
     swing: str,
     support: str,
     target: np.ndarray,
-    half_width_m: float,
+    margin_m: float,
     min_angle_deg: float,
 ) -> bool:
     """Whether stepping ``swing`` to ``target`` crosses over ``support``: the target lies across
     the line through the support foot along the pelvis's heading from the swing foot, by more
-    than a sole width (a forward
-    step that drifts a little inward is not a cross-over), in a direction at least
+    than ``margin_m`` (a forward step that drifts a little inward is not a cross-over), in a
+    direction at least
     ``min_angle_deg`` off the support foot's heading (a target well ahead is reached by passing
     beside the support foot)."""
     support_kin = dynamics.feet[support]
@@ -114,7 +114,7 @@ def _crosses_over(
     swing_side = float(lateral @ (dynamics.feet[swing].position_in_world_m[:2] - origin))
     target_side = float(lateral @ (target[:2] - origin))
     along = float(heading @ (target[:2] - origin))
-    across = swing_side * target_side < 0.0 and abs(target_side) > 2.0 * half_width_m
+    across = swing_side * target_side < 0.0 and abs(target_side) > margin_m
     return across and np.degrees(np.arctan2(abs(target_side), abs(along))) >= min_angle_deg
 
 
@@ -183,10 +183,10 @@ class ReactiveStep:
         rule = config.stepping.swing_foot_rule
         if rule == "nearer":
             return nearer, farther
-        half_width = float(np.max(corners_in_sole[nearer][:, 1]))
+        margin = config.stepping.crossover_margin_m
         angle = config.stepping.crossover_min_angle_deg
         if rule == "no_crossover" and _crosses_over(
-            dynamics, farther, nearer, target, half_width, angle
+            dynamics, farther, nearer, target, margin, angle
         ):
             return nearer, farther
         return farther, nearer

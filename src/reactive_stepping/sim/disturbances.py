@@ -195,3 +195,38 @@ class BoxThrow:
     def launched(self, t_s: float) -> bool:
         """Whether the launch time has come at ``t_s``."""
         return t_s >= self.start_s - TIME_TOLERANCE_S
+
+
+#: Seeded box throws (paper Fig. 11): one every BOX_INTERVAL_S from BOX_FIRST_S; a run goes on
+#: BOX_SETTLE_S after the last throw.
+BOX_FIRST_S = 0.5
+BOX_INTERVAL_S = 1.5
+BOX_SETTLE_S = 3.0
+
+
+def seeded_box_throws(count: int, seed: int) -> tuple[BoxThrow, ...]:
+    """``count`` boxes thrown at the trunk from uniformly random directions (paper Fig. 11).
+
+    Mass 2-4 kg, speed 4-6 m/s, launch height 0.95-1.2 m, one every :data:`BOX_INTERVAL_S`
+    from :data:`BOX_FIRST_S`; the same ``seed`` gives the same throws.
+    """
+    if count < 0:
+        raise InvalidInputError(f"box count must be >= 0, got {count}")
+    if seed < 0:
+        raise InvalidInputError(f"box seed must be >= 0, got {seed}")
+    rng = np.random.default_rng(seed)
+    return tuple(
+        BoxThrow(
+            mass_kg=float(rng.uniform(2.0, 4.0)),
+            speed_mps=float(rng.uniform(4.0, 6.0)),
+            direction_deg=float(rng.uniform(0.0, 360.0)),
+            height_m=float(rng.uniform(0.95, 1.2)),
+            start_s=BOX_FIRST_S + BOX_INTERVAL_S * i,
+        )
+        for i in range(count)
+    )
+
+
+def box_sim_time_s(count: int) -> float:
+    """Simulated time for ``count`` seeded throws: until BOX_SETTLE_S after the last one."""
+    return BOX_FIRST_S + BOX_INTERVAL_S * count + BOX_SETTLE_S
