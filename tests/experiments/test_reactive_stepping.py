@@ -1,11 +1,12 @@
-"""Reactive stepping in the real closed loop (MuJoCo): the pushes the controller recovers today.
+"""Reactive stepping in the real closed loop (MuJoCo): the paper's pushes and thrown boxes.
 
-These pin down what works so far (issue 3 is still open: the paper's 170 N forward push is not
-yet recovered). Every run asserts the outcome, the steps taken and the checks
-that hold throughout: CoP inside the soles, torques within limits and finite.
+Every run asserts its outcome, the steps taken and the checks that hold throughout: the measured
+CoP inside the soles, torques within limits and finite.
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ import pytest
 from reactive_stepping.experiments.closed_loop import run_scenario
 from reactive_stepping.experiments.metrics import summary
 from reactive_stepping.experiments.scenario import Scenario
-from reactive_stepping.sim.disturbances import Push
+from reactive_stepping.sim.disturbances import Push, box_sim_time_s, seeded_box_throws
 
 RUN_S = 4.0
 #: The CoP measured from a foot's F/T sensor sits on the sole's edge when the foot rolls on that
@@ -23,14 +24,24 @@ RUN_S = 4.0
 COP_TOLERANCE_M = 0.01
 
 
-def stepping_run(force_n: float, direction_deg: float) -> dict:
-    push = Push(force_n, 0.5, direction_deg, 0.5)
-    outcome = run_scenario(Scenario(controller="stepping", sim_time_s=RUN_S, pushes=(push,)))
+def checked(scenario: Scenario) -> dict:
+    """Run ``scenario``; assert what holds throughout any run; return the summary."""
+    outcome = run_scenario(scenario)
     result = summary(outcome)
     assert result["torques_finite"]
-    assert result["max_torque_ratio"] <= 1.0 + 1e-9
     assert np.all(np.isfinite(outcome.log.array("torques_nm")))
+    assert result["max_torque_ratio"] <= 1.0 + 1e-9
     return result
+
+
+@functools.cache
+def stepping_run(force_n: float, direction_deg: float, **overrides: object) -> dict:
+    push = Push(force_n, 0.5, direction_deg, 0.5)
+    return checked(
+        Scenario(
+            controller="stepping", sim_time_s=RUN_S, pushes=(push,), config_overrides=overrides
+        )
+    )
 
 
 @pytest.mark.parametrize(
@@ -43,6 +54,7 @@ def stepping_run(force_n: float, direction_deg: float) -> dict:
         (120.0, 315.0),
         (110.0, 0.0),
         (140.0, 0.0),
+        (170.0, 0.0),
     ],
 )
 def test_stepping_recovers(force_n, direction_deg):
@@ -63,10 +75,52 @@ def test_lateral_push_steps_without_touching_the_support_leg():
     assert first["touchdown_position_m"][1] > first["liftoff_position_m"][1] + 0.1
 
 
-def test_postural_controller_falls_where_stepping_recovers():
-    push = Push(100.0, 0.5, 90.0, 0.5)
+@pytest.mark.parametrize(("force_n", "direction_deg"), [(100.0, 90.0), (170.0, 0.0)])
+def test_postural_controller_falls_where_stepping_recovers(force_n, direction_deg):
+    push = Push(force_n, 0.5, direction_deg, 0.5)
     outcome = run_scenario(Scenario(controller="postural", sim_time_s=3.0, pushes=(push,)))
     assert summary(outcome)["fell"]
+    assert stepping_run(force_n, direction_deg)["recovered"]
+
+
+def test_step_length_grows_with_the_forward_push():
+    """Paper Fig. 9: the first step is longer the harder the push (110 < 140 < 170 N)."""
+    first = [stepping_run(force, 0.0)["step_lengths"][0] for force in (110.0, 140.0, 170.0)]
+    assert first[0] < first[1] < first[2], first
+
+
+def test_a_push_one_step_cannot_absorb_takes_several():
+    result = stepping_run(140.0, 0.0)
+    assert result["recovered"]
+    assert result["steps"] >= 2
+    # Each step goes forward, with the push.
+    for event in result["step_events"]:
+        assert event["touchdown_position_m"][0] > event["liftoff_position_m"][0]
+
+
+def test_diagonal_push_without_collision_avoidance_hits_the_support_leg():
+    """Paper Fig. 10b: with the paper's swing-foot rule the diagonal push makes a cross-over
+    step; without the collision triangle the swing foot runs into the support leg (or the robot
+    falls). With this project's default rule (a side step) no leg is touched either way."""
+    off = stepping_run(
+        120.0,
+        45.0,
+        **{"stepping.swing_foot_rule": "farther", "stepping.collision_avoidance": False},
+    )
+    assert off["swing_collisions"] > 0 or off["fell"]
+    assert stepping_run(120.0, 45.0)["swing_collisions"] == 0
+    assert stepping_run(120.0, 45.0)["recovered"]
+
+
+@pytest.mark.slow
+def test_ten_seeded_boxes_from_random_directions_leave_the_robot_standing():
+    """Paper Fig. 11: 10 boxes (2-4 kg, 4-6 m/s) thrown at the trunk, seed 0."""
+    boxes = seeded_box_throws(10, 0)
+    result = checked(Scenario(controller="stepping", sim_time_s=box_sim_time_s(10), boxes=boxes))
+    assert not result["fell"], result["fall_reason"]
+    assert result["recovered"]
+    assert result["steps"] >= 1  # at least one box needs a step
+    assert result["max_cop_outside_sole"] <= COP_TOLERANCE_M
 
 
 def test_a_second_push_during_lifting_is_followed():

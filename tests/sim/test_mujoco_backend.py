@@ -259,6 +259,7 @@ def test_leg_collisions_are_reported_left_leg_first(robot: RobotDescription) -> 
     sim = MujocoSimulation(robot)
     state = sim.reset()
     assert sim.leg_collisions() == []
+    assert sim.soles_touching_other_than_floor() == {"left": False, "right": False}
     crossed = state.joint_positions_rad.copy()
     names = list(robot.joint_names)
     crossed[names.index("left_hip_roll")] = -0.2  # both legs swing inward

@@ -153,11 +153,17 @@ class SteppingConfig:
             a 45° half-angle: a target beyond the support foot is moved in front of its toe (or
             behind its heel), far enough for a 0.22 m foot to pass the support foot.
         crossover_min_angle_deg: with "no_crossover", a step counts as a cross-over only when
-            its target's direction from the support foot is at least this far off the support
-            foot's heading.
+            its target's direction from the support foot is at least this far off the pelvis
+            heading (20°). After a forward step the feet are split front and back and the
+            target lies well ahead of the front foot: a target a few cm across is then reached
+            by the rear foot passing beside the front one, and calling it a cross-over makes
+            the front foot hop forward again (the 170 N push fell that way with 0°).
         crossover_margin_m: with "no_crossover", a step counts as a cross-over only when its
             target lies more than this far across the line through the support foot along the
-            pelvis heading (a forward step that drifts a little inward is not a cross-over).
+            pelvis heading: half a sole width (0.055 m). A forward step that drifts a little
+            inward is not a cross-over; a box from behind-right, whose target lies 0.1 m
+            beyond the left foot, is (with a full sole width the right foot crossed over in
+            front of the left one and the robot fell).
         stage2_momentum_weights: the momentum controller's stage-2 row weights while stepping
             (angular momentum respected; see MomentumControllerConfig): k̇_x and k̇_y soft (1),
             the rest hard. With every row hard, a fast swing leg must be balanced by whipping
@@ -200,8 +206,11 @@ class SteppingConfig:
         swing_velocity_filter_s: time constant of the low-pass on ṡ_proj.
         max_swing_height_m: s_proj is kept at most this high above the ground. With the paper's
             ray rule the lift target sits 0.2-0.3 m high when s_des is far (a strong push), and
-            the hip flexes to ~85° chasing it while the body falls; 0.10 m is a human-like
-            clearance. Set it large to recover the paper's rule exactly.
+            the hip flexes to ~85° chasing it while the body falls. 0.08 m: a human-like
+            clearance that keeps the swing short; with 0.10 m a fast forward swing overshot to
+            0.17 m and landed late. Outcomes of the strongest pushes are sensitive to it (the
+            170 N push is recovered with 0.08 m, not with 0.07 or 0.09 m; see docs/stepping.md).
+            Set it large to recover the paper's rule exactly.
         landing_reaches_ground: in landing, when the point at L = 1.0 × |r_G − p_support| along
             the ray is still above the ground, follow the ray down to s_des. The paper's rule
             alone leaves the foot hovering until the CoM has travelled about half-way to s_des,
@@ -234,8 +243,8 @@ class SteppingConfig:
     landing_clearance_m: float = 0.04
     max_step_length_m: float = 0.6
     swing_foot_rule: str = "no_crossover"
-    crossover_min_angle_deg: float = 0.0
-    crossover_margin_m: float = 0.11
+    crossover_min_angle_deg: float = 20.0
+    crossover_margin_m: float = 0.055
     stage2_momentum_weights: tuple[float, float, float, float, float, float] = (
         0.0,
         0.0,
@@ -251,7 +260,7 @@ class SteppingConfig:
     vertical_damping: float = 12.6
     swing_velocity_feedforward: bool = True
     swing_velocity_filter_s: float = 0.02
-    max_swing_height_m: float = 0.10
+    max_swing_height_m: float = 0.08
     landing_reaches_ground: bool = True
     switch_on_height: bool = True
     landing_descent_slope: float = 0.0

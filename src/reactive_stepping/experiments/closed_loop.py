@@ -40,6 +40,8 @@ class RunLog:
     measured_cop_m: list[np.ndarray] = field(default_factory=list)  # (n_feet, 3), NaN off contact
     foot_normal_force_n: list[np.ndarray] = field(default_factory=list)
     feet_in_contact: list[np.ndarray] = field(default_factory=list)  # ground truth, (n_feet,)
+    #: per foot, a sole touches something other than the floor (its F/T reads that too)
+    soles_touching_objects: list[np.ndarray] = field(default_factory=list)
     push_force_n: list[np.ndarray] = field(default_factory=list)
     pelvis_height_m: list[float] = field(default_factory=list)
     leg_collisions: list[tuple[float, tuple[str, str]]] = field(default_factory=list)
@@ -128,6 +130,8 @@ def run_scenario(
         log.foot_normal_force_n.append(np.array([state.feet[f].normal_force_n for f in feet]))
         contact = sim.feet_in_contact()
         log.feet_in_contact.append(np.array([contact[f] for f in feet]))
+        other = sim.soles_touching_other_than_floor()
+        log.soles_touching_objects.append(np.array([other[f] for f in feet]))
         log.push_force_n.append(
             sum(
                 (p.force_in_world_n for p in scenario.pushes if p.active(state.time_s)), np.zeros(3)

@@ -88,7 +88,9 @@ def cop_violation_m(outcome: RunOutcome) -> float:
     the last 20 ms: the CoP from the F/T reading, p = o + (−τ_y, τ_x) / f_z, is the sole's CoP
     only for a flat sole resting on the ground; for a tilted foot it is the force line's
     crossing of the horizontal plane through the sole origin, and in the first milliseconds of
-    a touchdown the sensor also feels the sole plate's deceleration.
+    a touchdown the sensor also feels the sole plate's deceleration. Ticks when the sole also
+    touches something other than the floor (a thrown box lying there, the other foot) are left
+    out, with the 20 ms after such a contact: the sensor then reads that force too.
     """
     log = outcome.log
     worst = 0.0
@@ -102,6 +104,11 @@ def cop_violation_m(outcome: RunOutcome) -> float:
         window = COP_CHECK_SETTLE_TICKS
         settled = np.convolve(loaded.astype(int), np.ones(window, dtype=int), "full")[: len(loaded)]
         counted = (settled >= window) & flat
+        if log.soles_touching_objects:
+            # ... and for the settle window after such a contact (it flickers on and off).
+            touching = log.array("soles_touching_objects")[:, i].astype(int)
+            recent = np.convolve(touching, np.ones(window, dtype=int), "full")[: len(touching)]
+            counted &= recent == 0
         if not np.any(counted):
             continue
         positions = np.array([r.foot_positions_m[name] for r in log.records])[counted]

@@ -495,6 +495,16 @@ class MujocoSimulation:
         touching = set(self._robot_floor_geoms().tolist())
         return {f.name: any(g in touching for g in f.sole_geom_ids) for f in self._feet}
 
+    def soles_touching_other_than_floor(self) -> dict[str, bool]:
+        """Per foot name: whether one of its sole geoms touches anything but the floor (a thrown
+        box lying on the ground, the other foot). The sole's F/T reading then includes that
+        force, and the CoP computed from it is not the ground's CoP."""
+        pairs = self._touching_contacts()
+        floor = self._floor_geom_mask
+        other = np.concatenate([pairs[~floor[pairs[:, 1]], 0], pairs[~floor[pairs[:, 0]], 1]])
+        touching = set(other.tolist())
+        return {f.name: any(g in touching for g in f.sole_geom_ids) for f in self._feet}
+
     def non_sole_floor_contacts(self) -> list[str]:
         """Names of the robot geoms other than soles that touch the floor."""
         geoms = [g for g in self._robot_floor_geoms().tolist() if not self._sole_geom_mask[g]]
