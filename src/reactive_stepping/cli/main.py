@@ -25,6 +25,9 @@ from ..errors import InvalidInputError, ReactiveSteppingError
 from ..experiments.scenario import DEFAULT_ROBOT, Scenario, load_scenario
 from ..model.description import available_robots, load_robot
 from . import figure
+from .envelope import COMMANDS as ENVELOPE_COMMANDS
+from .envelope import add_commands as add_envelope_commands
+from .envelope import run as run_envelope
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -227,6 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_robot(bench)
 
     figure.add_parser(sub, _add_config_options, _count, _positive_number)
+    add_envelope_commands(sub)
     return parser
 
 
@@ -543,6 +547,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "bench":
             return _bench(args)
+        if args.command in ENVELOPE_COMMANDS:
+            return run_envelope(args)
         if args.command == "figure":
             return figure.run(args, _overrides(args), sys.modules[__name__])
         return _simulate(args)

@@ -28,7 +28,7 @@ from .supervisor import needs_step, trigger_indicator
 from .support_polygon import SupportPolygon
 from .upper_body import UpperBodyPose
 
-CONTROLLER_KINDS = ("postural", "stepping")
+CONTROLLER_KINDS = ("postural", "stepping", "capture-point")
 
 
 @dataclass(frozen=True)

@@ -89,10 +89,19 @@ def measured_cops(
 def build_controller(
     scenario: Scenario, config: ControllerConfig | None = None
 ) -> BalanceController:
-    """The scenario's controller on its robot (config: defaults + the scenario's overrides)."""
+    """The scenario's controller on its robot (config: defaults + the scenario's overrides).
+
+    Kind "capture-point" is the trajectory-based baseline; its own parameters are overridden
+    with ``capture_point.<key>`` entries (see ``CapturePointConfig``).
+    """
+    from ..control.capture_point_stepping import CapturePointController, split_overrides
+
     base = config or ControllerConfig()
-    cfg = apply_overrides(base, scenario.config_overrides)
+    overrides, cp_overrides = split_overrides(scenario.config_overrides)
+    cfg = apply_overrides(base, overrides)
     model = RobotModel(load_robot(scenario.robot))
+    if scenario.controller == "capture-point":
+        return CapturePointController(model, cfg, cp_overrides)
     return BalanceController(model, cfg, kind=scenario.controller)
 
 
