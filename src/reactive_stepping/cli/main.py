@@ -278,7 +278,11 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     overrides.update(parse_set_options(args.set))
     if getattr(args, "no_collision_avoidance", False):
         overrides["stepping.collision_avoidance"] = False
-    apply_overrides(ControllerConfig(), overrides)
+    from ..control.capture_point_stepping import capture_point_config, split_overrides
+
+    balance, capture_point = split_overrides(overrides)
+    apply_overrides(ControllerConfig(), balance)
+    capture_point_config(capture_point)
     return overrides
 
 
