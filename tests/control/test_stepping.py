@@ -151,3 +151,32 @@ def test_support_polygon_clamp_of_the_postural_rate():
     assert com[0] - com[2] * clamped[0] / fz == pytest.approx(0.1)
     gentle = np.array([-20.0, 10.0, 0.0])  # CoP inside: unchanged
     np.testing.assert_allclose(clamp_horizontal_rate(gentle, com, mass, polygon), gentle[:2])
+
+
+def test_swing_foot_is_chosen_again_while_both_feet_are_down(model, corners):
+    dynamics = moving(model, (0.0, 0.3, 0.0))  # slow: still preparatory; target just left
+    upper = np.zeros(len(model.description.upper_body_joints))
+    contacts = {"left": True, "right": True}
+    kept = ReactiveStep(ControllerConfig(), corners, "left", "right", 0.8)
+    assert kept.tick(dynamics, contacts, upper).phase is Phase.PREPARATORY
+    assert kept.swing_foot == "left"  # the trigger's choice stands
+    config = apply_overrides(ControllerConfig(), {"stepping.rechoose_swing_in_preparatory": True})
+    again = ReactiveStep(config, corners, "left", "right", 0.8)
+    tick = again.tick(dynamics, contacts, upper)
+    assert tick.phase is Phase.PREPARATORY
+    assert (again.swing_foot, again.support_foot) == ("right", "left")
+    assert tick.inputs.linear_momentum_rate_n[1] > 0.0  # the CoM now shifts onto the left foot
+
+
+def test_target_is_kept_on_the_swing_side_of_the_support_foot(model, corners):
+    overrides = {"stepping.min_step_width_m": 0.12, "stepping.collision_avoidance": False}
+    config = apply_overrides(ControllerConfig(), overrides)
+    step = ReactiveStep(config, corners, "right", "left", 0.8)
+    step.phase = Phase.LIFTING
+    dynamics = moving(model, (0.4, 0.8, 0.0))  # the target lies ahead, left of the left foot
+    upper = np.zeros(len(model.description.upper_body_joints))
+    tick = step.tick(dynamics, {"left": True, "right": False}, upper)
+    assert tick.raw_target_step_in_world_m is not None and tick.target_step_in_world_m is not None
+    left_y = dynamics.feet["left"].position_in_world_m[1]
+    assert tick.raw_target_step_in_world_m[1] > left_y
+    assert tick.target_step_in_world_m[1] == pytest.approx(left_y - 0.12, abs=1e-9)

@@ -72,9 +72,7 @@ def _controllers(text: str) -> tuple[str, ...]:
         )
     for name in names:
         if name not in CONTROLLER_KINDS:
-            raise argparse.ArgumentTypeError(
-                f"unknown controller {name!r}; allowed: {allowed}"
-            )
+            raise argparse.ArgumentTypeError(f"unknown controller {name!r}; allowed: {allowed}")
     if len(set(names)) != len(names):
         raise argparse.ArgumentTypeError(f"--controllers repeats a name: {text!r}")
     return names

@@ -181,6 +181,14 @@ class SteppingConfig:
             legs' reach; DESIGN §5's l_max). The desired CoP of a strong push can lie a metre
             ahead, where the swing foot hovers at full extension while the body falls; a
             reachable step lands sooner and another step follows if needed. Large = paper.
+        rechoose_swing_in_preparatory: re-apply the swing-foot rule every preparatory tick
+            (both feet are still down) instead of only at the trigger: the target stepping
+            point keeps moving while the weight shifts, and a choice made at the trigger can
+            turn into a cross-over step by lift-off.
+        min_step_width_m: with the "no_crossover" rule, s_des is kept at least this far to the
+            swing foot's side of the support foot (across the support foot's heading), so that
+            a target drifting across during the swing does not turn the step into a cross-over.
+            0 turns it off.
         landing_clearance_m: with avoidance on, s_des is also kept this far from the support
             sole (same-size soles), so that the foot does not land on or against it.
         collision_apex_at_liftoff: the triangle's apex is the swing foot's ground point at
@@ -241,6 +249,8 @@ class SteppingConfig:
     collision_height_m: float = 0.6
     collision_apex_at_liftoff: bool = True
     landing_clearance_m: float = 0.04
+    rechoose_swing_in_preparatory: bool = False
+    min_step_width_m: float = 0.0
     max_step_length_m: float = 0.6
     swing_foot_rule: str = "no_crossover"
     crossover_min_angle_deg: float = 20.0

@@ -723,9 +723,7 @@ def _solution_from_kernel(
         name: FootReaction(wrenches[i, :3], wrenches[i, 3:], cops[i], corner_forces[i])
         for i, name in enumerate(problem.feet)
     }
-    return ContactWrenchSolution(
-        rho, admissible, reactions, net_cop if has_net else None, wrenches
-    )
+    return ContactWrenchSolution(rho, admissible, reactions, net_cop if has_net else None, wrenches)
 
 
 def _solution_from_readout(

@@ -266,6 +266,10 @@ class ReactiveStep:
         com_star[2] = self.standing_com_height_m if cfg.hold_standing_height else com[2]
 
         if self.phase is Phase.PREPARATORY:
+            if cfg.rechoose_swing_in_preparatory:
+                self.swing_foot, self.support_foot = self.choose_swing_foot(
+                    dynamics, self.config, self.corners_in_sole
+                )
             lift = desired_cop(
                 com, dynamics.centroidal_momentum, dynamics.mass_kg, self.config.indicators.lift
             )
@@ -323,6 +327,8 @@ class ReactiveStep:
         distance = float(np.linalg.norm(reach))
         if distance > cfg.max_step_length_m:
             target[:2] = support_pos[:2] + reach * (cfg.max_step_length_m / distance)
+        if cfg.min_step_width_m > 0.0 and cfg.swing_foot_rule == "no_crossover":
+            target[:2] = self._keep_on_swing_side(dynamics, target[:2], cfg.min_step_width_m)
         if self._liftoff_xy is None:
             self._liftoff_xy = swing_pos[:2].copy()
         if cfg.collision_avoidance:
@@ -369,6 +375,29 @@ class ReactiveStep:
             RespectedMomentum.ANGULAR,
         )
         return StepTick(inputs, self.phase, target, raw_target, s_proj, avoided, False)
+
+    def _keep_on_swing_side(
+        self, dynamics: DynamicsSnapshot, target_xy: np.ndarray, width_m: float
+    ) -> np.ndarray:
+        """``target_xy`` moved, across the support sole's heading, to at least ``width_m`` on the
+        side of the support foot where the swing foot lifted off: y_s = max(y_s, w) with y_s the
+        lateral coordinate toward that side."""
+        support = dynamics.feet[self.support_foot]
+        heading = support.rotation_in_world[:2, 0]
+        heading = heading / max(float(np.linalg.norm(heading)), 1e-9)
+        lateral = np.array([-heading[1], heading[0]])
+        origin = support.position_in_world_m[:2]
+        reference = (
+            self._liftoff_xy
+            if self._liftoff_xy is not None
+            else dynamics.feet[self.swing_foot].position_in_world_m[:2]
+        )
+        if float(lateral @ (reference - origin)) < 0.0:
+            lateral = -lateral
+        across = float(lateral @ (target_xy - origin))
+        if across >= width_m:
+            return target_xy
+        return target_xy + (width_m - across) * lateral
 
     def _double_support(
         self,

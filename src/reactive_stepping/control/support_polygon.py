@@ -199,9 +199,13 @@ if _USE_KERNELS:
         for i in range(m):  # lower hull
             p = order[i]
             while k >= 2 and not _k_turns_left(
-                points[chain[k - 2], 0], points[chain[k - 2], 1],
-                points[chain[k - 1], 0], points[chain[k - 1], 1],
-                points[p, 0], points[p, 1], tolerance,
+                points[chain[k - 2], 0],
+                points[chain[k - 2], 1],
+                points[chain[k - 1], 0],
+                points[chain[k - 1], 1],
+                points[p, 0],
+                points[p, 1],
+                tolerance,
             ):
                 k -= 1
             chain[k] = p
@@ -212,9 +216,13 @@ if _USE_KERNELS:
         for i in range(m - 1, -1, -1):  # upper hull
             p = order[i]
             while k_upper >= 2 and not _k_turns_left(
-                points[chain[start + k_upper - 2], 0], points[chain[start + k_upper - 2], 1],
-                points[chain[start + k_upper - 1], 0], points[chain[start + k_upper - 1], 1],
-                points[p, 0], points[p, 1], tolerance,
+                points[chain[start + k_upper - 2], 0],
+                points[chain[start + k_upper - 2], 1],
+                points[chain[start + k_upper - 1], 0],
+                points[chain[start + k_upper - 1], 1],
+                points[p, 0],
+                points[p, 1],
+                tolerance,
             ):
                 k_upper -= 1
             chain[start + k_upper] = p
