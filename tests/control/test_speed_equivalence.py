@@ -31,6 +31,7 @@ from scipy.spatial.transform import Rotation
 from reactive_stepping.control import contact_wrench as contact_wrench_module
 from reactive_stepping.control import inverse_dynamics as inverse_dynamics_module
 from reactive_stepping.control import joint_accelerations as joint_accelerations_module
+from reactive_stepping.control import support_polygon as support_polygon_module
 from reactive_stepping.control.config import MomentumControllerConfig
 from reactive_stepping.control.contact_wrench import (
     LEXICOGRAPHIC_WEIGHT,
@@ -609,7 +610,12 @@ def test_support_polygon_matches_qhull() -> None:
 
 
 # ------------------------------------------------------------ compiled kernels (numba)
-KERNEL_MODULES = (contact_wrench_module, joint_accelerations_module, inverse_dynamics_module)
+KERNEL_MODULES = (
+    contact_wrench_module,
+    joint_accelerations_module,
+    inverse_dynamics_module,
+    support_polygon_module,
+)
 
 
 @pytest.fixture
@@ -658,7 +664,8 @@ def test_compiled_kernels_match_the_numpy_path(
     model: RobotModel, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Stages 1-3 compiled (the default) and in NumPy compute the same, cold and warm."""
-    assert all(module._USE_KERNELS for module in KERNEL_MODULES), "numba kernels not in use"
+    if not all(module._USE_KERNELS for module in KERNEL_MODULES):
+        pytest.skip("compiled kernels turned off (REACTIVE_STEPPING_JIT=0)")
     config = dataclasses.replace(
         MomentumControllerConfig(), momentum_weights_angular_respected=SOFT_PITCH_ROLL
     )
@@ -699,6 +706,8 @@ def test_numpy_path_matches_the_reference(model: RobotModel, numpy_path: None) -
 def test_nnls_kernel_matches_scipy_on_stage1_problems(model: RobotModel) -> None:
     """The compiled Lawson-Hanson NNLS (warm-started) reaches SciPy's optimum on both
     lexicographic steps of stage 1, on the problems stage 1 meets."""
+    if not contact_wrench_module._USE_KERNELS:
+        pytest.skip("compiled kernels turned off (REACTIVE_STEPPING_JIT=0)")
     config = MomentumControllerConfig()
     nnls_kernel = contact_wrench_module._k_nnls
     worst = 0.0
@@ -740,3 +749,44 @@ def test_inverse_dynamics_kernel_keeps_nan(model: RobotModel) -> None:
     vdot = np.full(model.nv, np.nan)
     result = inverse_dynamics(dynamics, vdot, {}, model.torque_limits_nm)
     assert np.isnan(result.torques_nm).all() and result.saturated
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known bug of the support polygon, kept unchanged here so that closed-loop results "
+    "stay those of the previous version (docs/performance.md, 'A hull bug found on the way')",
+)
+def test_support_polygon_of_aligned_soles_with_rounding_noise() -> None:
+    """Two level soles side by side whose heel (toe) corners share x up to rounding (1e-17):
+    the x order of those corners is then decided by rounding, not by y. The hull must still
+    be the outer four corners (the monotone chain drops an outer heel corner as "collinear"
+    and returns a wrong, smaller polygon; found in a closed-loop run)."""
+    points = np.array(
+        [
+            (0.09504335341833098, 0.1300000000000001),
+            (-0.0949564713526869, 0.13000000000000006),
+            (-0.0949564713526869, 0.05000000000000007),
+            (0.09504335341833098, 0.050000000000000086),
+            (0.09504335341833091, -0.049999999999999996),
+            (-0.09495647135268699, -0.05000000000000016),
+            (-0.09495647135268691, -0.13000000000000017),
+            (0.09504335341833099, -0.13),
+        ]
+    )
+    rng = np.random.default_rng(5)
+    sets = [points]
+    sole = np.array([[0.1, 0.04], [-0.1, 0.04], [-0.1, -0.04], [0.1, -0.04]])
+    offset = np.array([0.0, 0.09])
+    for _ in range(200):
+        noise = rng.normal(0.0, 1e-17, (8, 2))
+        sets.append(np.vstack([sole + offset, sole - offset]) + noise)
+    for candidate in sets:
+        polygon = SupportPolygon.from_points(candidate)
+        expected = qhull_polygon(candidate)
+        assert polygon.vertices.shape == expected.shape == (4, 2)
+        start = int(np.argmin(np.linalg.norm(expected - polygon.vertices[0], axis=1)))
+        np.testing.assert_allclose(np.roll(expected, -start, axis=0), polygon.vertices, atol=1e-15)
+        python_hull = support_polygon_module._monotone_chain(
+            [(x, y) for x, y in candidate.tolist()]
+        )
+        np.testing.assert_array_equal(np.array(python_hull), polygon.vertices)

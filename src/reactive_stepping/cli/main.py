@@ -218,14 +218,17 @@ def build_parser() -> argparse.ArgumentParser:
     _add_robot(boxes)
     _add_outputs(boxes)
 
-    bench = sub.add_parser("bench", help="time the controller tick by stage and the closed loop")
+    bench = sub.add_parser(
+        "bench",
+        help="time the controller tick by stage, the closed loop and sweep throughput",
+    )
     bench.add_argument(
         "--json", action="store_true", help="print exactly one JSON object on stdout"
     )
     bench.add_argument(
         "--quick",
         action="store_true",
-        help="a few hundred ticks per run instead of seconds (CI smoke test)",
+        help="a few hundred ticks per run and a 2-push sweep (CI smoke test)",
     )
     _add_robot(bench)
 

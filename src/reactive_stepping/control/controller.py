@@ -111,9 +111,8 @@ class BalanceController:
         self.corners_in_sole = {f.name: f.sole_corners_in_sole for f in description.feet}
         margin = self.config.momentum.cop_margin_m
         self._inset_corners = {f.name: inset_sole_corners(f, margin) for f in description.feet}
-        # The same corners as plain floats: per-tick sole heights and inset polygon (speed).
+        # The sole corners as plain floats, for the per-tick sole heights (speed).
         self._corner_floats = {name: c.tolist() for name, c in self.corners_in_sole.items()}
-        self._inset_corner_floats = {n: c.tolist() for n, c in self._inset_corners.items()}
         self.momentum = MomentumController(model, self.config.momentum)
         # While stepping, stage 2 trades the pitch/roll rate of ḣ_a for the swing foot (see
         # SteppingConfig.stage2_momentum_weights); postural balance keeps every row hard.
@@ -236,16 +235,12 @@ class BalanceController:
         """Support polygon of ``feet`` with the sole corners inset by the stage-1 CoP margin."""
         if not feet:
             return None
-        points: list[tuple[float, float]] = []
-        for name in feet:  # p + R c, x and y, in plain floats (a few numbers per corner)
-            kin = dynamics.feet[name]
-            (r00, r01, r02), (r10, r11, r12), _ = kin.rotation_in_world.tolist()
-            px, py, _ = kin.position_in_world_m.tolist()
-            points += [
-                (px + (r00 * x + r01 * y + r02 * z), py + (r10 * x + r11 * y + r12 * z))
-                for x, y, z in self._inset_corner_floats[name]
-            ]
-        return SupportPolygon.from_xy(points)
+        points = [
+            dynamics.feet[name].position_in_world_m
+            + self._inset_corners[name] @ dynamics.feet[name].rotation_in_world.T
+            for name in feet
+        ]
+        return SupportPolygon.from_points(np.vstack(points))
 
     def _lowest_corner_z(self, dynamics: DynamicsSnapshot, name: str) -> float:
         """Height of the foot's lowest sole corner: p_z + min_j R₂ · c_j."""

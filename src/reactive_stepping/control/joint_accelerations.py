@@ -409,23 +409,6 @@ def _clip3(x: float, y: float, z: float, limit: float) -> list[float]:
     return [x * scale, y * scale, z * scale]
 
 
-#: Per KKT size n: a Fortran-ordered (n, n) work matrix and the (nc, nc) −δ I block. LAPACK
-#: factorises a Fortran-ordered matrix in place, so the KKT matrix is assembled in this buffer
-#: (refilled every call) instead of a new C-ordered one that the wrapper would transpose-copy.
-_KKT_BUFFERS: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
-
-
-def _kkt_buffer(nv: int, nc: int) -> tuple[np.ndarray, np.ndarray]:
-    buffers = _KKT_BUFFERS.get((nv, nc))
-    if buffers is None:
-        n = nv + nc
-        buffers = (np.zeros((n, n), order="F"), -KKT_DUAL_REGULARIZATION * np.eye(nc))
-        if len(_KKT_BUFFERS) > 32:
-            _KKT_BUFFERS.clear()
-        _KKT_BUFFERS[(nv, nc)] = buffers
-    return buffers
-
-
 def solve_joint_accelerations(problem: JointAccelerationProblem) -> np.ndarray:
     """Solve the KKT system (LAPACK symmetric indefinite factorisation, Bunch-Kaufman LDLᵀ).
 
@@ -446,10 +429,11 @@ def solve_joint_accelerations(problem: JointAccelerationProblem) -> np.ndarray:
         )
         if info == 0:
             return np.asarray(vdot)
-    kkt, dual_block = _kkt_buffer(nv, nc)
+    # Fortran-ordered, so that LAPACK factorises it in place (no transpose copy by the wrapper).
+    kkt = np.zeros((nv + nc, nv + nc), order="F")
     kkt[:nv, :nv] = hessian
     kkt[:nv, nv:] = constraints.T
-    kkt[nv:, nv:] = dual_block  # dsysv overwrote the upper triangle last time
+    kkt.flat[nv * (nv + nc + 1) :: nv + nc + 1] = -KKT_DUAL_REGULARIZATION
     rhs = np.concatenate([problem.gradient, problem.constraint_vector])
     _, _, solution, info = lapack.dsysv(kkt, rhs, lower=0, overwrite_a=1, overwrite_b=1)
     if info != 0:

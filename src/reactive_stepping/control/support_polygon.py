@@ -74,19 +74,6 @@ class SupportPolygon:
         qhull = ConvexHull(pts)  # raises on degenerate input
         return cls(pts[qhull.vertices])  # Qhull returns 2-D hull vertices counter-clockwise
 
-    @classmethod
-    def from_xy(cls, points_xy: list[tuple[float, float]]) -> SupportPolygon:
-        """:meth:`from_points` of ground points given as plain (x, y) floats."""
-        if _USE_KERNELS:
-            return cls.from_points(np.array(points_xy, dtype=float).reshape(-1, 2))
-        if len(points_xy) <= _SMALL_HULL and all(
-            math.isfinite(x) and math.isfinite(y) for x, y in points_xy
-        ):
-            hull = _monotone_chain(points_xy)
-            if len(hull) >= 3:
-                return cls(np.array(hull))
-        return cls.from_points(np.array(points_xy, dtype=float).reshape(-1, 2))
-
     @property
     def centroid(self) -> np.ndarray:
         """Area centroid: c = Σ (v_i + v_{i+1}) (v_i × v_{i+1}) / (6 A)."""
@@ -180,7 +167,7 @@ if _USE_KERNELS:
     def _k_monotone_chain(  # pragma: no cover - compiled
         points: np.ndarray, tolerance: float
     ) -> np.ndarray:
-        """:func:`_monotone_chain` of (m, 2) points: the hull vertices (k, 2)."""
+        """:func:`_monotone_chain` of (m, 2) points: the hull vertices (k, 2), the same ones."""
         m = points.shape[0]
         order = np.arange(m)
         for i in range(1, m):  # insertion sort by (x, y), stable like sorted()

@@ -125,7 +125,11 @@ def _sweep_push(scenario: Scenario) -> tuple[bool, float]:
 
 
 def sweep_throughput(robot: str, workers: int, quick: bool = False) -> dict[str, Any]:
-    """Pushes simulated per minute by ``workers`` processes on the fixed batch."""
+    """Pushes simulated per minute by ``workers`` processes on the fixed batch.
+
+    The workers are spawned (not forked): a script calling this must guard its own top level
+    with ``if __name__ == "__main__":``, as for any spawned process pool.
+    """
     scenarios = sweep_scenarios(robot, quick)
     context = multiprocessing.get_context("spawn")  # no fork of a process holding BLAS threads
     with ProcessPoolExecutor(
@@ -238,6 +242,7 @@ def _run(name: str, scenario: Scenario) -> dict[str, Any]:
 def machine_info() -> dict[str, Any]:
     """What the numbers were measured on."""
     import mujoco
+    import numba
     import pinocchio
     import scipy
 
@@ -264,6 +269,7 @@ def machine_info() -> dict[str, Any]:
         "scipy": scipy.__version__,
         "mujoco": mujoco.__version__,
         "pinocchio": pinocchio.__version__,
+        "numba": numba.__version__,
     }
 
 

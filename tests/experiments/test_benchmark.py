@@ -1,0 +1,55 @@
+"""``reactive-stepping bench`` in its quick mode: every figure is there; no timing is asserted."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from reactive_stepping.experiments.benchmark import (
+    SWEEP_PUSHES,
+    SWEEP_QUICK_PUSHES,
+    SWEEP_WORKERS,
+    benchmark,
+    format_table,
+    sweep_scenarios,
+    sweep_throughput,
+)
+
+
+def test_sweep_batch_is_fixed_pushes_under_the_stepping_controller() -> None:
+    full = sweep_scenarios("paper_humanoid")
+    quick = sweep_scenarios("paper_humanoid", quick=True)
+    assert len(full) == len(SWEEP_PUSHES) and len(quick) == SWEEP_QUICK_PUSHES
+    for scenario in full + quick:
+        assert scenario.controller == "stepping" and len(scenario.pushes) == 1
+    assert [s.pushes[0].direction_deg for s in full] == [p[2] for p in SWEEP_PUSHES]
+    assert quick[0].sim_time_s < full[0].sim_time_s
+
+
+def test_sweep_throughput_one_worker() -> None:
+    sweep = sweep_throughput("paper_humanoid", workers=1, quick=True)
+    assert sweep["workers"] == 1 and sweep["pushes"] == SWEEP_QUICK_PUSHES
+    assert sweep["pushes_per_minute"] > 0 and sweep["wall_time"] > 0
+    assert sweep["simulated_s"] == pytest.approx(SWEEP_QUICK_PUSHES * sweep["sim_time_per_push"])
+
+
+@pytest.fixture(scope="module")
+def quick_result() -> dict:
+    return benchmark("paper_humanoid", quick=True)
+
+
+def test_quick_benchmark_reports_every_figure(quick_result: dict) -> None:
+    result = json.loads(json.dumps(quick_result))  # JSON-ready
+    for key in ("controller_tick_us_median", "controller_tick_us_p99", "real_time_factor"):
+        assert result[key] > 0, key
+    assert set(result["pushes_per_minute"]) == {str(w) for w in SWEEP_WORKERS}
+    assert all(value > 0 for value in result["pushes_per_minute"].values())
+    assert [s["workers"] for s in result["sweep"]] == list(SWEEP_WORKERS)
+    for run in ("standing", "stepping"):
+        assert result[run]["stages_us"]["stage1"]["median"] > 0
+
+
+def test_table_lists_the_sweep(quick_result: dict) -> None:
+    table = format_table(quick_result)
+    assert "pushes per minute" in table and "2 workers" in table
