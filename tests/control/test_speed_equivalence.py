@@ -751,11 +751,6 @@ def test_inverse_dynamics_kernel_keeps_nan(model: RobotModel) -> None:
     assert np.isnan(result.torques_nm).all() and result.saturated
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known bug of the support polygon, kept unchanged here so that closed-loop results "
-    "stay those of the previous version (docs/performance.md, 'A hull bug found on the way')",
-)
 def test_support_polygon_of_aligned_soles_with_rounding_noise() -> None:
     """Two level soles side by side whose heel (toe) corners share x up to rounding (1e-17):
     the x order of those corners is then decided by rounding, not by y. The hull must still
@@ -786,7 +781,7 @@ def test_support_polygon_of_aligned_soles_with_rounding_noise() -> None:
         assert polygon.vertices.shape == expected.shape == (4, 2)
         start = int(np.argmin(np.linalg.norm(expected - polygon.vertices[0], axis=1)))
         np.testing.assert_allclose(np.roll(expected, -start, axis=0), polygon.vertices, atol=1e-15)
-        python_hull = support_polygon_module._monotone_chain(
-            [(x, y) for x, y in candidate.tolist()]
+        python_hull = support_polygon_module._drop_collinear(
+            support_polygon_module._monotone_chain([(x, y) for x, y in candidate.tolist()])
         )
         np.testing.assert_array_equal(np.array(python_hull), polygon.vertices)

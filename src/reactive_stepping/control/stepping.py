@@ -39,6 +39,10 @@ from .joint_accelerations import level_heading_rotation
 from .postural import feet_midpoint
 from .support_polygon import SupportPolygon
 
+#: Feet whose distances to the target stepping point differ by less than this are a tie, broken
+#: by name (the last in alphabetical order swings: "right" for the shipped robots).
+SWING_TIE_TOLERANCE_M = 1e-6
+
 
 class Phase(str, Enum):
     """Controller phase, as recorded in every tick's record."""
@@ -173,13 +177,15 @@ class ReactiveStep:
             dynamics.mass_kg,
             config.indicators.target,
         )
-        names = sorted(
-            dynamics.feet,
-            key=lambda f: float(
-                np.linalg.norm(dynamics.feet[f].position_in_world_m[:2] - target[:2])
-            ),
-        )
+        distance = {
+            f: float(np.linalg.norm(dynamics.feet[f].position_in_world_m[:2] - target[:2]))
+            for f in dynamics.feet
+        }
+        names = sorted(dynamics.feet, key=lambda f: distance[f])
         farther, nearer = names[-1], names[0]
+        if distance[farther] - distance[nearer] < SWING_TIE_TOLERANCE_M:
+            # A symmetric push (straight ahead or back): rounding must not decide.
+            nearer, farther = sorted(dynamics.feet)[0], sorted(dynamics.feet)[-1]
         rule = config.stepping.swing_foot_rule
         if rule == "nearer":
             return nearer, farther

@@ -28,28 +28,55 @@ _SMALL_HULL = 32
 _COLLINEAR_TOLERANCE = 1e-12
 
 
-def _turns_left(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> bool:
+def _turns_left(
+    o: tuple[float, float],
+    a: tuple[float, float],
+    b: tuple[float, float],
+    tolerance: float = _COLLINEAR_TOLERANCE,
+) -> bool:
     """Whether o → a → b turns strictly counter-clockwise (collinear within tolerance: no)."""
     ax, ay = a[0] - o[0], a[1] - o[1]
     bx, by = b[0] - o[0], b[1] - o[1]
     cross = ax * by - ay * bx
-    return cross > _COLLINEAR_TOLERANCE * math.sqrt((ax * ax + ay * ay) * (bx * bx + by * by))
+    return cross > tolerance * math.sqrt((ax * ax + ay * ay) * (bx * bx + by * by))
 
 
-def _monotone_chain(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    """Convex hull vertices, counter-clockwise from the lowest-x point (Andrew's algorithm)."""
+def _monotone_chain(
+    points: list[tuple[float, float]], tolerance: float = 0.0
+) -> list[tuple[float, float]]:
+    """Convex hull vertices, counter-clockwise from the lowest-x point (Andrew's algorithm).
+
+    Built with the exact turn test (``tolerance`` 0): the points are ordered by x, and when
+    corners share an x only up to rounding that order is decided by rounding, so a tolerant
+    test inside the chain can drop a true outer corner as "collinear". Nearly collinear
+    vertices are removed afterwards, on the closed hull (:func:`_drop_collinear`).
+    """
     ordered = sorted(points)
     lower: list[tuple[float, float]] = []
     for p in ordered:
-        while len(lower) >= 2 and not _turns_left(lower[-2], lower[-1], p):
+        while len(lower) >= 2 and not _turns_left(lower[-2], lower[-1], p, tolerance):
             lower.pop()
         lower.append(p)
     upper: list[tuple[float, float]] = []
     for p in reversed(ordered):
-        while len(upper) >= 2 and not _turns_left(upper[-2], upper[-1], p):
+        while len(upper) >= 2 and not _turns_left(upper[-2], upper[-1], p, tolerance):
             upper.pop()
         upper.append(p)
     return lower[:-1] + upper[:-1]
+
+
+def _drop_collinear(hull: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The closed hull without the vertices where it goes straight on (within tolerance)."""
+    kept = list(hull)
+    changed = True
+    while changed and len(kept) > 3:
+        changed = False
+        for i in range(len(kept)):
+            if not _turns_left(kept[i - 1], kept[i], kept[(i + 1) % len(kept)]):
+                del kept[i]
+                changed = True
+                break
+    return kept
 
 
 @dataclass(frozen=True)
@@ -64,13 +91,13 @@ class SupportPolygon:
         pts = np.asarray(points_xy, dtype=float)[:, :2]
         if pts.shape[0] <= _SMALL_HULL and np.isfinite(pts).all():
             if _USE_KERNELS:
-                vertices = _k_monotone_chain(np.ascontiguousarray(pts), _COLLINEAR_TOLERANCE)
-                if vertices.shape[0] >= 3:
-                    return cls(vertices)
+                chain = _k_monotone_chain(np.ascontiguousarray(pts), 0.0)
+                hull = [(float(x), float(y)) for x, y in chain.tolist()]
             else:
                 hull = _monotone_chain([(x, y) for x, y in pts.tolist()])
-                if len(hull) >= 3:
-                    return cls(np.array(hull))
+            hull = _drop_collinear(hull)
+            if len(hull) >= 3:
+                return cls(np.array(hull))
         qhull = ConvexHull(pts)  # raises on degenerate input
         return cls(pts[qhull.vertices])  # Qhull returns 2-D hull vertices counter-clockwise
 
