@@ -43,3 +43,12 @@ def test_figure_command_rejects_bad_input(tmp_path, capsys):
     code, _, err = run_main(["figure", "9", "--set", "stepping.nope=1"], capsys)
     assert code == 2 and "nope" in err
     assert blocker.read_text() == "x"
+
+
+def test_figure_json_is_one_object_on_stdout(tmp_path, capsys):
+    argv = ["figure", "12", "--no-video", "--sim-time", "0.2", "--out", str(tmp_path), "--json"]
+    code, out, _ = run_main(argv, capsys)
+    assert code == 0
+    data = json.loads(out)
+    assert data["figure"] == 12 and data["png"].endswith("fig12.png")
+    assert data["runs"][0]["steps"] == 0  # 0.2 s: the push has not started

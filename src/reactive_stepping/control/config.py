@@ -188,10 +188,11 @@ class SteppingConfig:
         min_step_width_m: with the "no_crossover" rule, s_des is kept at least this far to the
             swing foot's side of the support foot (across the support foot's heading), so that
             a target drifting across during the swing does not turn the step into a cross-over.
-            0.10 m, about a sole width (0.11 m): a box from behind (seed 3 of the box set)
-            otherwise drew the left foot in front of the right one, and the robot stood
-            cross-legged until the next box felled it. 0.12 m made forward steps too wide (the
-            110 and 170 N pushes fell); 0 turns it off.
+            Off (0) by default: 0.10 m (about a sole width) saves seed 3 of the box set, where a
+            box from behind draws the left foot in front of the right one and the robot stands
+            cross-legged until the next box fells it; but any width from 0.03 m on makes an
+            80 N sideways push fall, whose later steps bring the trailing foot in under the
+            body (docs/stepping.md).
         landing_clearance_m: with avoidance on, s_des is also kept this far from the support
             sole (same-size soles), so that the foot does not land on or against it.
         collision_apex_at_liftoff: the triangle's apex is the swing foot's ground point at
@@ -253,7 +254,7 @@ class SteppingConfig:
     collision_apex_at_liftoff: bool = True
     landing_clearance_m: float = 0.04
     rechoose_swing_in_preparatory: bool = False
-    min_step_width_m: float = 0.10
+    min_step_width_m: float = 0.0
     max_step_length_m: float = 0.6
     swing_foot_rule: str = "no_crossover"
     crossover_min_angle_deg: float = 20.0
