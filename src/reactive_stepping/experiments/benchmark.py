@@ -29,7 +29,9 @@ of a long sweep.
 
 The closed loop's real-time factor is simulated time over wall time, everything included
 (controller, physics, state reading, loop bookkeeping); above 1 is faster than real time. The first
-:data:`WARMUP_TICKS` ticks of each run (first-call allocations) are left out of the statistics.
+:data:`WARMUP_TICKS` ticks of each run (first-call allocations) are left out of the statistics,
+and an untimed 0.5 s run with a push first compiles (or loads) the numba kernels
+(:func:`_warm_up`).
 """
 
 from __future__ import annotations
@@ -273,6 +275,24 @@ def machine_info() -> dict[str, Any]:
     }
 
 
+#: Simulated length of the untimed warm-up run (s): long enough for a push from t = 0 to reach
+#: single support, so that every compiled kernel of the tick is compiled or loaded from cache.
+WARM_UP_S = 0.5
+
+
+def _warm_up(robot: str, push: Push) -> None:
+    """An untimed closed-loop run through standing, preparatory and lifting ticks.
+
+    The numba kernels of stages 1-3 compile on their first call (about 12 s on a fresh machine,
+    then loaded from the on-disk cache); without this, that one-time cost lands in the first
+    run's wall time and real-time factor.
+    """
+    early = Push(push.force_n, push.duration_s, push.direction_deg, start_s=0.0, body=push.body)
+    run_scenario(
+        Scenario(robot=robot, controller="stepping", sim_time_s=WARM_UP_S, pushes=(early,))
+    )
+
+
 def benchmark(robot: str, quick: bool = False) -> dict[str, Any]:
     """Both runs and the combined figures, as a JSON-ready dict (see the module docstring)."""
     if robot not in available_robots():
@@ -285,6 +305,7 @@ def benchmark(robot: str, quick: bool = False) -> dict[str, Any]:
         start_s=plan.push_start_s,
         body=load_robot(robot).trunk_body,
     )
+    _warm_up(robot, push)
     runs = [
         _run("standing", Scenario(robot=robot, controller="postural", sim_time_s=plan.standing_s)),
         _run(
