@@ -14,14 +14,21 @@ import argparse
 import math
 import os
 from collections.abc import Callable
-from functools import cache
 from pathlib import Path
 from typing import Any
 
+from ..config import parse_set_options
 from ..control.controller import CONTROLLER_KINDS
 from ..errors import InvalidInputError
-from ..experiments.scenario import DEFAULT_ROBOT
-from ..model.description import available_robots, load_robot
+from ..model.description import load_robot
+from .arguments import (
+    add_robot,
+    check_body,
+    count,
+    number,
+    positive_number,
+    validated_overrides,
+)
 
 COMMANDS = ("envelope", "timing-sweep")
 DEFAULT_CONTROLLERS = "postural,stepping,capture-point"
@@ -29,40 +36,6 @@ DEFAULT_TIMING_CONTROLLERS = "stepping,capture-point"
 
 
 # ------------------------------------------------------------------------- argument types
-def _float(
-    option: str, minimum: float | None = None, positive: bool = False
-) -> Callable[[str], float]:
-    """A finite float (>= minimum, or > 0 with ``positive``); errors name option and value."""
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{option} must be a number, got {text!r}") from None
-        if not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"{option} must be a finite number, got {text!r}")
-        if positive and value <= 0.0:
-            raise argparse.ArgumentTypeError(f"{option} must be > 0, got {text!r}")
-        if minimum is not None and value < minimum:
-            raise argparse.ArgumentTypeError(f"{option} must be >= {minimum:g}, got {text!r}")
-        return value
-
-    return parse
-
-
-def _int(option: str, minimum: int) -> Callable[[str], int]:
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{option} must be an integer, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"{option} must be >= {minimum}, got {text!r}")
-        return value
-
-    return parse
-
-
 def _controllers(text: str) -> tuple[str, ...]:
     allowed = ", ".join(CONTROLLER_KINDS)
     names = tuple(n.strip() for n in text.split(",") if n.strip())
@@ -78,17 +51,9 @@ def _controllers(text: str) -> tuple[str, ...]:
     return names
 
 
-def _robot(text: str) -> str:
-    if text not in available_robots():
-        raise argparse.ArgumentTypeError(
-            f"unknown robot {text!r}; allowed: {', '.join(available_robots())}"
-        )
-    return text
-
-
 def _forces(text: str) -> tuple[float, ...]:
     """``0,50,100`` or ``START:STOP:STEP`` (STOP included)."""
-    parse = _float("--forces", 0.0)
+    parse = number("--forces", 0.0)
     if ":" in text:
         parts = text.split(":")
         if len(parts) != 3:
@@ -126,12 +91,7 @@ def _starts(text: str) -> tuple[str, ...]:
 
 # ------------------------------------------------------------------------------- parser
 def _add_common(p: argparse.ArgumentParser, controllers: str) -> None:
-    p.add_argument(
-        "--robot",
-        type=_robot,
-        default=DEFAULT_ROBOT,
-        help=f"shipped robot ({', '.join(available_robots())}; default {DEFAULT_ROBOT})",
-    )
+    add_robot(p)
     p.add_argument(
         "--controllers",
         type=_controllers,
@@ -141,14 +101,14 @@ def _add_common(p: argparse.ArgumentParser, controllers: str) -> None:
     )
     p.add_argument(
         "--duration",
-        type=_float("--duration", positive=True),
+        type=positive_number("--duration"),
         default=0.5,
         metavar="S",
         help="push duration, s (default 0.5)",
     )
     p.add_argument(
         "--start",
-        type=_float("--start", 0.0),
+        type=number("--start", 0.0),
         default=0.5,
         metavar="S",
         help="push start, s (default 0.5)",
@@ -158,7 +118,7 @@ def _add_common(p: argparse.ArgumentParser, controllers: str) -> None:
     )
     p.add_argument(
         "--sim-time",
-        type=_float("--sim-time", positive=True),
+        type=positive_number("--sim-time"),
         default=4.0,
         metavar="S",
         help="simulated time of each run, s (default 4; it must leave time to come to rest)",
@@ -172,7 +132,7 @@ def _add_common(p: argparse.ArgumentParser, controllers: str) -> None:
     )
     p.add_argument(
         "--workers",
-        type=_int("--workers", 1),
+        type=count("--workers", 1),
         default=os.cpu_count() or 1,
         metavar="W",
         help="parallel worker processes (default: the CPU count)",
@@ -204,49 +164,49 @@ def add_commands(sub: Any) -> None:
     _add_common(env, DEFAULT_CONTROLLERS)
     env.add_argument(
         "--directions",
-        type=_int("--directions", 1),
+        type=count("--directions", 1),
         default=16,
         metavar="K",
         help="push directions 360°·k/K (default 16)",
     )
     env.add_argument(
         "--tolerance",
-        type=_float("--tolerance", positive=True),
+        type=positive_number("--tolerance"),
         default=5.0,
         metavar="N",
         help="bisection tolerance, N (default 5)",
     )
     env.add_argument(
         "--initial-force",
-        type=_float("--initial-force", positive=True),
+        type=positive_number("--initial-force"),
         default=80.0,
         metavar="N",
         help="first bracketing force, doubled until a failure, N (default 80)",
     )
     env.add_argument(
         "--max-force",
-        type=_float("--max-force", positive=True),
+        type=positive_number("--max-force"),
         default=640.0,
         metavar="N",
         help="bracketing stops here (reported as capped), N (default 640)",
     )
     env.add_argument(
         "--hole-checks",
-        type=_int("--hole-checks", 0),
+        type=count("--hole-checks", 0),
         default=2,
         metavar="N",
         help="extra forces evenly below each max simulated to find holes (default 2)",
     )
     env.add_argument(
         "--step-time",
-        type=_float("--step-time", positive=True),
+        type=positive_number("--step-time"),
         default=0.4,
         metavar="S",
         help="Δt_s of the LIP capturability bound, s (default 0.4)",
     )
     env.add_argument(
         "--max-step-length",
-        type=_float("--max-step-length", positive=True),
+        type=positive_number("--max-step-length"),
         default=None,
         metavar="M",
         help="l_max of the LIP bound, m (default: the stepping controller's max_step_length_m)",
@@ -256,7 +216,7 @@ def add_commands(sub: Any) -> None:
     _add_common(timing, DEFAULT_TIMING_CONTROLLERS)
     timing.add_argument(
         "--direction",
-        type=_float("--direction"),
+        type=number("--direction"),
         default=0.0,
         metavar="DEG",
         help="direction of the pushes: 0 = forward, 90 = left (default 0)",
@@ -278,7 +238,7 @@ def add_commands(sub: Any) -> None:
     )
     timing.add_argument(
         "--trigger-force",
-        type=_float("--trigger-force", positive=True),
+        type=positive_number("--trigger-force"),
         default=100.0,
         metavar="N",
         help="trigger push force (same duration, start and direction), N (default 100)",
@@ -286,14 +246,6 @@ def add_commands(sub: Any) -> None:
 
 
 # ---------------------------------------------------------------------------- validation
-@cache
-def _body_names(robot: str) -> tuple[str, ...]:
-    import mujoco
-
-    model = mujoco.MjModel.from_xml_path(str(load_robot(robot).mjcf_path))
-    return tuple(model.body(i).name for i in range(1, model.nbody))
-
-
 def _check_out(text: str) -> Path:
     """The output directory: an existing writable directory, or one whose parent is."""
     out = Path(text)
@@ -307,28 +259,11 @@ def _check_out(text: str) -> Path:
     return out
 
 
-def _overrides(items: list[str]) -> dict[str, Any]:
-    """--set options, validated against both configurations."""
-    from ..config import apply_overrides, parse_set_options
-    from ..control.capture_point_stepping import capture_point_config, split_overrides
-    from ..control.config import ControllerConfig
-
-    overrides: dict[str, Any] = dict(parse_set_options(items))
-    base, cp = split_overrides(overrides)
-    apply_overrides(ControllerConfig(), base)
-    capture_point_config(cp)
-    return overrides
-
-
 def _settings(args: argparse.Namespace) -> Any:
     from ..experiments.envelope import SweepSettings
 
     body = args.body if args.body is not None else load_robot(args.robot).trunk_body
-    if body not in _body_names(args.robot):
-        raise InvalidInputError(
-            f"--body: unknown body {body!r} on robot {args.robot!r}; "
-            f"allowed: {', '.join(sorted(_body_names(args.robot)))}"
-        )
+    check_body(args.robot, body, "--body")
     if args.start + args.duration >= args.sim_time:
         raise InvalidInputError(
             f"the push (--start {args.start:g} s + --duration {args.duration:g} s) must end "
@@ -341,7 +276,7 @@ def _settings(args: argparse.Namespace) -> Any:
         body=body,
         sim_time_s=args.sim_time,
         criterion=args.criterion,
-        config_overrides=_overrides(args.set),
+        config_overrides=validated_overrides(parse_set_options(args.set)),
     )
     settings.validate()
     return settings

@@ -15,11 +15,12 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InvalidInputError
+from .arguments import add_config_options, count, positive_number
 
 FIGURE_NUMBERS = ("9", "10", "11", "12")
 
 
-def add_parser(sub: Any, add_config_options: Any, count: Any, positive: Any) -> None:
+def add_parser(sub: Any) -> None:
     """Register the ``figure`` subcommand on the CLI's subparsers."""
     p = sub.add_parser("figure", help="run one of the paper's experiments and write its figure")
     p.add_argument("number", choices=FIGURE_NUMBERS, help="paper figure: 9, 10, 11 or 12")
@@ -30,7 +31,7 @@ def add_parser(sub: Any, add_config_options: Any, count: Any, positive: Any) -> 
     )
     p.add_argument(
         "--sim-time",
-        type=positive("--sim-time"),
+        type=positive_number("--sim-time"),
         default=None,
         metavar="S",
         help="simulate every run for S seconds instead of the figure's own duration",

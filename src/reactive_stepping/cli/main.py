@@ -12,9 +12,8 @@ import math
 import os
 import sys
 import tempfile
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from contextlib import ExitStack, contextmanager, redirect_stdout
-from functools import cache
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -22,9 +21,18 @@ from ..config import apply_overrides, flatten, load_toml, parse_set_options
 from ..control.config import ControllerConfig
 from ..control.controller import CONTROLLER_KINDS
 from ..errors import InvalidInputError, ReactiveSteppingError
-from ..experiments.scenario import DEFAULT_ROBOT, Scenario, load_scenario
-from ..model.description import available_robots, load_robot
+from ..experiments.scenario import Scenario, load_scenario
+from ..model.description import load_robot
 from . import figure
+from .arguments import (
+    add_config_options,
+    add_robot,
+    check_body,
+    count,
+    number,
+    positive_number,
+    validated_overrides,
+)
 from .envelope import COMMANDS as ENVELOPE_COMMANDS
 from .envelope import add_commands as add_envelope_commands
 from .envelope import run as run_envelope
@@ -44,69 +52,7 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_USAGE)
 
 
-# ------------------------------------------------------------------------- argument types
-def _number(option: str, minimum: float | None = None) -> Callable[[str], float]:
-    """A finite float, optionally >= ``minimum``; the error names the option and the value."""
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{option} must be a number, got {text!r}") from None
-        if not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"{option} must be a finite number, got {text!r}")
-        if minimum is not None and value < minimum:
-            raise argparse.ArgumentTypeError(f"{option} must be >= {minimum:g}, got {text!r}")
-        return value
-
-    return parse
-
-
-def _positive_number(option: str) -> Callable[[str], float]:
-    """A finite float > 0."""
-    non_negative = _number(option, 0.0)
-
-    def parse(text: str) -> float:
-        value = non_negative(text)
-        if value <= 0.0:
-            raise argparse.ArgumentTypeError(f"{option} must be > 0, got {text!r}")
-        return value
-
-    return parse
-
-
-def _count(option: str, minimum: int = 0) -> Callable[[str], int]:
-    """An integer >= ``minimum``."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{option} must be an integer, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"{option} must be >= {minimum}, got {text!r}")
-        return value
-
-    return parse
-
-
-def _robot(text: str) -> str:
-    robots = available_robots()
-    if text not in robots:
-        raise argparse.ArgumentTypeError(f"unknown robot {text!r}; allowed: {', '.join(robots)}")
-    return text
-
-
 # ------------------------------------------------------------------------------- parser
-def _add_robot(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--robot",
-        type=_robot,
-        default=DEFAULT_ROBOT,
-        help=f"shipped robot ({', '.join(available_robots())}; default {DEFAULT_ROBOT})",
-    )
-
-
 def _add_controller(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--controller",
@@ -120,7 +66,7 @@ def _add_sim_time(p: argparse.ArgumentParser, default: float | None) -> None:
     shown = "depends on --count" if default is None else f"{default:g}"
     p.add_argument(
         "--sim-time",
-        type=_positive_number("--sim-time"),
+        type=positive_number("--sim-time"),
         default=default,
         metavar="S",
         help=f"simulated duration, s (default {shown})",
@@ -131,18 +77,7 @@ def _add_outputs(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
     p.add_argument("--plot", metavar="PNG", help="write CoM / CoP / desired-CoP traces to a PNG")
     p.add_argument("--video", metavar="MP4", help="render an offscreen video (needs OSMesa or EGL)")
-    _add_config_options(p)
-
-
-def _add_config_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", metavar="FILE", help="TOML file of controller-config overrides")
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="controller-config override, e.g. stepping.alpha_m=0.05 (repeatable)",
-    )
+    add_config_options(p)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -158,34 +93,34 @@ def build_parser() -> argparse.ArgumentParser:
 
     stand = sub.add_parser("stand", help="stand still under postural balance")
     _add_sim_time(stand, 5.0)
-    _add_robot(stand)
+    add_robot(stand)
     _add_outputs(stand)
 
     push = sub.add_parser("push", help="push the robot once")
     push.add_argument(
         "--force",
-        type=_number("--force", 0.0),
+        type=number("--force", 0.0),
         required=True,
         metavar="N",
         help="force magnitude, N (>= 0)",
     )
     push.add_argument(
         "--duration",
-        type=_number("--duration", 0.0),
+        type=number("--duration", 0.0),
         required=True,
         metavar="S",
         help="how long the force acts, s (>= 0)",
     )
     push.add_argument(
         "--direction",
-        type=_number("--direction"),
+        type=number("--direction"),
         required=True,
         metavar="DEG",
         help="where the force points: 0 = forward, 90 = left, 180 = backward",
     )
     push.add_argument(
         "--start",
-        type=_number("--start", 0.0),
+        type=number("--start", 0.0),
         default=0.5,
         metavar="S",
         help="when the push starts, s (default 0.5)",
@@ -198,7 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_controller(push)
     _add_sim_time(push, 5.0)
-    _add_robot(push)
+    add_robot(push)
     push.add_argument(
         "--no-collision-avoidance",
         action="store_true",
@@ -211,11 +146,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_outputs(run)
 
     boxes = sub.add_parser("boxes", help="throw boxes at the trunk from random directions")
-    boxes.add_argument("--count", type=_count("--count"), default=10, help="boxes (default 10)")
-    boxes.add_argument("--seed", type=_count("--seed"), default=0, help="random seed (default 0)")
+    boxes.add_argument("--count", type=count("--count"), default=10, help="boxes (default 10)")
+    boxes.add_argument("--seed", type=count("--seed"), default=0, help="random seed (default 0)")
     _add_controller(boxes)
     _add_sim_time(boxes, None)
-    _add_robot(boxes)
+    add_robot(boxes)
     _add_outputs(boxes)
 
     bench = sub.add_parser(
@@ -230,32 +165,14 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="a few hundred ticks per run and a 2-push sweep (CI smoke test)",
     )
-    _add_robot(bench)
+    add_robot(bench)
 
-    figure.add_parser(sub, _add_config_options, _count, _positive_number)
+    figure.add_parser(sub)
     add_envelope_commands(sub)
     return parser
 
 
 # ---------------------------------------------------------------------------- validation
-@cache
-def robot_body_names(robot: str) -> tuple[str, ...]:
-    """The robot's MJCF bodies a push can act on (every body but the world)."""
-    import mujoco
-
-    model = mujoco.MjModel.from_xml_path(str(load_robot(robot).mjcf_path))
-    return tuple(model.body(i).name for i in range(1, model.nbody))
-
-
-def _check_body(robot: str, body: str, option: str) -> None:
-    bodies = robot_body_names(robot)
-    if body not in bodies:
-        allowed = ", ".join(sorted(bodies))
-        raise InvalidInputError(
-            f"{option}: unknown body {body!r} on robot {robot!r}; allowed: {allowed}"
-        )
-
-
 def _check_output(path: str | None, suffix: str, option: str) -> Path | None:
     """The output path, if it can be written: right suffix, an existing writable directory."""
     if path is None:
@@ -281,12 +198,7 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     overrides.update(parse_set_options(args.set))
     if getattr(args, "no_collision_avoidance", False):
         overrides["stepping.collision_avoidance"] = False
-    from ..control.capture_point_stepping import capture_point_config, split_overrides
-
-    balance, capture_point = split_overrides(overrides)
-    apply_overrides(ControllerConfig(), balance)
-    capture_point_config(capture_point)
-    return overrides
+    return validated_overrides(overrides)
 
 
 def _scenario(args: argparse.Namespace) -> Scenario:
@@ -308,9 +220,9 @@ def _scenario(args: argparse.Namespace) -> Scenario:
         )
         apply_overrides(ControllerConfig(), scenario.config_overrides)
         for i, p in enumerate(scenario.pushes):
-            _check_body(scenario.robot, p.body, f"{args.scenario}: [[pushes]] #{i + 1} body")
+            check_body(scenario.robot, p.body, f"{args.scenario}: [[pushes]] #{i + 1} body")
         for i, b in enumerate(scenario.boxes):
-            _check_body(scenario.robot, b.target_body, f"{args.scenario}: [[boxes]] #{i + 1} body")
+            check_body(scenario.robot, b.target_body, f"{args.scenario}: [[boxes]] #{i + 1} body")
         return scenario
     if args.command == "stand":
         return Scenario(
@@ -321,7 +233,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
         )
     if args.command == "push":
         body = args.body if args.body is not None else load_robot(args.robot).trunk_body
-        _check_body(args.robot, body, "--body")
+        check_body(args.robot, body, "--body")
         if args.start >= args.sim_time:
             raise InvalidInputError(
                 f"--start {args.start:g} s must be before the end of the run "

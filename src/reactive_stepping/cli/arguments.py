@@ -1,0 +1,123 @@
+"""Argument types and checks shared by the command-line modules.
+
+Every error names the option and the value it got, and says what is allowed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable
+from functools import cache
+from typing import Any
+
+from ..errors import InvalidInputError
+from ..experiments.scenario import DEFAULT_ROBOT
+from ..model.description import available_robots, load_robot
+
+
+def number(option: str, minimum: float | None = None) -> Callable[[str], float]:
+    """A finite float, optionally >= ``minimum``."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{option} must be a number, got {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{option} must be a finite number, got {text!r}")
+        if minimum is not None and value < minimum:
+            raise argparse.ArgumentTypeError(f"{option} must be >= {minimum:g}, got {text!r}")
+        return value
+
+    return parse
+
+
+def positive_number(option: str) -> Callable[[str], float]:
+    """A finite float > 0."""
+    non_negative = number(option, 0.0)
+
+    def parse(text: str) -> float:
+        value = non_negative(text)
+        if value <= 0.0:
+            raise argparse.ArgumentTypeError(f"{option} must be > 0, got {text!r}")
+        return value
+
+    return parse
+
+
+def count(option: str, minimum: int = 0) -> Callable[[str], int]:
+    """An integer >= ``minimum``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{option} must be an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"{option} must be >= {minimum}, got {text!r}")
+        return value
+
+    return parse
+
+
+def robot(text: str) -> str:
+    """A shipped robot's name."""
+    robots = available_robots()
+    if text not in robots:
+        raise argparse.ArgumentTypeError(f"unknown robot {text!r}; allowed: {', '.join(robots)}")
+    return text
+
+
+def add_robot(p: argparse.ArgumentParser) -> None:
+    """``--robot NAME`` (default: the paper's robot)."""
+    p.add_argument(
+        "--robot",
+        type=robot,
+        default=DEFAULT_ROBOT,
+        help=f"shipped robot ({', '.join(available_robots())}; default {DEFAULT_ROBOT})",
+    )
+
+
+def add_config_options(p: argparse.ArgumentParser) -> None:
+    """``--config FILE`` and repeatable ``--set KEY=VALUE`` controller overrides."""
+    p.add_argument("--config", metavar="FILE", help="TOML file of controller-config overrides")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="controller-config override, e.g. stepping.alpha_m=0.05 (repeatable)",
+    )
+
+
+@cache
+def robot_body_names(robot_name: str) -> tuple[str, ...]:
+    """The robot's MJCF bodies a push can act on (every body but the world)."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_path(str(load_robot(robot_name).mjcf_path))
+    return tuple(model.body(i).name for i in range(1, model.nbody))
+
+
+def check_body(robot_name: str, body: str, option: str) -> None:
+    """``body`` must be one of the robot's bodies."""
+    bodies = robot_body_names(robot_name)
+    if body not in bodies:
+        allowed = ", ".join(sorted(bodies))
+        raise InvalidInputError(
+            f"{option}: unknown body {body!r} on robot {robot_name!r}; allowed: {allowed}"
+        )
+
+
+def validated_overrides(overrides: dict[str, Any]) -> dict[str, Any]:
+    """``overrides`` unchanged, once every key and value is known to be valid: balance-controller
+    keys against ``ControllerConfig``, ``capture_point.*`` keys against ``CapturePointConfig``."""
+    from ..config import apply_overrides
+    from ..control.capture_point_stepping import capture_point_config, split_overrides
+    from ..control.config import ControllerConfig
+
+    balance, capture_point = split_overrides(overrides)
+    apply_overrides(ControllerConfig(), balance)
+    capture_point_config(capture_point)
+    return overrides
