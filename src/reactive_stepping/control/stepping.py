@@ -96,6 +96,13 @@ def sole_corners_xyz(
     return kin.position_in_world_m + corners_in_sole[foot] @ kin.rotation_in_world.T
 
 
+def _lateral_axis(rotation_in_world: np.ndarray) -> np.ndarray:
+    """The ground-plane unit vector 90° left of a frame's heading (its x axis projected)."""
+    heading = rotation_in_world[:2, 0]
+    heading = heading / max(float(np.linalg.norm(heading)), 1e-9)
+    return np.array([-heading[1], heading[0]])
+
+
 def _crosses_over(
     dynamics: DynamicsSnapshot,
     swing: str,
@@ -107,13 +114,11 @@ def _crosses_over(
     """Whether stepping ``swing`` to ``target`` crosses over ``support``: the target lies across
     the line through the support foot along the pelvis's heading from the swing foot, by more
     than ``margin_m`` (a forward step that drifts a little inward is not a cross-over), in a
-    direction at least
-    ``min_angle_deg`` off the support foot's heading (a target well ahead is reached by passing
-    beside the support foot)."""
+    direction at least ``min_angle_deg`` off that heading (a target well ahead is reached by
+    passing beside the support foot)."""
     support_kin = dynamics.feet[support]
-    heading = dynamics.base_rotation_in_world[:2, 0]  # the pelvis: steadier than a yawed sole
-    heading = heading / max(float(np.linalg.norm(heading)), 1e-9)
-    lateral = np.array([-heading[1], heading[0]])
+    lateral = _lateral_axis(dynamics.base_rotation_in_world)  # pelvis: steadier than a sole
+    heading = np.array([lateral[1], -lateral[0]])
     origin = support_kin.position_in_world_m[:2]
     swing_side = float(lateral @ (dynamics.feet[swing].position_in_world_m[:2] - origin))
     target_side = float(lateral @ (target[:2] - origin))
@@ -185,7 +190,8 @@ class ReactiveStep:
         farther, nearer = names[-1], names[0]
         if distance[farther] - distance[nearer] < SWING_TIE_TOLERANCE_M:
             # A symmetric push (straight ahead or back): rounding must not decide.
-            nearer, farther = sorted(dynamics.feet)[0], sorted(dynamics.feet)[-1]
+            by_name = sorted(dynamics.feet)
+            nearer, farther = by_name[0], by_name[-1]
         rule = config.stepping.swing_foot_rule
         if rule == "nearer":
             return nearer, farther
@@ -389,9 +395,7 @@ class ReactiveStep:
         side of the support foot where the swing foot lifted off: y_s = max(y_s, w) with y_s the
         lateral coordinate toward that side."""
         support = dynamics.feet[self.support_foot]
-        heading = support.rotation_in_world[:2, 0]
-        heading = heading / max(float(np.linalg.norm(heading)), 1e-9)
-        lateral = np.array([-heading[1], heading[0]])
+        lateral = _lateral_axis(support.rotation_in_world)
         origin = support.position_in_world_m[:2]
         reference = (
             self._liftoff_xy
