@@ -63,12 +63,6 @@ class FigureResult:
     outcomes: list[RunOutcome] = field(default_factory=list)
     summaries: list[dict[str, Any]] = field(default_factory=list)
 
-    def by_label(self, label: str) -> tuple[RunOutcome, dict[str, Any]]:
-        for run, outcome, result in zip(self.spec.runs, self.outcomes, self.summaries, strict=True):
-            if run.label == label:
-                return outcome, result
-        raise KeyError(label)
-
 
 def _push(force_n: float, direction_deg: float, overrides: dict[str, Any]) -> Scenario:
     return Scenario(
@@ -121,8 +115,10 @@ def figure_spec(number: int, overrides: dict[str, Any] | None = None) -> FigureS
     raise UnknownNameError("figure", str(number), ("9", "10", "11", "12"))
 
 
-def _run_and_summarise(scenario: Scenario) -> tuple[RunOutcome, dict[str, Any]]:
-    outcome = run_scenario(scenario)
+def _run_and_summarise(
+    scenario: Scenario, hooks: Sequence[StepHook] = ()
+) -> tuple[RunOutcome, dict[str, Any]]:
+    outcome = run_scenario(scenario, hooks=hooks)
     return outcome, summary(outcome)
 
 
@@ -153,8 +149,7 @@ def run_figure(
     try:
         for i in filmed:
             assert hook_for is not None
-            outcome = run_scenario(spec.runs[i].scenario, hooks=hook_for(spec.runs[i]))
-            results[i] = (outcome, summary(outcome))
+            results[i] = _run_and_summarise(spec.runs[i].scenario, hook_for(spec.runs[i]))
         if pool is not None:
             for i, future in futures.items():
                 results[i] = future.result()
