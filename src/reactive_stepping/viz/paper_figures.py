@@ -9,28 +9,23 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.patches import Polygon
 
 from ..experiments.closed_loop import RunOutcome
 from ..experiments.paper_figures import FigureResult
-from .plots import _sole_outline
+from .plots import draw_sole_snapshots
 
 
 def _top_view(ax: plt.Axes, outcome: RunOutcome, title: str) -> None:
     """Soles at the start, at every touchdown and at the end; the CoM path in red."""
-    log = outcome.log
-    com = log.record_array("com_position_m")
-    snapshots = [0, *[i for i, r in enumerate(log.records) if r.touchdown], len(log.records) - 1]
-    for k, i in enumerate(snapshots):
-        record = log.records[i]
-        for name, pos in record.foot_positions_m.items():
-            outline = _sole_outline(
-                pos, record.foot_rotations[name], outcome.sole_half_sizes_m[name]
-            )
-            colour = "tab:blue" if name.startswith("left") else "tab:green"
-            ax.add_patch(
-                Polygon(outline, closed=True, fill=False, ec=colour, lw=1.4 if k == 0 else 0.9)
-            )
+    com = outcome.log.record_array("com_position_m")
+    draw_sole_snapshots(
+        ax,
+        outcome,
+        lambda foot, first: (
+            "tab:blue" if foot.startswith("left") else "tab:green",
+            1.4 if first else 0.9,
+        ),
+    )
     ax.plot(com[:, 0], com[:, 1], "r-", lw=2, label="CoM")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")

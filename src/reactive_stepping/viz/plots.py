@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
@@ -27,6 +28,28 @@ def _sole_outline(
     a, b = half
     corners = np.array([[a, b, 0], [-a, b, 0], [-a, -b, 0], [a, -b, 0]])
     return (position + corners @ rotation.T)[:, :2]
+
+
+def draw_sole_snapshots(
+    ax: plt.Axes,
+    outcome: RunOutcome,
+    edge: Callable[[str, bool], tuple[str, float]] = lambda foot, first: (
+        "0.3" if first else "0.6",
+        1.0,
+    ),
+) -> None:
+    """Every sole's outline at the start, at every touchdown and at the end of the run;
+    ``edge(foot, first)`` gives the outline's colour and line width."""
+    log = outcome.log
+    snapshots = [0, *[i for i, r in enumerate(log.records) if r.touchdown], len(log.records) - 1]
+    for k, i in enumerate(snapshots):
+        record = log.records[i]
+        for name, pos in record.foot_positions_m.items():
+            outline = _sole_outline(
+                pos, record.foot_rotations[name], outcome.sole_half_sizes_m[name]
+            )
+            colour, width = edge(name, k == 0)
+            ax.add_patch(Polygon(outline, closed=True, fill=False, ec=colour, lw=width))
 
 
 def _phase_spans(ax: plt.Axes, times: np.ndarray, phases: list[Phase]) -> None:
@@ -56,17 +79,7 @@ def plot_run(outcome: RunOutcome, path: str | Path, title: str = "") -> None:
     ax_x = fig.add_subplot(grid[0, 1])
     ax_y = fig.add_subplot(grid[1, 1], sharex=ax_x)
 
-    # Top view: soles at the start, at every touchdown and at the end.
-    snapshots = [0, *[i for i, r in enumerate(log.records) if r.touchdown], len(log.records) - 1]
-    for k, i in enumerate(snapshots):
-        record = log.records[i]
-        for name, pos in record.foot_positions_m.items():
-            outline = _sole_outline(
-                pos, record.foot_rotations[name], outcome.sole_half_sizes_m[name]
-            )
-            top.add_patch(
-                Polygon(outline, closed=True, fill=False, ec="0.3" if k == 0 else "0.6", lw=1.0)
-            )
+    draw_sole_snapshots(top, outcome)
     top.plot(com[:, 0], com[:, 1], "r-", lw=2, label="CoM")
     top.plot(cop[:, 0], cop[:, 1], "b-", lw=0.8, alpha=0.7, label="CoP (admissible)")
     top.plot(
