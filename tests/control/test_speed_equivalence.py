@@ -402,6 +402,9 @@ def test_stage2_matches_the_dense_reference(model: RobotModel, soft: bool) -> No
                 "d": relative(built.constraint_vector, d),
             }
             vdot = solve_joint_accelerations(built)
+            # The one-call path the controller uses computes the very same numbers.
+            fused = tasks.solve(dynamics, inputs, contact.admissible_momentum_rate, config, force)
+            assert np.array_equal(fused, vdot), f"seed {seed}, {label}: solve != build + solve"
             expected = reference_kkt(h, g, c, d)
             errors["vdot"] = relative(vdot, expected)
             # The LAPACK path against SciPy's solver on the very same system.

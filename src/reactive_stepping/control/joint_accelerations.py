@@ -205,15 +205,19 @@ class JointAccelerationTasks:
         """
         constants = self._task_constants(config)
         if _USE_KERNELS:
-            return _build_with_kernel_impl(
-                self,
-                constants,
-                dynamics,
-                inputs,
-                admissible_momentum_rate,
-                config,
-                contact_generalized_force,
-                support_jacobian,
+            return JointAccelerationProblem(
+                *_k_build(
+                    *_kernel_arguments(
+                        self,
+                        constants,
+                        dynamics,
+                        inputs,
+                        admissible_momentum_rate,
+                        config,
+                        contact_generalized_force,
+                        support_jacobian,
+                    )
+                )
             )
         nv = self.nv
         swing = inputs.swing
@@ -294,8 +298,46 @@ class JointAccelerationTasks:
             constraint_vector=constraint_vector,
         )
 
+    def solve(
+        self,
+        dynamics: DynamicsSnapshot,
+        inputs: MomentumInputs,
+        admissible_momentum_rate: np.ndarray,
+        config: MomentumControllerConfig,
+        contact_generalized_force: np.ndarray | None = None,
+        support_jacobian: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """v̇ of this tick: :func:`solve_joint_accelerations` of :meth:`build` (same arguments).
 
-def _build_with_kernel_impl(
+        With the compiled kernels both run in one call (the same arithmetic, bit for bit,
+        without handing H, g, C, d back and forth); a singular KKT system goes the long way.
+        """
+        if _USE_KERNELS:
+            arguments = _kernel_arguments(
+                self,
+                self._task_constants(config),
+                dynamics,
+                inputs,
+                admissible_momentum_rate,
+                config,
+                contact_generalized_force,
+                support_jacobian,
+            )
+            vdot, info = _k_build_and_solve(KKT_DUAL_REGULARIZATION, *arguments)
+            if info == 0:
+                return np.asarray(vdot)
+        problem = self.build(
+            dynamics,
+            inputs,
+            admissible_momentum_rate,
+            config,
+            contact_generalized_force,
+            support_jacobian,
+        )
+        return solve_joint_accelerations(problem)
+
+
+def _kernel_arguments(
     tasks: JointAccelerationTasks,
     constants: _TaskConstants,
     dynamics: DynamicsSnapshot,
@@ -304,8 +346,8 @@ def _build_with_kernel_impl(
     config: MomentumControllerConfig,
     contact_generalized_force: np.ndarray | None,
     support_jacobian: np.ndarray | None,
-) -> JointAccelerationProblem:
-    """:meth:`JointAccelerationTasks.build` on the compiled kernel."""
+) -> tuple[Any, ...]:
+    """The arguments of :func:`_k_build` (and of :func:`_k_build_and_solve` after its first)."""
     nv = tasks.nv
     torque = config.torque_weight > 0.0 and contact_generalized_force is not None
     swing = inputs.swing
@@ -332,7 +374,7 @@ def _build_with_kernel_impl(
         if support
         else _EMPTY
     )
-    hessian, gradient, constraints, vector = _k_build(
+    return (
         dynamics.mass_matrix,
         dynamics.nonlinear_effects,
         contact_generalized_force if torque and contact_generalized_force is not None else _EMPTY,
@@ -350,7 +392,6 @@ def _build_with_kernel_impl(
         support_jacobian,
         support_bias,
     )
-    return JointAccelerationProblem(hessian, gradient, constraints, vector)
 
 
 _EMPTY = np.zeros(0)
@@ -598,3 +639,44 @@ if _USE_KERNELS:
             ints[5:].ctypes,
         )
         return b[:nv].copy(), int(ints[5])
+
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def _k_build_and_solve(  # pragma: no cover - compiled
+        dual_regularization: float,
+        mass_matrix: np.ndarray,
+        nonlinear_effects: np.ndarray,
+        contact_force: np.ndarray,
+        torque_scale: np.ndarray,
+        swing_jacobian: np.ndarray,
+        swing_rhs: np.ndarray,
+        swing_root_weight: float,
+        centroidal_matrix: np.ndarray,
+        bias_minus_admissible: np.ndarray,
+        soft_root_weights: np.ndarray,
+        diagonal: np.ndarray,
+        selection: np.ndarray,
+        task_values: np.ndarray,
+        selection_offset: np.ndarray,
+        support_jacobian: np.ndarray,
+        support_bias: np.ndarray,
+    ) -> tuple[np.ndarray, int]:
+        """:func:`_k_solve` of :func:`_k_build`: (v̇, LAPACK info)."""
+        hessian, gradient, constraints, vector = _k_build(
+            mass_matrix,
+            nonlinear_effects,
+            contact_force,
+            torque_scale,
+            swing_jacobian,
+            swing_rhs,
+            swing_root_weight,
+            centroidal_matrix,
+            bias_minus_admissible,
+            soft_root_weights,
+            diagonal,
+            selection,
+            task_values,
+            selection_offset,
+            support_jacobian,
+            support_bias,
+        )
+        return _k_solve(hessian, constraints, gradient, vector, dual_regularization)

@@ -29,7 +29,7 @@ from .contact_wrench import (
 )
 from .inputs import MomentumInputs, RespectedMomentum
 from .inverse_dynamics import InverseDynamicsResult, inverse_dynamics_from_contact_force
-from .joint_accelerations import JointAccelerationTasks, solve_joint_accelerations
+from .joint_accelerations import JointAccelerationTasks
 
 
 @dataclass(frozen=True)
@@ -158,7 +158,7 @@ class MomentumController:
         contact_force = self._contact_generalized_force(
             dynamics, contact.reactions, support_jacobian, contact.foot_wrenches
         )
-        accel_problem = self._tasks.build(
+        vdot = self._tasks.solve(
             dynamics,
             inputs,
             contact.admissible_momentum_rate,
@@ -166,7 +166,6 @@ class MomentumController:
             contact_force,
             support_jacobian=support_jacobian,
         )
-        vdot = solve_joint_accelerations(accel_problem)
         t2 = time.perf_counter()
         fallback = False
         if not np.isfinite(vdot).all():

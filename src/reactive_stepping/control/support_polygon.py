@@ -88,16 +88,22 @@ class SupportPolygon:
     @classmethod
     def from_points(cls, points_xy: np.ndarray) -> SupportPolygon:
         """Convex hull of ground points (m, 2 or 3; z ignored)."""
-        pts = np.asarray(points_xy, dtype=float)[:, :2]
-        if pts.shape[0] <= _SMALL_HULL and np.isfinite(pts).all():
+        pts = np.asarray(points_xy, dtype=float)
+        if pts.shape[0] <= _SMALL_HULL:
             if _USE_KERNELS:
-                chain = _k_monotone_chain(np.ascontiguousarray(pts), 0.0)
-                hull = [(float(x), float(y)) for x, y in chain.tolist()]
-            else:
-                hull = _monotone_chain([(x, y) for x, y in pts.tolist()])
-            hull = _drop_collinear(hull)
-            if len(hull) >= 3:
-                return cls(np.array(hull))
+                # The kernel reads columns 0 and 1 of a C-contiguous (m, ≥ 2) array, so sole
+                # corners (m, 3) go in without a copy; it returns no vertices if any is not
+                # finite.
+                if not (pts.ndim == 2 and pts.shape[1] >= 2 and pts.flags.c_contiguous):
+                    pts = np.ascontiguousarray(pts[:, :2])
+                vertices = _k_hull(pts)
+                if vertices.shape[0] >= 3:
+                    return cls(vertices)
+            elif np.isfinite(pts[:, :2]).all():
+                hull = _drop_collinear(_monotone_chain([(x, y) for x, y, *_ in pts.tolist()]))
+                if len(hull) >= 3:
+                    return cls(np.array(hull))
+        pts = pts[:, :2]
         qhull = ConvexHull(pts)  # raises on degenerate input
         return cls(pts[qhull.vertices])  # Qhull returns 2-D hull vertices counter-clockwise
 
@@ -124,7 +130,7 @@ class SupportPolygon:
 
     def signed_distance(self, point_xy: np.ndarray) -> float:
         """Distance from the boundary, negative inside, positive outside (m)."""
-        px, py = (float(c) for c in np.asarray(point_xy, dtype=float)[:2])
+        px, py = float(point_xy[0]), float(point_xy[1])
         if _USE_KERNELS:
             return float(_k_signed_distance(self.vertices, px, py))
         vertices = self.vertices.tolist()
@@ -151,10 +157,9 @@ class SupportPolygon:
 
     def clamp(self, point_xy: np.ndarray) -> np.ndarray:
         """The point itself if inside, else the nearest point of the boundary (2,)."""
-        p = np.asarray(point_xy, dtype=float)[:2]
         if _USE_KERNELS:
-            px, py = p.tolist()
-            return np.asarray(_k_clamp(self.vertices, px, py))
+            return _k_clamp(self.vertices, float(point_xy[0]), float(point_xy[1]))
+        p = np.asarray(point_xy, dtype=float)[:2]
         if self.contains(p):
             return p.copy()
         start = self.vertices
@@ -251,6 +256,43 @@ if _USE_KERNELS:
             vertices[n_lower + i, 0] = points[chain[start + i], 0]
             vertices[n_lower + i, 1] = points[chain[start + i], 1]
         return vertices
+
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def _k_drop_collinear(vertices: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+        """:func:`_drop_collinear` of (k, 2) hull vertices: the same vertices kept."""
+        kept = list(range(vertices.shape[0]))
+        changed = True
+        while changed and len(kept) > 3:
+            changed = False
+            n = len(kept)
+            for i in range(n):
+                o, a, b = kept[i - 1], kept[i], kept[(i + 1) % n]
+                if not _k_turns_left(
+                    vertices[o, 0],
+                    vertices[o, 1],
+                    vertices[a, 0],
+                    vertices[a, 1],
+                    vertices[b, 0],
+                    vertices[b, 1],
+                    _COLLINEAR_TOLERANCE,
+                ):
+                    kept.pop(i)
+                    changed = True
+                    break
+        out = np.empty((len(kept), 2))
+        for i in range(len(kept)):
+            out[i, 0] = vertices[kept[i], 0]
+            out[i, 1] = vertices[kept[i], 1]
+        return out
+
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def _k_hull(points: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+        """The hull vertices of :meth:`SupportPolygon.from_points`' small-set path, (k, 2), from
+        columns 0 and 1 of (m, ≥ 2) points; none (0, 2) if a coordinate is not finite."""
+        for i in range(points.shape[0]):
+            if not (np.isfinite(points[i, 0]) and np.isfinite(points[i, 1])):
+                return np.empty((0, 2))
+        return _k_drop_collinear(_k_monotone_chain(points, 0.0))
 
     @numba.njit(cache=True, nogil=True, error_model="numpy")
     def _k_signed_distance(  # pragma: no cover - compiled
