@@ -463,6 +463,12 @@ _DUAL_KERNEL_CONSTANTS = (
     _DUAL_SIGN_TOLERANCE,
     _ADMISSIBLE_TOLERANCE,
 )
+#: The trailing arguments of :func:`_k_solve_stage1`.
+_STAGE1_KERNEL_CONSTANTS = (
+    LEXICOGRAPHIC_WEIGHT,
+    _ADMISSIBLE_TOLERANCE**2,
+    *_DUAL_KERNEL_CONSTANTS,
+)
 
 
 def _spread_weights_dual(
@@ -547,7 +553,7 @@ def solve_contact_wrench(
         warm_start.admissible = True
         warm_start.first_free = None
     if _USE_KERNELS:
-        return _solve_with_kernels(
+        return _solve_in_one_kernel(
             problem, warm_start, problem.target if target is None else target, delta
         )
     target = (problem.target if target is None else target) - basis @ rho0
@@ -637,6 +643,81 @@ def _solve_with_kernels(
     warm_start.all_free = bool(free.all())
     spread += rho0
     return _solution(problem, spread)
+
+
+def _solve_in_one_kernel(
+    problem: ContactWrenchProblem,
+    warm_start: ContactWrenchWarmStart,
+    full_target: np.ndarray,
+    delta: float,
+) -> ContactWrenchSolution:
+    """:func:`_solve_with_kernels` and :func:`_solution` as one compiled call
+    (:func:`_k_solve_stage1`, the same arithmetic bit for bit); when one of its NNLS does not
+    settle, the whole solve goes through :func:`_solve_with_kernels` (SciPy's NNLS fallback).
+    """
+    readout = problem.readout
+    if readout is None:  # a problem built by hand, without the readout: the long way
+        return _solve_with_kernels(problem, warm_start, full_target, delta)
+    n_rho = problem.basis.shape[1]
+    assert warm_start.free is not None
+    first_free = warm_start.first_free
+    if first_free is None or first_free.shape != (n_rho,):
+        first_free = _no_columns(n_rho)
+    (
+        status,
+        rho,
+        free,
+        all_free,
+        admissible,
+        new_first_free,
+        admissible_rate,
+        per_foot,
+        cops,
+        net_cop,
+        has_net,
+    ) = _k_solve_stage1(
+        problem.basis,
+        problem.minimum_weights,
+        full_target,
+        problem.weights,
+        delta,
+        warm_start.free,
+        warm_start.admissible,
+        first_free,
+        _root_regularizer(problem),
+        problem.gravity_wrench,
+        readout,
+        problem.corners_in_world,
+        *_STAGE1_KERNEL_CONSTANTS,
+    )
+    if status < 0:
+        return _solve_with_kernels(problem, warm_start, full_target, delta)
+    warm_start.free = free
+    warm_start.all_free = all_free
+    warm_start.admissible = admissible
+    if status == _FIRST_STEP_SOLVED:
+        warm_start.first_free = new_first_free
+    n_feet = per_foot.shape[0]
+    corner_forces = per_foot[:, 6:].reshape(n_feet, -1, 3)
+    wrenches = per_foot[:, :6]
+    reactions = {
+        name: FootReaction(wrenches[i, :3], wrenches[i, 3:], cops[i], corner_forces[i])
+        for i, name in enumerate(problem.feet)
+    }
+    return ContactWrenchSolution(
+        rho, admissible_rate, reactions, net_cop if has_net else None, wrenches
+    )
+
+
+_NO_COLUMNS: dict[int, np.ndarray] = {}
+
+
+def _no_columns(n: int) -> np.ndarray:
+    """A shared all-False column mask of length n (never written to)."""
+    mask = _NO_COLUMNS.get(n)
+    if mask is None:
+        mask = _NO_COLUMNS[n] = np.zeros(n, dtype=bool)
+    return mask
 
 
 _ZEROS: dict[int, np.ndarray] = {}
@@ -1175,3 +1256,104 @@ def _k_nnls(  # pragma: no cover - compiled
                 excluded[entering] = True
                 break
     return 0, x, passive
+
+
+#: :func:`_k_solve_stage1`'s status: the dual fast path settled (step 1 needed no solve), or
+#: step 1 ran the compiled NNLS (its positive set is the next warm start); below zero: an NNLS
+#: did not settle, run :func:`_solve_with_kernels` (SciPy's NNLS) instead.
+_DUAL_SOLVED = 1
+_FIRST_STEP_SOLVED = 2
+_NEEDS_SCIPY = -1
+
+
+@_njit
+def _stage1_failure(  # pragma: no cover - compiled
+    rho0: np.ndarray, free: np.ndarray, first_free: np.ndarray, target: np.ndarray
+) -> tuple[
+    int, np.ndarray, np.ndarray, bool, bool, np.ndarray,
+    np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool,
+]:  # fmt: skip
+    """:func:`_k_solve_stage1`'s answer when an NNLS did not settle (placeholders but status)."""
+    empty = np.empty((0, 0))
+    return _NEEDS_SCIPY, rho0, free, False, False, first_free, target, empty, empty, target, False
+
+
+@_njit
+def _k_solve_stage1(  # pragma: no cover - compiled
+    basis: np.ndarray,
+    rho0: np.ndarray,
+    full_target: np.ndarray,
+    weights: np.ndarray,
+    delta: float,
+    free: np.ndarray,
+    admissible_last: bool,
+    first_free: np.ndarray,
+    root_regularizer: np.ndarray,
+    gravity_wrench: np.ndarray,
+    readout: np.ndarray,
+    corners_in_world: np.ndarray,
+    lexicographic_weight: float,
+    admissible_tolerance_squared: float,
+    max_iterations: int,
+    max_condition: float,
+    sign_tolerance: float,
+    admissible_tolerance: float,
+) -> tuple[
+    int, np.ndarray, np.ndarray, bool, bool, np.ndarray,
+    np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool,
+]:  # fmt: skip
+    """:func:`_solve_with_kernels` then :func:`_k_solution`, step for step (``np.dot`` where
+    that uses ``@``: the same BLAS calls, so the same bits).
+
+    Returns (status, ρ, free set, all free, admissible, step 1's positive set, ḣ_a, per-foot
+    readout, CoPs, net CoP, has net CoP); status as :data:`_DUAL_SOLVED`.
+    """
+    n = basis.shape[1]
+    status = 0
+    if admissible_last:
+        status, spread, target = _k_spread_weights_dual(
+            basis, rho0, full_target, delta, free, True,
+            max_iterations, max_condition, sign_tolerance, admissible_tolerance,
+        )  # fmt: skip
+    else:
+        target = full_target - np.dot(basis, rho0)
+    admissible = admissible_last
+    new_first_free = first_free
+    if status == 0:
+        weighted = weights.reshape(6, 1) * basis
+        weighted_target = weights * target
+        solved, first, new_first_free = _k_nnls(weighted, weighted_target, first_free, 50 * n)
+        if not solved:
+            return _stage1_failure(rho0, free, first_free, target)
+        best = np.dot(basis, first)
+        miss = best - target
+        admissible = np.dot(miss, miss) <= admissible_tolerance_squared * np.dot(target, target)
+        if admissible:
+            status, spread, _ = _k_spread_weights_dual(
+                basis, np.zeros(n), best, delta, free, False,
+                max_iterations, max_condition, sign_tolerance, admissible_tolerance,
+            )  # fmt: skip
+        if status == 0:
+            a = np.concatenate((lexicographic_weight * basis, root_regularizer))
+            b = np.zeros(6 + n)
+            b[:6] = best * lexicographic_weight
+            status, spread, _ = _k_nnls(a, b, free, 50 * n)
+            if status == 0:
+                return _stage1_failure(rho0, free, first_free, target)
+        status = _FIRST_STEP_SOLVED
+    else:
+        status = _DUAL_SOLVED
+    new_free = spread > 0.0
+    all_free = True
+    for c in range(n):
+        if not new_free[c]:
+            all_free = False
+            break
+    spread += rho0
+    admissible_rate, per_foot, cops, net, has_net = _k_solution(
+        basis, gravity_wrench, readout, corners_in_world, spread
+    )
+    return (
+        status, spread, new_free, all_free, admissible, new_first_free,
+        admissible_rate, per_foot, cops, net, has_net,
+    )  # fmt: skip
