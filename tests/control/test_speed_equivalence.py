@@ -37,6 +37,7 @@ from reactive_stepping.control.contact_wrench import (
     LEXICOGRAPHIC_WEIGHT,
     ContactWrenchSolution,
     ContactWrenchWarmStart,
+    build_and_solve_contact_wrench,
     build_contact_wrench_problem,
     friction_pyramid_edges,
     respected_weights,
@@ -235,6 +236,59 @@ def test_stage1_matches_the_reference_nnls(model: RobotModel) -> None:
     # Both solver paths were exercised.
     assert paths["admissible"] > 0 and paths["inadmissible"] > 0, paths
     print(f"stage 1: worst relative difference {worst:.2e} over {sum(paths.values())} solves")
+
+
+def test_stage1_in_one_call_is_build_then_solve(model: RobotModel) -> None:
+    """The controller's one-call stage 1 gives the very numbers of build + solve, warm start
+    included, tick after tick (both paths: the dual fast path and the NNLS)."""
+    config = MomentumControllerConfig()
+    one_call: dict[tuple[str, ...], ContactWrenchWarmStart] = {}
+    two_calls: dict[tuple[str, ...], ContactWrenchWarmStart] = {}
+    for seed in range(N_STATES):
+        dynamics = model.compute(*random_state(model, seed))
+        for label, inputs in random_inputs(model, dynamics, seed):
+            feet = inputs.support_feet
+            start_a = one_call.setdefault(feet, ContactWrenchWarmStart())
+            start_b = two_calls.setdefault(feet, ContactWrenchWarmStart())
+            problem_a, a = build_and_solve_contact_wrench(
+                model.description, dynamics, inputs, config, start_a
+            )
+            problem_b = build_contact_wrench_problem(model.description, dynamics, inputs, config)
+            b = solve_contact_wrench(problem_b, start_b)
+            where = f"seed {seed}, {label}"
+            assert np.array_equal(problem_a.basis, problem_b.basis), where
+            assert np.array_equal(problem_a.target, problem_b.target), where
+            assert np.array_equal(a.weights, b.weights), where
+            assert np.array_equal(a.admissible_momentum_rate, b.admissible_momentum_rate), where
+            for name in feet:
+                assert np.array_equal(a.reactions[name].wrench, b.reactions[name].wrench), where
+                cop_a, cop_b = a.reactions[name].cop_in_world_m, b.reactions[name].cop_in_world_m
+                assert np.array_equal(cop_a, cop_b), where
+            assert start_a.admissible == start_b.admissible, where
+            assert np.array_equal(start_a.free, start_b.free), where
+
+
+def test_stage1_kernel_gives_way_to_scipy_when_its_nnls_does_not_settle(
+    model: RobotModel,
+) -> None:
+    """A kernel result saying "did not settle" is replaced by the long way's (SciPy's NNLS)."""
+    config = MomentumControllerConfig()
+    dynamics = model.compute(*random_state(model, 2))
+    _, inputs = next(random_inputs(model, dynamics, 2))
+    problem = build_contact_wrench_problem(model.description, dynamics, inputs, config)
+    delta = problem.regularization / LEXICOGRAPHIC_WEIGHT**2
+    reference_start = ContactWrenchWarmStart()
+    reference_start.match(problem.feet, problem.basis.shape[1])
+    expected = contact_wrench_module._solve_with_kernels(
+        problem, reference_start, problem.target, delta
+    )
+    start = ContactWrenchWarmStart()
+    start.match(problem.feet, problem.basis.shape[1])
+    not_settled = (contact_wrench_module._NEEDS_SCIPY,) + (None,) * 10
+    solution = contact_wrench_module._finish_solve(
+        problem, start, problem.target, delta, not_settled
+    )
+    assert np.array_equal(solution.weights, expected.weights)
 
 
 def test_stage1_warm_start_follows_a_slowly_moving_state(model: RobotModel) -> None:

@@ -323,15 +323,10 @@ def _support_constants(
     return constants
 
 
-def build_contact_wrench_problem(
-    description: RobotDescription,
-    dynamics: DynamicsSnapshot,
-    inputs: MomentumInputs,
-    config: MomentumControllerConfig,
-) -> ContactWrenchProblem:
-    """Assemble Φ, ξ_d and W for the supporting feet of ``inputs``."""
-    feet = inputs.support_feet
-    n_feet = len(feet)
+def _targets_and_weights(
+    dynamics: DynamicsSnapshot, inputs: MomentumInputs, config: MomentumControllerConfig
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """[m g; 0] (shared, read-only), ξ_d = ḣ_d − [m g; 0] (new) and the diagonal of W."""
     gravity_wrench = _GRAVITY_WRENCHES.get(dynamics.mass_kg)
     if gravity_wrench is None:
         gravity_wrench = _read_only(
@@ -348,6 +343,19 @@ def build_contact_wrench_problem(
     if weights is None:
         weights = _read_only(respected_weights(inputs.respected, config.respected_weight))
         _RESPECTED_WEIGHTS[weights_key] = weights
+    return gravity_wrench, target, weights
+
+
+def build_contact_wrench_problem(
+    description: RobotDescription,
+    dynamics: DynamicsSnapshot,
+    inputs: MomentumInputs,
+    config: MomentumControllerConfig,
+) -> ContactWrenchProblem:
+    """Assemble Φ, ξ_d and W for the supporting feet of ``inputs``."""
+    feet = inputs.support_feet
+    n_feet = len(feet)
+    gravity_wrench, target, weights = _targets_and_weights(dynamics, inputs, config)
     if n_feet == 0:
         n_c = description.feet[0].sole_corners_in_sole.shape[0]
         n_e = config.friction_basis_per_corner
@@ -444,6 +452,15 @@ class ContactWrenchWarmStart:
         self.admissible = True
         #: The first least squares' positive set last time (its warm start), or None.
         self.first_free: np.ndarray | None = None
+
+    def match(self, feet: tuple[str, ...], n_rho: int) -> None:
+        """Start cold unless the warm start is of this support set and size."""
+        if self.feet != feet or self.free is None or self.free.shape != (n_rho,):
+            self.feet = feet
+            self.free = np.ones(n_rho, dtype=bool)
+            self.all_free = True
+            self.admissible = True
+            self.first_free = None
 
 
 #: The fast path's dual iterations before it gives way to the NNLS.
@@ -542,16 +559,7 @@ def solve_contact_wrench(
     delta = problem.regularization / LEXICOGRAPHIC_WEIGHT**2
     if warm_start is None:
         warm_start = ContactWrenchWarmStart()
-    if (
-        warm_start.feet != problem.feet
-        or warm_start.free is None
-        or warm_start.free.shape != (n_rho,)
-    ):
-        warm_start.feet = problem.feet
-        warm_start.free = np.ones(n_rho, dtype=bool)
-        warm_start.all_free = True
-        warm_start.admissible = True
-        warm_start.first_free = None
+    warm_start.match(problem.feet, n_rho)
     if _USE_KERNELS:
         return _solve_in_one_kernel(
             problem, warm_start, problem.target if target is None else target, delta
@@ -581,7 +589,9 @@ def solve_contact_wrench(
             spread = dual[0]
         else:
             # [K Φ; √ε I] ρ' ≈ [K w*; 0]: the √ε I block is the same for every tick.
-            a = np.concatenate([LEXICOGRAPHIC_WEIGHT * basis, _root_regularizer(problem)])
+            a = np.concatenate(
+                [LEXICOGRAPHIC_WEIGHT * basis, _root_regularizer(n_rho, problem.regularization)]
+            )
             b = np.zeros(6 + n_rho)
             np.multiply(best, LEXICOGRAPHIC_WEIGHT, out=b[:6])
             spread = _nnls(a, b, 50 * n_rho)
@@ -632,7 +642,9 @@ def _solve_with_kernels(
             )
         if status == 0:
             # [K Φ; √ε I] ρ' ≈ [K w*; 0]: the √ε I block is the same for every tick.
-            a = np.concatenate([LEXICOGRAPHIC_WEIGHT * basis, _root_regularizer(problem)])
+            a = np.concatenate(
+                [LEXICOGRAPHIC_WEIGHT * basis, _root_regularizer(n_rho, problem.regularization)]
+            )
             b = np.zeros(6 + n_rho)
             np.multiply(best, LEXICOGRAPHIC_WEIGHT, out=b[:6])
             status, spread, _ = _k_nnls(a, b, warm_start.free, 50 * n_rho)
@@ -658,11 +670,42 @@ def _solve_in_one_kernel(
     readout = problem.readout
     if readout is None:  # a problem built by hand, without the readout: the long way
         return _solve_with_kernels(problem, warm_start, full_target, delta)
-    n_rho = problem.basis.shape[1]
     assert warm_start.free is not None
+    result = _k_solve_stage1(
+        problem.basis,
+        problem.minimum_weights,
+        full_target,
+        problem.weights,
+        delta,
+        warm_start.free,
+        warm_start.admissible,
+        _first_free(warm_start, problem.basis.shape[1]),
+        _root_regularizer(problem.basis.shape[1], problem.regularization),
+        problem.gravity_wrench,
+        readout,
+        problem.corners_in_world,
+        *_STAGE1_KERNEL_CONSTANTS,
+    )
+    return _finish_solve(problem, warm_start, full_target, delta, result)
+
+
+def _first_free(warm_start: ContactWrenchWarmStart, n_rho: int) -> np.ndarray:
+    """The first least squares' warm start (no column if there is none of this size)."""
     first_free = warm_start.first_free
     if first_free is None or first_free.shape != (n_rho,):
-        first_free = _no_columns(n_rho)
+        return _no_columns(n_rho)
+    return first_free
+
+
+def _finish_solve(
+    problem: ContactWrenchProblem,
+    warm_start: ContactWrenchWarmStart,
+    full_target: np.ndarray,
+    delta: float,
+    result: tuple[Any, ...],
+) -> ContactWrenchSolution:
+    """The solution of :func:`_k_solve_stage1`'s ``result``, with the warm start updated;
+    :func:`_solve_with_kernels` if an NNLS of the kernel did not settle."""
     (
         status,
         rho,
@@ -675,21 +718,7 @@ def _solve_in_one_kernel(
         cops,
         net_cop,
         has_net,
-    ) = _k_solve_stage1(
-        problem.basis,
-        problem.minimum_weights,
-        full_target,
-        problem.weights,
-        delta,
-        warm_start.free,
-        warm_start.admissible,
-        first_free,
-        _root_regularizer(problem),
-        problem.gravity_wrench,
-        readout,
-        problem.corners_in_world,
-        *_STAGE1_KERNEL_CONSTANTS,
-    )
+    ) = result
     if status < 0:
         return _solve_with_kernels(problem, warm_start, full_target, delta)
     warm_start.free = free
@@ -707,6 +736,70 @@ def _solve_in_one_kernel(
     return ContactWrenchSolution(
         rho, admissible_rate, reactions, net_cop if has_net else None, wrenches
     )
+
+
+def build_and_solve_contact_wrench(
+    description: RobotDescription,
+    dynamics: DynamicsSnapshot,
+    inputs: MomentumInputs,
+    config: MomentumControllerConfig,
+    warm_start: ContactWrenchWarmStart,
+) -> tuple[ContactWrenchProblem, ContactWrenchSolution]:
+    """:func:`build_contact_wrench_problem`, then :func:`solve_contact_wrench` from
+    ``warm_start``; with the compiled kernels both are one call (:func:`_k_stage1`: the same
+    numbers, bit for bit)."""
+    feet = inputs.support_feet
+    if not _USE_KERNELS or not feet:
+        problem = build_contact_wrench_problem(description, dynamics, inputs, config)
+        return problem, solve_contact_wrench(problem, warm_start)
+    gravity_wrench, target, weights = _targets_and_weights(dynamics, inputs, config)
+    constants = _support_constants(
+        description,
+        feet,
+        description.friction_coefficient * config.friction_margin,
+        config.friction_basis_per_corner,
+        config.cop_margin_m,
+    )
+    n_e = constants.n_edges
+    m = constants.n_corners * n_e
+    n_rho = len(feet) * m
+    warm_start.match(feet, n_rho)
+    assert warm_start.free is not None
+    regularization = config.force_regularization
+    delta = regularization / LEXICOGRAPHIC_WEIGHT**2
+    kins = [dynamics.feet[name] for name in feet]
+    basis, readout, corners, rho0, origins, *result = _k_stage1(
+        tuple(k.rotation_in_world for k in kins),
+        tuple(k.position_in_world_m for k in kins),
+        dynamics.com_position_in_world_m,
+        constants.corners_in_sole,
+        constants.edges_in_sole,
+        config.min_normal_force_n / m,
+        target,
+        weights,
+        delta,
+        warm_start.free,
+        warm_start.admissible,
+        _first_free(warm_start, n_rho),
+        _root_regularizer(n_rho, regularization),
+        gravity_wrench,
+        *_STAGE1_KERNEL_CONSTANTS,
+    )
+    problem = ContactWrenchProblem(
+        basis=basis,
+        target=target,
+        weights=weights,
+        regularization=regularization,
+        feet=feet,
+        corners_in_world=corners,
+        edges_in_world=readout[:, :3, :n_e].transpose(0, 2, 1),
+        sole_origins_in_world=origins,
+        gravity_wrench=gravity_wrench,
+        minimum_weights=rho0,
+        sole_wrench_basis=readout[:, :6],
+        readout=readout,
+    )
+    return problem, _finish_solve(problem, warm_start, target, delta, tuple(result))
 
 
 _NO_COLUMNS: dict[int, np.ndarray] = {}
@@ -734,12 +827,12 @@ def _zeros(n: int) -> np.ndarray:
 _ROOT_REGULARIZERS: dict[tuple[int, float], np.ndarray] = {}
 
 
-def _root_regularizer(problem: ContactWrenchProblem) -> np.ndarray:
+def _root_regularizer(n_rho: int, regularization: float) -> np.ndarray:
     """√ε I (n_ρ × n_ρ), cached per size and ε (read-only)."""
-    key = (problem.basis.shape[1], problem.regularization)
+    key = (n_rho, regularization)
     block = _ROOT_REGULARIZERS.get(key)
     if block is None:
-        block = _read_only(np.sqrt(problem.regularization) * np.eye(key[0]))
+        block = _read_only(np.sqrt(regularization) * np.eye(n_rho))
         if len(_ROOT_REGULARIZERS) > 64:
             _ROOT_REGULARIZERS.clear()
         _ROOT_REGULARIZERS[key] = block
@@ -1357,3 +1450,40 @@ def _k_solve_stage1(  # pragma: no cover - compiled
         status, spread, new_free, all_free, admissible, new_first_free,
         admissible_rate, per_foot, cops, net, has_net,
     )  # fmt: skip
+
+
+@_njit
+def _k_stage1(  # pragma: no cover - compiled
+    rotations: Any,
+    origins: Any,
+    com: np.ndarray,
+    corners_in_sole: np.ndarray,
+    edges_in_sole: np.ndarray,
+    per_column: float,
+    full_target: np.ndarray,
+    weights: np.ndarray,
+    delta: float,
+    free: np.ndarray,
+    admissible_last: bool,
+    first_free: np.ndarray,
+    root_regularizer: np.ndarray,
+    gravity_wrench: np.ndarray,
+    lexicographic_weight: float,
+    admissible_tolerance_squared: float,
+    max_iterations: int,
+    max_condition: float,
+    sign_tolerance: float,
+    admissible_tolerance: float,
+) -> tuple[Any, ...]:
+    """:func:`_k_stage1_problem`, then :func:`_k_solve_stage1` on it: the problem's five
+    arrays followed by the solve's eleven results."""
+    basis, readout, corners, rho0, sole_origins = _k_stage1_problem(
+        rotations, origins, com, corners_in_sole, edges_in_sole, per_column
+    )
+    solved = _k_solve_stage1(
+        basis, rho0, full_target, weights, delta, free, admissible_last, first_free,
+        root_regularizer, gravity_wrench, readout, corners,
+        lexicographic_weight, admissible_tolerance_squared,
+        max_iterations, max_condition, sign_tolerance, admissible_tolerance,
+    )  # fmt: skip
+    return (basis, readout, corners, rho0, sole_origins) + solved  # noqa: RUF005 (numba)

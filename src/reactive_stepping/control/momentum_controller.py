@@ -24,7 +24,7 @@ from .contact_wrench import (
     ContactWrenchSolution,
     ContactWrenchWarmStart,
     FootReaction,
-    build_contact_wrench_problem,
+    build_and_solve_contact_wrench,
     solve_contact_wrench,
 )
 from .inputs import MomentumInputs, RespectedMomentum
@@ -143,8 +143,9 @@ class MomentumController:
         cfg = self.config
         limits = self.model.torque_limits_nm
         t0 = time.perf_counter()
-        problem = build_contact_wrench_problem(self.model.description, dynamics, inputs, cfg)
-        contact = solve_contact_wrench(problem, self._warm_start)
+        problem, contact = build_and_solve_contact_wrench(
+            self.model.description, dynamics, inputs, cfg, self._warm_start
+        )
         t1 = time.perf_counter()
         # The supporting feet's stacked Jacobian J_s: Σ J_iᵀ w_i here and stage 2's constraints.
         support = inputs.support_feet
