@@ -48,8 +48,14 @@ def test_quick_benchmark_reports_every_figure(quick_result: dict) -> None:
     assert [s["workers"] for s in result["sweep"]] == list(SWEEP_WORKERS)
     for run in ("standing", "stepping"):
         assert result[run]["stages_us"]["stage1"]["median"] > 0
+    # The push run reaches the stepping phases; their ticks are also reported on their own.
+    steps = result["stepping_phases"]
+    assert 0 < steps["ticks"] < result["stepping"]["measured_ticks"]
+    assert result["stepping_phase_tick_us_median"] == steps["controller_tick_us"]["median"] > 0
+    assert steps["stages_us"]["stage3"]["median"] > 0
 
 
 def test_table_lists_the_sweep(quick_result: dict) -> None:
     table = format_table(quick_result)
     assert "pushes per minute" in table and "2 workers" in table
+    assert "steps median" in table

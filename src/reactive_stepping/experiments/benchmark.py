@@ -20,6 +20,11 @@ Per tick:
   supervisor, stepping phases, the record);
 - ``physics``: ``MujocoSimulation.step`` alone; ``read_state``: reading the next measurement.
 
+The same statistics are also given for the ticks of the stepping run spent in a stepping phase
+(preparatory, lifting, landing: ``stepping_phases``, the table's "steps" columns): the push run
+also holds postural ticks before the push and after the recovery, and a stepping tick costs more
+(single support: both NNLS of stage 1 and the stage-3 refit).
+
 Sweep throughput: a fixed batch of pushes (:data:`SWEEP_PUSHES`, stepping controller) run through
 :func:`~reactive_stepping.experiments.closed_loop.run_scenario` by a
 :class:`concurrent.futures.ProcessPoolExecutor` with 1 and with 2 worker processes; pushes
@@ -166,6 +171,8 @@ class _Timings:
     read_state: list[float] = field(default_factory=list)
     stages: dict[str, list[float]] = field(default_factory=lambda: {s: [] for s in STAGES})
     other: list[float] = field(default_factory=list)
+    #: per measured tick: the controller was in a stepping phase (not postural balance)
+    stepping_phase: list[bool] = field(default_factory=list)
 
 
 def _stats(values: Sequence[float]) -> dict[str, float]:
@@ -216,6 +223,7 @@ def _run(name: str, scenario: Scenario) -> dict[str, Any]:
                 timings.stages[stage].append(value)
                 staged += value
             timings.other.append(max(controller_us - staged, 0.0))
+            timings.stepping_phase.append(record.phase.value != "postural")
         if sim.fallen():
             fell = True
             break
@@ -293,6 +301,24 @@ def _warm_up(robot: str, push: Push) -> None:
     )
 
 
+def _stepping_phase_stats(timings: _Timings) -> dict[str, Any]:
+    """The ticks of a run spent in a stepping phase (preparatory, lifting, landing) alone."""
+    mask = timings.stepping_phase
+
+    def pick(values: list[float]) -> list[float]:
+        return [x for x, stepping in zip(values, mask, strict=True) if stepping]
+
+    stages = {stage: _stats(pick(timings.stages[stage])) for stage in STAGES}
+    stages["other"] = _stats(pick(timings.other))
+    return {
+        "ticks": sum(mask),
+        "controller_tick_us": _stats(pick(timings.controller)),
+        "stages_us": stages,
+        "physics_step_us": _stats(pick(timings.physics)),
+        "read_state_us": _stats(pick(timings.read_state)),
+    }
+
+
 def benchmark(robot: str, quick: bool = False) -> dict[str, Any]:
     """Both runs and the combined figures, as a JSON-ready dict (see the module docstring)."""
     if robot not in available_robots():
@@ -344,6 +370,11 @@ def benchmark(robot: str, quick: bool = False) -> dict[str, Any]:
     result["stages_us"]["other"] = _stats([x for r in raw for x in r.other])
     for run in runs:
         result[run["name"]] = run
+    result["stepping_phases"] = _stepping_phase_stats(raw[1])
+    result["stepping_phase_tick_us_median"] = result["stepping_phases"]["controller_tick_us"][
+        "median"
+    ]
+    result["stepping_phase_tick_us_p99"] = result["stepping_phases"]["controller_tick_us"]["p99"]
     sweeps = [sweep_throughput(robot, workers, quick) for workers in SWEEP_WORKERS]
     result["pushes_per_minute"] = {str(s["workers"]): s["pushes_per_minute"] for s in sweeps}
     result["sweep"] = sweeps
@@ -358,16 +389,17 @@ def format_table(result: dict[str, Any]) -> str:
         f"{machine['cpu_model']}, {machine['cpus_usable']} usable CPUs; "
         f"numpy {machine['numpy']}, mujoco {machine['mujoco']}, pinocchio {machine['pinocchio']}",
     ]
+    columns = (("standing", "standing"), ("stepping", "stepping"), ("stepping_phases", "steps"))
     header = f"{'µs per tick':<22}" + "".join(
-        f"{run + ' ' + stat:>17}" for run in ("standing", "stepping") for stat in ("median", "p99")
+        f"{title + ' ' + stat:>16}" for _, title in columns for stat in ("median", "p99")
     )
     lines += ["", header, "-" * len(header)]
 
     def row(label: str, getter: Any) -> str:
         cells = []
-        for run in ("standing", "stepping"):
+        for run, _ in columns:
             stats = getter(result[run])
-            cells += [f"{stats['median']:>17.1f}", f"{stats['p99']:>17.1f}"]
+            cells += [f"{stats['median']:>16.1f}", f"{stats['p99']:>16.1f}"]
         return f"{label:<22}" + "".join(cells)
 
     for stage in (*STAGES, "other"):
@@ -385,6 +417,10 @@ def format_table(result: dict[str, Any]) -> str:
             f"{r['wall_time']:.2f} s, real-time factor {r['real_time_factor']:.2f}{fell}); "
             f"phases: {phases}"
         )
+    lines.append(
+        f"steps: the {result['stepping_phases']['ticks']} ticks of the stepping run spent in "
+        "a stepping phase (preparatory, lifting, landing)"
+    )
     lines.append(
         f"all: controller tick median {result['controller_tick_us_median']:.1f} µs, "
         f"p99 {result['controller_tick_us_p99']:.1f} µs; physics step median "
