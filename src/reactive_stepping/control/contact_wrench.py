@@ -560,6 +560,7 @@ def solve_contact_wrench(
     if warm_start is None:
         warm_start = ContactWrenchWarmStart()
     warm_start.match(problem.feet, n_rho)
+    assert warm_start.free is not None
     if _USE_KERNELS:
         return _solve_in_one_kernel(
             problem, warm_start, problem.target if target is None else target, delta
