@@ -31,6 +31,7 @@ from scipy.spatial.transform import Rotation
 from reactive_stepping.control import contact_wrench as contact_wrench_module
 from reactive_stepping.control import inverse_dynamics as inverse_dynamics_module
 from reactive_stepping.control import joint_accelerations as joint_accelerations_module
+from reactive_stepping.control import kernels as kernels_module
 from reactive_stepping.control import support_polygon as support_polygon_module
 from reactive_stepping.control.config import MomentumControllerConfig
 from reactive_stepping.control.contact_wrench import (
@@ -284,7 +285,7 @@ def test_stage1_kernel_gives_way_to_scipy_when_its_nnls_does_not_settle(
     )
     start = ContactWrenchWarmStart()
     start.match(problem.feet, problem.basis.shape[1])
-    not_settled = (contact_wrench_module._NEEDS_SCIPY,) + (None,) * 10
+    not_settled = (kernels_module.NEEDS_SCIPY,) + (None,) * 10
     solution = contact_wrench_module._finish_solve(
         problem, start, problem.target, delta, not_settled
     )
@@ -766,7 +767,7 @@ def test_nnls_kernel_matches_scipy_on_stage1_problems(model: RobotModel) -> None
     if not contact_wrench_module._USE_KERNELS:
         pytest.skip("compiled kernels turned off (REACTIVE_STEPPING_JIT=0)")
     config = MomentumControllerConfig()
-    nnls_kernel = contact_wrench_module._k_nnls
+    nnls_kernel = kernels_module.k_nnls
     worst = 0.0
     settled = 0
     for seed in range(N_STATES):

@@ -45,28 +45,16 @@ from scipy.optimize import nnls
 
 from ..model.description import FootDescription, RobotDescription
 from ..model.dynamics import DynamicsSnapshot
+from . import kernels
 from .config import MomentumControllerConfig
 from .inputs import MomentumInputs, RespectedMomentum
 
-try:  # compiled kernels (docs/performance.md); without numba the NumPy code below runs
-    import numba
-except ImportError:  # pragma: no cover - numba is a dependency
-    numba = None  # type: ignore[assignment]
-
 GRAVITY_IN_WORLD = np.array([0.0, 0.0, -9.81])
 LEXICOGRAPHIC_WEIGHT = 1.0e4
-#: Whether stage 1 runs its compiled kernels (numba); ``REACTIVE_STEPPING_JIT=0`` turns them off
-#: (the NumPy implementation of the same computation then runs, e.g. to compare the two).
-_USE_KERNELS = numba is not None and os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
-
-
-def _njit(function: Any) -> Any:
-    """``numba.njit`` with an on-disk cache (compiled once per machine), if numba is here."""
-    if numba is None:  # pragma: no cover
-        return function
-    # error_model="numpy": a division by zero gives inf/NaN (caught by the callers' finiteness
-    # checks) instead of raising inside the control tick.
-    return numba.njit(cache=True, nogil=True, error_model="numpy")(function)
+#: Whether stage 1 runs its compiled kernels (:mod:`.kernels`); ``REACTIVE_STEPPING_JIT=0``
+#: turns them off (the NumPy implementation of the same computation then runs, e.g. to compare
+#: the two).
+_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
 
 
 def _nnls_core_or_none() -> Callable[[np.ndarray, np.ndarray, int], tuple] | None:
@@ -384,7 +372,7 @@ def build_contact_wrench_problem(
     # ρ₀: min_normal_force_n per foot, spread evenly over its n_c n_e columns (world z of β_e).
     per_column = config.min_normal_force_n / m
     if _USE_KERNELS:
-        basis, readout, corners, rho0, origins = _k_stage1_problem(
+        basis, readout, corners, rho0, origins = kernels.k_stage1_problem(
             tuple(k.rotation_in_world for k in kins),
             tuple(k.position_in_world_m for k in kins),
             dynamics.com_position_in_world_m,
@@ -473,14 +461,14 @@ _ADMISSIBLE_TOLERANCE = 1e-11
 _DUAL_MAX_CONDITION = 1e8
 #: Sign tolerance of the dual's active-set test, relative to the largest weight.
 _DUAL_SIGN_TOLERANCE = 1e-12
-#: The trailing arguments of :func:`_k_spread_weights_dual`.
+#: The trailing arguments of :func:`.kernels.k_spread_weights_dual`.
 _DUAL_KERNEL_CONSTANTS = (
     _DUAL_MAX_ITERATIONS,
     _DUAL_MAX_CONDITION,
     _DUAL_SIGN_TOLERANCE,
     _ADMISSIBLE_TOLERANCE,
 )
-#: The trailing arguments of :func:`_k_solve_stage1`.
+#: The trailing arguments of :func:`.kernels.k_solve_stage1`.
 _STAGE1_KERNEL_CONSTANTS = (
     LEXICOGRAPHIC_WEIGHT,
     _ADMISSIBLE_TOLERANCE**2,
@@ -616,7 +604,7 @@ def _solve_with_kernels(
     assert warm_start.free is not None
     status = 0
     if warm_start.admissible:
-        status, spread, target = _k_spread_weights_dual(
+        status, spread, target = kernels.k_spread_weights_dual(
             basis, rho0, full_target, delta, warm_start.free, True, *_DUAL_KERNEL_CONSTANTS
         )
     else:
@@ -627,7 +615,9 @@ def _solve_with_kernels(
         first_free = warm_start.first_free
         if first_free is None or first_free.shape != (n_rho,):
             first_free = np.zeros(n_rho, dtype=bool)
-        solved, first, first_free = _k_nnls(weighted, weighted_target, first_free, 50 * n_rho)
+        solved, first, first_free = kernels.k_nnls(
+            weighted, weighted_target, first_free, 50 * n_rho
+        )
         if solved:
             warm_start.first_free = first_free
         else:
@@ -638,7 +628,7 @@ def _solve_with_kernels(
         admissible = float(miss @ miss) <= _ADMISSIBLE_TOLERANCE**2 * float(target @ target)
         warm_start.admissible = admissible
         if admissible:
-            status, spread, _ = _k_spread_weights_dual(
+            status, spread, _ = kernels.k_spread_weights_dual(
                 basis, _zeros(n_rho), best, delta, warm_start.free, False, *_DUAL_KERNEL_CONSTANTS
             )
         if status == 0:
@@ -648,7 +638,7 @@ def _solve_with_kernels(
             )
             b = np.zeros(6 + n_rho)
             np.multiply(best, LEXICOGRAPHIC_WEIGHT, out=b[:6])
-            status, spread, _ = _k_nnls(a, b, warm_start.free, 50 * n_rho)
+            status, spread, _ = kernels.k_nnls(a, b, warm_start.free, 50 * n_rho)
             if status == 0:
                 spread = _nnls(a, b, 50 * n_rho)
     free = spread > 0.0
@@ -665,14 +655,14 @@ def _solve_in_one_kernel(
     delta: float,
 ) -> ContactWrenchSolution:
     """:func:`_solve_with_kernels` and :func:`_solution` as one compiled call
-    (:func:`_k_solve_stage1`, the same arithmetic bit for bit); when one of its NNLS does not
-    settle, the whole solve goes through :func:`_solve_with_kernels` (SciPy's NNLS fallback).
+    (:func:`.kernels.k_solve_stage1`, the same arithmetic bit for bit); when one of its NNLS
+    does not settle, the whole solve goes through :func:`_solve_with_kernels` (SciPy's NNLS).
     """
     readout = problem.readout
     if readout is None:  # a problem built by hand, without the readout: the long way
         return _solve_with_kernels(problem, warm_start, full_target, delta)
     assert warm_start.free is not None
-    result = _k_solve_stage1(
+    result = kernels.k_solve_stage1(
         problem.basis,
         problem.minimum_weights,
         full_target,
@@ -705,7 +695,7 @@ def _finish_solve(
     delta: float,
     result: tuple[Any, ...],
 ) -> ContactWrenchSolution:
-    """The solution of :func:`_k_solve_stage1`'s ``result``, with the warm start updated;
+    """The solution of :func:`.kernels.k_solve_stage1`'s ``result``, with the warm start updated;
     :func:`_solve_with_kernels` if an NNLS of the kernel did not settle."""
     (
         status,
@@ -725,7 +715,7 @@ def _finish_solve(
     warm_start.free = free
     warm_start.all_free = all_free
     warm_start.admissible = admissible
-    if status == _FIRST_STEP_SOLVED:
+    if status == kernels.FIRST_STEP_SOLVED:
         warm_start.first_free = new_first_free
     n_feet = per_foot.shape[0]
     corner_forces = per_foot[:, 6:].reshape(n_feet, -1, 3)
@@ -747,7 +737,7 @@ def build_and_solve_contact_wrench(
     warm_start: ContactWrenchWarmStart,
 ) -> tuple[ContactWrenchProblem, ContactWrenchSolution]:
     """:func:`build_contact_wrench_problem`, then :func:`solve_contact_wrench` from
-    ``warm_start``; with the compiled kernels both are one call (:func:`_k_stage1`: the same
+    ``warm_start``; with the compiled kernels both are one call (:func:`.kernels.k_stage1`: the same
     numbers, bit for bit)."""
     feet = inputs.support_feet
     if not _USE_KERNELS or not feet:
@@ -769,7 +759,7 @@ def build_and_solve_contact_wrench(
     regularization = config.force_regularization
     delta = regularization / LEXICOGRAPHIC_WEIGHT**2
     kins = [dynamics.feet[name] for name in feet]
-    basis, readout, corners, rho0, origins, *result = _k_stage1(
+    basis, readout, corners, rho0, origins, *result = kernels.k_stage1(
         tuple(k.rotation_in_world for k in kins),
         tuple(k.position_in_world_m for k in kins),
         dynamics.com_position_in_world_m,
@@ -888,7 +878,7 @@ def _solution_from_kernel(
     problem: ContactWrenchProblem, readout: np.ndarray, rho: np.ndarray
 ) -> ContactWrenchSolution:
     """:func:`_solution_from_readout` on the compiled kernel."""
-    admissible, per_foot, cops, net_cop, has_net = _k_solution(
+    admissible, per_foot, cops, net_cop, has_net = kernels.k_solution(
         problem.basis, problem.gravity_wrench, readout, problem.corners_in_world, rho
     )
     n_feet = per_foot.shape[0]
@@ -936,555 +926,3 @@ def _solution_from_readout(
         total_fz = sum(loads)
         net_cop = (np.array(loads) @ cops) / total_fz if total_fz > 1e-9 else None
     return ContactWrenchSolution(rho, admissible, reactions, net_cop, wrenches)
-
-
-# ------------------------------------------------------------------------- compiled kernels
-# The same computations as the NumPy code above, as loops over the few numbers involved: at
-# stage 1's sizes (6 rows, 16-32 columns) a tick is otherwise some 40 NumPy calls whose fixed
-# cost, not their arithmetic, is the time (docs/performance.md). tests/control/
-# test_speed_equivalence.py checks both against the reference.
-
-
-@_njit
-def _k_stage1_problem(  # pragma: no cover - compiled
-    rotations: Any,
-    origins: Any,
-    com: np.ndarray,
-    corners_in_sole: np.ndarray,
-    edges_in_sole: np.ndarray,
-    per_column: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Φ, the readout, the world corners, ρ₀ and the sole origins of the supporting feet.
-
-    Per foot (R, p) and column (j, e): β = R β_e, a = R c_j, c = p + a;
-    Φ column = [β; (c − r_G) × β]; readout column = [β; a × β] and β again on corner j's
-    rows; ρ₀ = per_column / β_z.
-    """
-    n_feet = len(rotations)
-    n_c = corners_in_sole.shape[1]
-    n_e = edges_in_sole.shape[0]
-    m = n_c * n_e
-    basis = np.empty((6, n_feet * m))
-    readout = np.zeros((n_feet, 6 + 3 * n_c, m))
-    corners = np.empty((n_feet, n_c, 3))
-    rho0 = np.empty(n_feet * m)
-    sole_origins = np.empty((n_feet, 3))
-    for f in range(n_feet):
-        r = rotations[f]
-        p = origins[f]
-        for i in range(3):
-            sole_origins[f, i] = p[i]
-        edges = np.empty((n_e, 3))
-        for e in range(n_e):
-            for i in range(3):
-                edges[e, i] = (
-                    r[i, 0] * edges_in_sole[e, 0]
-                    + r[i, 1] * edges_in_sole[e, 1]
-                    + r[i, 2] * edges_in_sole[e, 2]
-                )
-        for j in range(n_c):
-            c = corners_in_sole[f, j]
-            a0 = r[0, 0] * c[0] + r[0, 1] * c[1] + r[0, 2] * c[2]
-            a1 = r[1, 0] * c[0] + r[1, 1] * c[1] + r[1, 2] * c[2]
-            a2 = r[2, 0] * c[0] + r[2, 1] * c[1] + r[2, 2] * c[2]
-            corners[f, j, 0] = p[0] + a0
-            corners[f, j, 1] = p[1] + a1
-            corners[f, j, 2] = p[2] + a2
-            g0 = corners[f, j, 0] - com[0]
-            g1 = corners[f, j, 1] - com[1]
-            g2 = corners[f, j, 2] - com[2]
-            for e in range(n_e):
-                b0, b1, b2 = edges[e, 0], edges[e, 1], edges[e, 2]
-                col = j * n_e + e
-                out = f * m + col
-                basis[0, out] = b0
-                basis[1, out] = b1
-                basis[2, out] = b2
-                basis[3, out] = g1 * b2 - g2 * b1
-                basis[4, out] = g2 * b0 - g0 * b2
-                basis[5, out] = g0 * b1 - g1 * b0
-                readout[f, 0, col] = b0
-                readout[f, 1, col] = b1
-                readout[f, 2, col] = b2
-                readout[f, 3, col] = a1 * b2 - a2 * b1
-                readout[f, 4, col] = a2 * b0 - a0 * b2
-                readout[f, 5, col] = a0 * b1 - a1 * b0
-                readout[f, 6 + 3 * j, col] = b0
-                readout[f, 7 + 3 * j, col] = b1
-                readout[f, 8 + 3 * j, col] = b2
-                rho0[out] = per_column / b2
-    return basis, readout, corners, rho0, sole_origins
-
-
-@_njit
-def _k_spread_weights_dual(  # pragma: no cover - compiled
-    basis: np.ndarray,
-    rho0: np.ndarray,
-    target: np.ndarray,
-    delta: float,
-    free_in: np.ndarray,
-    check_admissible: bool,
-    max_iterations: int,
-    max_condition: float,
-    sign_tolerance: float,
-    admissible_tolerance: float,
-) -> tuple[int, np.ndarray, np.ndarray]:
-    """:func:`_spread_weights_dual` of w = target − Φ ρ₀ (and, with ``check_admissible``,
-    the fast path's admissibility test). Returns (1, ρ', w) on success, else (0, ., w)."""
-    n = basis.shape[1]
-    wrench = np.empty(6)
-    for i in range(6):
-        acc = target[i]
-        for c in range(n):
-            acc -= basis[i, c] * rho0[c]
-        wrench[i] = acc
-    free = free_in.copy()
-    gram = np.empty((6, 6))
-    low = np.empty((6, 6))
-    y = np.empty(6)
-    s = np.empty(n)
-    spread = np.zeros(n)
-    for _ in range(max_iterations):
-        for i in range(6):
-            for k in range(i + 1):
-                acc = 0.0
-                for c in range(n):
-                    if free[c]:
-                        acc += basis[i, c] * basis[k, c]
-                gram[i, k] = acc
-            gram[i, i] += delta
-        # Cholesky G = L Lᵀ; its pivots L_ii estimate the conditioning as dposv's do.
-        for i in range(6):
-            for k in range(i + 1):
-                acc = gram[i, k]
-                for t in range(k):
-                    acc -= low[i, t] * low[k, t]
-                if i == k:
-                    if not acc > 0.0:
-                        return 0, spread, wrench
-                    low[i, i] = np.sqrt(acc)
-                else:
-                    low[i, k] = acc / low[k, k]
-        smallest = low[0, 0]
-        largest = low[0, 0]
-        for i in range(1, 6):
-            smallest = min(smallest, low[i, i])
-            largest = max(largest, low[i, i])
-        if smallest * smallest * max_condition < largest * largest:
-            return 0, spread, wrench
-        for i in range(6):  # L z = w, then Lᵀ y = z
-            acc = wrench[i]
-            for t in range(i):
-                acc -= low[i, t] * y[t]
-            y[i] = acc / low[i, i]
-        for i in range(5, -1, -1):
-            acc = y[i]
-            for t in range(i + 1, 6):
-                acc -= low[t, i] * y[t]
-            y[i] = acc / low[i, i]
-        largest_s = 0.0
-        changed = False
-        for c in range(n):
-            acc = 0.0
-            for i in range(6):
-                acc += y[i] * basis[i, c]
-            s[c] = acc
-            largest_s = max(largest_s, abs(acc))
-            if (acc > 0.0) != free[c]:
-                changed = True
-        settled = not changed
-        if changed:
-            # Columns within rounding of zero do not count as a change of the free set.
-            tol = sign_tolerance * largest_s
-            settled = True
-            for c in range(n):
-                if (s[c] > 0.0) != free[c] and abs(s[c]) > tol:
-                    settled = False
-                    break
-        if settled:
-            for c in range(n):
-                spread[c] = s[c] if (s[c] > 0.0 and (free[c] or not changed)) else 0.0
-            if check_admissible:
-                yy = 0.0
-                ww = 0.0
-                for i in range(6):
-                    yy += y[i] * y[i]
-                    ww += wrench[i] * wrench[i]
-                # Φ ρ' = w − δ y: admissible when δ |y| is rounding-level.
-                if delta * delta * yy > admissible_tolerance * admissible_tolerance * ww:
-                    return 0, spread, wrench
-            return 1, spread, wrench
-        for c in range(n):
-            free[c] = s[c] > 0.0
-    return 0, spread, wrench
-
-
-@_njit
-def _k_solution(  # pragma: no cover - compiled
-    basis: np.ndarray,
-    gravity_wrench: np.ndarray,
-    readout: np.ndarray,
-    corners_in_world: np.ndarray,
-    rho: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
-    """ḣ_a, per foot ``readout_f @ ρ_f`` (wrench, corner forces), the CoPs and the net CoP.
-
-    CoP of foot f: Σ_j f_z,j c_j / f_z (the corners' mean if f_z ≤ 1e-9); net CoP: the CoPs
-    weighted by max(f_z, 0), if their sum exceeds 1e-9.
-    """
-    n_feet, n_rows, m = readout.shape
-    n_c = (n_rows - 6) // 3
-    admissible = np.empty(6)
-    for i in range(6):
-        acc = 0.0
-        for c in range(basis.shape[1]):
-            acc += basis[i, c] * rho[c]
-        admissible[i] = acc + gravity_wrench[i]
-    per_foot = np.empty((n_feet, n_rows))
-    cops = np.empty((n_feet, 3))
-    net = np.zeros(3)
-    total = 0.0
-    for f in range(n_feet):
-        for r in range(n_rows):
-            acc = 0.0
-            for c in range(m):
-                acc += readout[f, r, c] * rho[f * m + c]
-            per_foot[f, r] = acc
-        fz = per_foot[f, 2]
-        for i in range(3):
-            acc = 0.0
-            for j in range(n_c):
-                acc += per_foot[f, 8 + 3 * j] * corners_in_world[f, j, i]
-            if fz > 1e-9:
-                cops[f, i] = acc / fz
-            else:
-                mean = 0.0
-                for j in range(n_c):
-                    mean += corners_in_world[f, j, i]
-                cops[f, i] = mean / n_c
-        load = max(fz, 0.0)
-        total += load
-        for i in range(3):
-            net[i] += load * cops[f, i]
-    if total > 1e-9:
-        for i in range(3):
-            net[i] /= total
-    return admissible, per_foot, cops, net, total > 1e-9
-
-
-#: The NNLS kernel's optimality test: w_j ≤ this × ‖a_j‖ ‖b‖ counts as w_j ≤ 0. Zero, as in
-#: Lawson and Hanson's: in stage 1's spreading step the multipliers that decide the positive
-#: set can be below 1e-15 ‖a_j‖ ‖b‖ (ε/K² = 1e-12 times small weights).
-_NNLS_ROUNDING = 0.0
-
-
-@_njit
-def _k_least_squares(  # pragma: no cover - compiled
-    a: np.ndarray, b: np.ndarray, passive: np.ndarray
-) -> tuple[np.ndarray, bool]:
-    """argmin_z ‖a_P z_P − b‖ with z = 0 off P, by Householder QR of a_P (m × k).
-
-    Returns (z, ok); ok is False if a_P does not have full column rank (k > m, or a column
-    within 1e-12 of the span of the others, relative to its norm).
-    """
-    m, n = a.shape
-    z = np.zeros(n)
-    k = 0
-    for j in range(n):
-        if passive[j]:
-            k += 1
-    if k == 0:
-        return z, True
-    if k > m:
-        return z, False
-    columns = np.empty(k, dtype=np.int64)
-    q = np.empty((m, k))
-    norms = np.empty(k)
-    c = 0
-    for j in range(n):
-        if passive[j]:
-            columns[c] = j
-            acc = 0.0
-            for i in range(m):
-                q[i, c] = a[i, j]
-                acc += a[i, j] * a[i, j]
-            norms[c] = np.sqrt(acc)
-            c += 1
-    rhs = b.copy()
-    v = np.empty(m)
-    for j in range(k):
-        acc = 0.0
-        for i in range(j, m):
-            acc += q[i, j] * q[i, j]
-        norm = np.sqrt(acc)
-        if not norm > 1e-12 * norms[j]:
-            return z, False
-        alpha = -norm if q[j, j] > 0.0 else norm
-        vv = 0.0
-        for i in range(j, m):
-            v[i] = q[i, j]
-        v[j] -= alpha
-        for i in range(j, m):
-            vv += v[i] * v[i]
-        if vv > 0.0:
-            for col in range(j, k):
-                s = 0.0
-                for i in range(j, m):
-                    s += v[i] * q[i, col]
-                s *= 2.0 / vv
-                for i in range(j, m):
-                    q[i, col] -= s * v[i]
-            s = 0.0
-            for i in range(j, m):
-                s += v[i] * rhs[i]
-            s *= 2.0 / vv
-            for i in range(j, m):
-                rhs[i] -= s * v[i]
-        q[j, j] = alpha
-    solution = np.empty(k)
-    for j in range(k - 1, -1, -1):
-        acc = rhs[j]
-        for col in range(j + 1, k):
-            acc -= q[j, col] * solution[col]
-        solution[j] = acc / q[j, j]
-    for c in range(k):
-        z[columns[c]] = solution[c]
-    return z, True
-
-
-@_njit
-def _k_nnls(  # pragma: no cover - compiled
-    a: np.ndarray, b: np.ndarray, warm: np.ndarray, max_iterations: int
-) -> tuple[int, np.ndarray, np.ndarray]:
-    """argmin_{x ≥ 0} ‖a x − b‖ by Lawson and Hanson's active-set method, started from the
-    passive set ``warm`` when the least squares on it is strictly positive (else from ∅).
-
-    Optimality: x_P > 0 solves the least squares on P, and w = aᵀ (b − a x) ≤ 0 off P (see
-    :data:`_NNLS_ROUNDING`). A column whose least squares does not keep it positive (a w_j of
-    rounding size) or that depends on the others is left out until the next successful step.
-    Returns (1, x, P) at the optimum, (0, x, P) if it did not settle within
-    ``max_iterations`` (the caller then runs SciPy's).
-    """
-    m, n = a.shape
-    x = np.zeros(n)
-    passive = np.zeros(n, dtype=np.bool_)
-    excluded = np.zeros(n, dtype=np.bool_)
-    norms = np.empty(n)
-    for j in range(n):
-        acc = 0.0
-        for i in range(m):
-            acc += a[i, j] * a[i, j]
-        norms[j] = np.sqrt(acc)
-    b_norm = 0.0
-    for i in range(m):
-        b_norm += b[i] * b[i]
-    b_norm = np.sqrt(b_norm)
-    count = 0
-    for j in range(n):
-        if warm[j]:
-            count += 1
-    if 0 < count <= m:
-        z, ok = _k_least_squares(a, b, warm)
-        if ok:
-            positive = True
-            for j in range(n):
-                if warm[j] and not z[j] > 0.0:
-                    positive = False
-            if positive:
-                for j in range(n):
-                    x[j] = z[j]
-                    passive[j] = warm[j]
-    residual = np.empty(m)
-    for _ in range(max_iterations):
-        for i in range(m):
-            acc = b[i]
-            for j in range(n):
-                acc -= a[i, j] * x[j]
-            residual[i] = acc
-        entering = -1
-        largest = 0.0
-        for j in range(n):
-            if passive[j] or excluded[j]:
-                continue
-            w = 0.0
-            for i in range(m):
-                w += a[i, j] * residual[i]
-            if w > _NNLS_ROUNDING * norms[j] * b_norm and w > largest:
-                largest = w
-                entering = j
-        if entering < 0:
-            return 1, x, passive
-        passive[entering] = True
-        for _ in range(n + 1):  # each pass drops a column from P (or ends)
-            z, ok = _k_least_squares(a, b, passive)
-            if not ok:  # the entering column depends on the others: leave it out this time
-                passive[entering] = False
-                excluded[entering] = True
-                break
-            feasible = True
-            for j in range(n):
-                if passive[j] and not z[j] > 0.0:
-                    feasible = False
-            if feasible:
-                for j in range(n):
-                    x[j] = z[j] if passive[j] else 0.0
-                    excluded[j] = False
-                break
-            # Move toward z until the first passive weight reaches zero; it leaves P.
-            step = 1.0
-            leaving = -1
-            for j in range(n):
-                if passive[j] and not z[j] > 0.0:
-                    gap = x[j] - z[j]
-                    ratio = x[j] / gap if gap > 0.0 else 0.0
-                    if leaving < 0 or ratio < step:
-                        step = ratio
-                        leaving = j
-            for j in range(n):
-                if passive[j]:
-                    x[j] += step * (z[j] - x[j])
-                    if j == leaving or not x[j] > 0.0:
-                        x[j] = 0.0
-                        passive[j] = False
-            if not passive[entering]:  # it left at once: rounding; do not pick it again now
-                excluded[entering] = True
-                break
-    return 0, x, passive
-
-
-#: :func:`_k_solve_stage1`'s status: the dual fast path settled (step 1 needed no solve), or
-#: step 1 ran the compiled NNLS (its positive set is the next warm start); below zero: an NNLS
-#: did not settle, run :func:`_solve_with_kernels` (SciPy's NNLS) instead.
-_DUAL_SOLVED = 1
-_FIRST_STEP_SOLVED = 2
-_NEEDS_SCIPY = -1
-
-
-@_njit
-def _stage1_failure(  # pragma: no cover - compiled
-    rho0: np.ndarray, free: np.ndarray, first_free: np.ndarray, target: np.ndarray
-) -> tuple[
-    int, np.ndarray, np.ndarray, bool, bool, np.ndarray,
-    np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool,
-]:  # fmt: skip
-    """:func:`_k_solve_stage1`'s answer when an NNLS did not settle (placeholders but status)."""
-    empty = np.empty((0, 0))
-    return _NEEDS_SCIPY, rho0, free, False, False, first_free, target, empty, empty, target, False
-
-
-@_njit
-def _k_solve_stage1(  # pragma: no cover - compiled
-    basis: np.ndarray,
-    rho0: np.ndarray,
-    full_target: np.ndarray,
-    weights: np.ndarray,
-    delta: float,
-    free: np.ndarray,
-    admissible_last: bool,
-    first_free: np.ndarray,
-    root_regularizer: np.ndarray,
-    gravity_wrench: np.ndarray,
-    readout: np.ndarray,
-    corners_in_world: np.ndarray,
-    lexicographic_weight: float,
-    admissible_tolerance_squared: float,
-    max_iterations: int,
-    max_condition: float,
-    sign_tolerance: float,
-    admissible_tolerance: float,
-) -> tuple[
-    int, np.ndarray, np.ndarray, bool, bool, np.ndarray,
-    np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool,
-]:  # fmt: skip
-    """:func:`_solve_with_kernels` then :func:`_k_solution`, step for step (``np.dot`` where
-    that uses ``@``: the same BLAS calls, so the same bits).
-
-    Returns (status, ρ, free set, all free, admissible, step 1's positive set, ḣ_a, per-foot
-    readout, CoPs, net CoP, has net CoP); status as :data:`_DUAL_SOLVED`.
-    """
-    n = basis.shape[1]
-    status = 0
-    if admissible_last:
-        status, spread, target = _k_spread_weights_dual(
-            basis, rho0, full_target, delta, free, True,
-            max_iterations, max_condition, sign_tolerance, admissible_tolerance,
-        )  # fmt: skip
-    else:
-        target = full_target - np.dot(basis, rho0)
-    admissible = admissible_last
-    new_first_free = first_free
-    if status == 0:
-        weighted = weights.reshape(6, 1) * basis
-        weighted_target = weights * target
-        solved, first, new_first_free = _k_nnls(weighted, weighted_target, first_free, 50 * n)
-        if not solved:
-            return _stage1_failure(rho0, free, first_free, target)
-        best = np.dot(basis, first)
-        miss = best - target
-        admissible = np.dot(miss, miss) <= admissible_tolerance_squared * np.dot(target, target)
-        if admissible:
-            status, spread, _ = _k_spread_weights_dual(
-                basis, np.zeros(n), best, delta, free, False,
-                max_iterations, max_condition, sign_tolerance, admissible_tolerance,
-            )  # fmt: skip
-        if status == 0:
-            a = np.concatenate((lexicographic_weight * basis, root_regularizer))
-            b = np.zeros(6 + n)
-            b[:6] = best * lexicographic_weight
-            status, spread, _ = _k_nnls(a, b, free, 50 * n)
-            if status == 0:
-                return _stage1_failure(rho0, free, first_free, target)
-        status = _FIRST_STEP_SOLVED
-    else:
-        status = _DUAL_SOLVED
-    new_free = spread > 0.0
-    all_free = True
-    for c in range(n):
-        if not new_free[c]:
-            all_free = False
-            break
-    spread += rho0
-    admissible_rate, per_foot, cops, net, has_net = _k_solution(
-        basis, gravity_wrench, readout, corners_in_world, spread
-    )
-    return (
-        status, spread, new_free, all_free, admissible, new_first_free,
-        admissible_rate, per_foot, cops, net, has_net,
-    )  # fmt: skip
-
-
-@_njit
-def _k_stage1(  # pragma: no cover - compiled
-    rotations: Any,
-    origins: Any,
-    com: np.ndarray,
-    corners_in_sole: np.ndarray,
-    edges_in_sole: np.ndarray,
-    per_column: float,
-    full_target: np.ndarray,
-    weights: np.ndarray,
-    delta: float,
-    free: np.ndarray,
-    admissible_last: bool,
-    first_free: np.ndarray,
-    root_regularizer: np.ndarray,
-    gravity_wrench: np.ndarray,
-    lexicographic_weight: float,
-    admissible_tolerance_squared: float,
-    max_iterations: int,
-    max_condition: float,
-    sign_tolerance: float,
-    admissible_tolerance: float,
-) -> tuple[Any, ...]:
-    """:func:`_k_stage1_problem`, then :func:`_k_solve_stage1` on it: the problem's five
-    arrays followed by the solve's eleven results."""
-    basis, readout, corners, rho0, sole_origins = _k_stage1_problem(
-        rotations, origins, com, corners_in_sole, edges_in_sole, per_column
-    )
-    solved = _k_solve_stage1(
-        basis, rho0, full_target, weights, delta, free, admissible_last, first_free,
-        root_regularizer, gravity_wrench, readout, corners,
-        lexicographic_weight, admissible_tolerance_squared,
-        max_iterations, max_condition, sign_tolerance, admissible_tolerance,
-    )  # fmt: skip
-    return (basis, readout, corners, rho0, sole_origins) + solved  # noqa: RUF005 (numba)

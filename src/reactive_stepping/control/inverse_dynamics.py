@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.dynamics import DynamicsSnapshot
+from . import kernels
 from .contact_wrench import FootReaction
 
 
@@ -60,7 +61,7 @@ def inverse_dynamics_from_contact_force(
 ) -> InverseDynamicsResult:
     """:func:`inverse_dynamics` with Σ_i J_iᵀ w_i (nv,) already summed (stage 2 has it)."""
     if _USE_KERNELS:
-        clipped, raw, base_residual, saturated = _k_inverse_dynamics(
+        clipped, raw, base_residual, saturated = kernels.k_inverse_dynamics(
             dynamics.mass_matrix,
             joint_accelerations,
             dynamics.nonlinear_effects,
@@ -84,41 +85,6 @@ def inverse_dynamics_from_contact_force(
     )
 
 
-try:  # the compiled kernel (docs/performance.md)
-    import numba
-except ImportError:  # pragma: no cover - numba is a dependency
-    numba = None  # type: ignore[assignment]
-
-#: Whether stage 3 runs its compiled kernel (``REACTIVE_STEPPING_JIT=0``: the NumPy code).
-_USE_KERNELS = numba is not None and os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
-
-if _USE_KERNELS:
-
-    @numba.njit(cache=True, nogil=True, error_model="numpy")
-    def _k_inverse_dynamics(  # pragma: no cover - compiled
-        mass_matrix: np.ndarray,
-        joint_accelerations: np.ndarray,
-        nonlinear_effects: np.ndarray,
-        contact_generalized_force: np.ndarray,
-        torque_limits_nm: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, float, bool]:
-        """(clipped τ, unclipped τ, base residual, saturated) of
-        :func:`inverse_dynamics_from_contact_force`."""
-        nv = mass_matrix.shape[0]
-        generalized = np.dot(mass_matrix, joint_accelerations)
-        raw = np.empty(nv - 6)
-        clipped = np.empty(nv - 6)
-        base = 0.0
-        saturated = False
-        for i in range(nv):
-            value = generalized[i] + nonlinear_effects[i] - contact_generalized_force[i]
-            if i < 6:
-                base += value * value
-            else:
-                limit = torque_limits_nm[i - 6]
-                raw[i - 6] = value
-                # As np.minimum(np.maximum(...)): a NaN stays NaN (and counts as saturated).
-                bounded = limit if value > limit else -limit if value < -limit else value
-                clipped[i - 6] = bounded
-                saturated = saturated or bounded != value
-        return clipped, raw, np.sqrt(base), saturated
+#: Whether stage 3 runs its compiled kernels (:mod:`.kernels`; ``REACTIVE_STEPPING_JIT=0``: the
+#: NumPy code).
+_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"

@@ -41,6 +41,7 @@ import scipy.linalg
 from scipy.linalg import lapack
 
 from ..model.dynamics import DynamicsSnapshot, FootKinematics, RobotModel
+from . import kernels
 from .config import MomentumControllerConfig
 from .inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
 
@@ -206,7 +207,7 @@ class JointAccelerationTasks:
         constants = self._task_constants(config)
         if _USE_KERNELS:
             return JointAccelerationProblem(
-                *_k_build(
+                *kernels.k_build(
                     *_kernel_arguments(
                         self,
                         constants,
@@ -323,7 +324,7 @@ class JointAccelerationTasks:
                 contact_generalized_force,
                 support_jacobian,
             )
-            vdot, info = _k_build_and_solve(KKT_DUAL_REGULARIZATION, *arguments)
+            vdot, info = kernels.k_build_and_solve(KKT_DUAL_REGULARIZATION, *arguments)
             if info == 0:
                 return np.asarray(vdot)
         problem = self.build(
@@ -347,7 +348,8 @@ def _kernel_arguments(
     contact_generalized_force: np.ndarray | None,
     support_jacobian: np.ndarray | None,
 ) -> tuple[Any, ...]:
-    """The arguments of :func:`_k_build` (and of :func:`_k_build_and_solve` after its first)."""
+    """The arguments of :func:`.kernels.k_build` (and of :func:`.kernels.k_build_and_solve`
+    after its first)."""
     nv = tasks.nv
     torque = config.torque_weight > 0.0 and contact_generalized_force is not None
     swing = inputs.swing
@@ -461,7 +463,7 @@ def solve_joint_accelerations(problem: JointAccelerationProblem) -> np.ndarray:
     nv = hessian.shape[0]
     nc = constraints.shape[0]
     if _USE_KERNELS:
-        vdot, info = _k_solve(
+        vdot, info = kernels.k_solve(
             hessian,
             constraints,
             problem.gradient,
@@ -489,194 +491,6 @@ def solve_joint_accelerations(problem: JointAccelerationProblem) -> np.ndarray:
     return np.array(solution[:nv])
 
 
-# ------------------------------------------------------------------------- compiled kernels
-# The same assembly and the same LAPACK factorisation as above, without the ~30 NumPy calls
-# whose fixed cost is most of stage 2's time at these sizes (docs/performance.md).
-# ``dsysv`` is SciPy's own LAPACK (scipy.linalg.cython_lapack), called by name so that the
-# compiled code can be cached on disk.
-
-try:
-    import llvmlite.binding as _llvm
-    import numba
-    from numba import types as _nb_types
-    from numba.extending import get_cython_function_address
-except ImportError:  # pragma: no cover - numba is a dependency
-    numba = None  # type: ignore[assignment]
-
-#: Whether stage 2 runs its compiled kernels (``REACTIVE_STEPPING_JIT=0``: the NumPy code).
-_USE_KERNELS = numba is not None and os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
-
-if _USE_KERNELS:
-    _llvm.add_symbol(
-        "reactive_stepping_dsysv",
-        get_cython_function_address("scipy.linalg.cython_lapack", "dsysv"),
-    )
-    _pointer = _nb_types.voidptr
-    _dsysv: Any = _nb_types.ExternalFunction(
-        "reactive_stepping_dsysv", _nb_types.void(*([_pointer] * 11))
-    )
-
-    @numba.njit(cache=True, nogil=True, error_model="numpy")
-    def _k_build(  # pragma: no cover - compiled
-        mass_matrix: np.ndarray,
-        nonlinear_effects: np.ndarray,
-        contact_force: np.ndarray,
-        torque_scale: np.ndarray,
-        swing_jacobian: np.ndarray,
-        swing_rhs: np.ndarray,
-        swing_root_weight: float,
-        centroidal_matrix: np.ndarray,
-        bias_minus_admissible: np.ndarray,
-        soft_root_weights: np.ndarray,
-        diagonal: np.ndarray,
-        selection: np.ndarray,
-        task_values: np.ndarray,
-        selection_offset: np.ndarray,
-        support_jacobian: np.ndarray,
-        support_bias: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """H, g, C, d of :meth:`JointAccelerationTasks.build` (its docstring has the math).
-
-        ``contact_force`` empty: no torque term; ``swing_jacobian`` with no rows: no swing
-        task; ``soft_root_weights[r] > 0``: momentum row r soft with weight (that)² / 2.
-        """
-        nv = mass_matrix.shape[0]
-        n_torque = torque_scale.shape[0] if contact_force.shape[0] > 0 else 0
-        n_swing = swing_jacobian.shape[0]
-        n_soft = 0
-        for r in range(6):
-            if soft_root_weights[r] > 0.0:
-                n_soft += 1
-        n_rows = n_torque + n_swing + n_soft
-        rows = np.empty((n_rows, nv))
-        rhs = np.empty(n_rows)
-        for i in range(n_torque):
-            s = torque_scale[i]
-            for c in range(nv):
-                rows[i, c] = mass_matrix[6 + i, c] * s
-            rhs[i] = (contact_force[6 + i] - nonlinear_effects[6 + i]) * s
-        k = n_torque
-        for i in range(n_swing):
-            for c in range(nv):
-                rows[k, c] = swing_jacobian[i, c] * swing_root_weight
-            rhs[k] = swing_rhs[i] * swing_root_weight
-            k += 1
-        for r in range(6):
-            w = soft_root_weights[r]
-            if w > 0.0:
-                for c in range(nv):
-                    rows[k, c] = centroidal_matrix[r, c] * w
-                rhs[k] = -(bias_minus_admissible[r] * w)
-                k += 1
-        if n_rows > 0:
-            hessian = np.dot(rows.T, rows)
-            gradient = np.dot(rows.T, rhs)
-        else:
-            hessian = np.zeros((nv, nv))
-            gradient = np.zeros(nv)
-        for c in range(nv):
-            hessian[c, c] += diagonal[c]
-        gradient += np.dot(selection, task_values)
-        gradient += selection_offset
-        n_support = support_jacobian.shape[0]
-        nc = n_support + 6 - n_soft
-        constraints = np.empty((nc, nv))
-        vector = np.empty(nc)
-        for i in range(n_support):
-            for c in range(nv):
-                constraints[i, c] = support_jacobian[i, c]
-            vector[i] = -support_bias[i]
-        k = n_support
-        for r in range(6):
-            if not soft_root_weights[r] > 0.0:
-                for c in range(nv):
-                    constraints[k, c] = centroidal_matrix[r, c]
-                vector[k] = -bias_minus_admissible[r]
-                k += 1
-        return hessian, gradient, constraints, vector
-
-    @numba.njit(cache=True, nogil=True, error_model="numpy")
-    def _k_solve(  # pragma: no cover - compiled
-        hessian: np.ndarray,
-        constraints: np.ndarray,
-        gradient: np.ndarray,
-        vector: np.ndarray,
-        dual_regularization: float,
-    ) -> tuple[np.ndarray, int]:
-        """v̇ of the KKT system by LAPACK ``dsysv`` (upper triangle, lwork = n, as
-        :func:`solve_joint_accelerations`); returns (v̇, info)."""
-        nv = hessian.shape[0]
-        nc = constraints.shape[0]
-        n = nv + nc
-        # C-ordered a[j, i] is the Fortran-ordered element (i, j): fill its upper triangle.
-        a = np.zeros((n, n))
-        for j in range(nv):
-            for i in range(j + 1):
-                a[j, i] = hessian[i, j]
-        for r in range(nc):
-            j = nv + r
-            for i in range(nv):
-                a[j, i] = constraints[r, i]
-            a[j, j] = -dual_regularization
-        b = np.empty(n)
-        b[:nv] = gradient
-        b[nv:] = vector
-        uplo = np.array([85], dtype=np.uint8)  # "U"
-        ints = np.array([n, 1, n, n, n, 0], dtype=np.int32)  # n, nrhs, lda, ldb, lwork, info
-        pivots = np.empty(n, dtype=np.int32)
-        work = np.empty(n)
-        _dsysv(
-            uplo.ctypes,
-            ints[0:].ctypes,
-            ints[1:].ctypes,
-            a.ctypes,
-            ints[2:].ctypes,
-            pivots.ctypes,
-            b.ctypes,
-            ints[3:].ctypes,
-            work.ctypes,
-            ints[4:].ctypes,
-            ints[5:].ctypes,
-        )
-        return b[:nv].copy(), int(ints[5])
-
-    @numba.njit(cache=True, nogil=True, error_model="numpy")
-    def _k_build_and_solve(  # pragma: no cover - compiled
-        dual_regularization: float,
-        mass_matrix: np.ndarray,
-        nonlinear_effects: np.ndarray,
-        contact_force: np.ndarray,
-        torque_scale: np.ndarray,
-        swing_jacobian: np.ndarray,
-        swing_rhs: np.ndarray,
-        swing_root_weight: float,
-        centroidal_matrix: np.ndarray,
-        bias_minus_admissible: np.ndarray,
-        soft_root_weights: np.ndarray,
-        diagonal: np.ndarray,
-        selection: np.ndarray,
-        task_values: np.ndarray,
-        selection_offset: np.ndarray,
-        support_jacobian: np.ndarray,
-        support_bias: np.ndarray,
-    ) -> tuple[np.ndarray, int]:
-        """:func:`_k_solve` of :func:`_k_build`: (v̇, LAPACK info)."""
-        hessian, gradient, constraints, vector = _k_build(
-            mass_matrix,
-            nonlinear_effects,
-            contact_force,
-            torque_scale,
-            swing_jacobian,
-            swing_rhs,
-            swing_root_weight,
-            centroidal_matrix,
-            bias_minus_admissible,
-            soft_root_weights,
-            diagonal,
-            selection,
-            task_values,
-            selection_offset,
-            support_jacobian,
-            support_bias,
-        )
-        return _k_solve(hessian, constraints, gradient, vector, dual_regularization)
+#: Whether stage 2 runs its compiled kernels (:mod:`.kernels`; ``REACTIVE_STEPPING_JIT=0``: the
+#: NumPy code).
+_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"

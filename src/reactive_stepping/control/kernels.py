@@ -1,0 +1,961 @@
+"""The compiled kernels (numba) of the momentum controller's stages 1-3, in one module.
+
+Each kernel is the same computation as the NumPy code of its stage module
+(:mod:`.contact_wrench`, :mod:`.joint_accelerations`, :mod:`.inverse_dynamics`), written as
+loops over the few numbers involved: at these sizes (6 × 16-32 stage-1 bases, a 49-57 KKT
+system) the NumPy code's time is the fixed cost of its calls, not their arithmetic
+(docs/performance.md). Where the NumPy code uses ``@`` the kernels use ``np.dot``: the same
+BLAS calls, so the same bits. ``tests/control/test_speed_equivalence.py`` checks both paths
+against references written out in the test.
+
+Why one module: :func:`k_momentum_tick` runs the three stages in one call, and numba's
+on-disk cache (``cache=True``: compiled once per machine into ``__pycache__``) notices a change
+of a function's own source file only, not of the functions it calls in other files.
+
+``dsysv`` and ``clock_gettime`` are called by name through symbols registered with LLVM
+(SciPy's own LAPACK, ``scipy.linalg.cython_lapack``; the C library's clock), so that the
+compiled code stays cacheable.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import time
+from typing import Any
+
+import llvmlite.binding as _llvm
+import numba
+import numpy as np
+from numba import types as _nb_types
+from numba.extending import get_cython_function_address
+
+
+def _njit(function: Any) -> Any:
+    """``numba.njit`` with an on-disk cache (compiled once per machine)."""
+    # error_model="numpy": a division by zero gives inf/NaN (caught by the callers' finiteness
+    # checks) instead of raising inside the control tick.
+    return numba.njit(cache=True, nogil=True, error_model="numpy")(function)
+
+
+@_njit
+def k_stage1_problem(  # pragma: no cover - compiled
+    rotations: Any,
+    origins: Any,
+    com: np.ndarray,
+    corners_in_sole: np.ndarray,
+    edges_in_sole: np.ndarray,
+    per_column: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Φ, the readout, the world corners, ρ₀ and the sole origins of the supporting feet.
+
+    Per foot (R, p) and column (j, e): β = R β_e, a = R c_j, c = p + a;
+    Φ column = [β; (c − r_G) × β]; readout column = [β; a × β] and β again on corner j's
+    rows; ρ₀ = per_column / β_z.
+    """
+    n_feet = len(rotations)
+    n_c = corners_in_sole.shape[1]
+    n_e = edges_in_sole.shape[0]
+    m = n_c * n_e
+    basis = np.empty((6, n_feet * m))
+    readout = np.zeros((n_feet, 6 + 3 * n_c, m))
+    corners = np.empty((n_feet, n_c, 3))
+    rho0 = np.empty(n_feet * m)
+    sole_origins = np.empty((n_feet, 3))
+    for f in range(n_feet):
+        r = rotations[f]
+        p = origins[f]
+        for i in range(3):
+            sole_origins[f, i] = p[i]
+        edges = np.empty((n_e, 3))
+        for e in range(n_e):
+            for i in range(3):
+                edges[e, i] = (
+                    r[i, 0] * edges_in_sole[e, 0]
+                    + r[i, 1] * edges_in_sole[e, 1]
+                    + r[i, 2] * edges_in_sole[e, 2]
+                )
+        for j in range(n_c):
+            c = corners_in_sole[f, j]
+            a0 = r[0, 0] * c[0] + r[0, 1] * c[1] + r[0, 2] * c[2]
+            a1 = r[1, 0] * c[0] + r[1, 1] * c[1] + r[1, 2] * c[2]
+            a2 = r[2, 0] * c[0] + r[2, 1] * c[1] + r[2, 2] * c[2]
+            corners[f, j, 0] = p[0] + a0
+            corners[f, j, 1] = p[1] + a1
+            corners[f, j, 2] = p[2] + a2
+            g0 = corners[f, j, 0] - com[0]
+            g1 = corners[f, j, 1] - com[1]
+            g2 = corners[f, j, 2] - com[2]
+            for e in range(n_e):
+                b0, b1, b2 = edges[e, 0], edges[e, 1], edges[e, 2]
+                col = j * n_e + e
+                out = f * m + col
+                basis[0, out] = b0
+                basis[1, out] = b1
+                basis[2, out] = b2
+                basis[3, out] = g1 * b2 - g2 * b1
+                basis[4, out] = g2 * b0 - g0 * b2
+                basis[5, out] = g0 * b1 - g1 * b0
+                readout[f, 0, col] = b0
+                readout[f, 1, col] = b1
+                readout[f, 2, col] = b2
+                readout[f, 3, col] = a1 * b2 - a2 * b1
+                readout[f, 4, col] = a2 * b0 - a0 * b2
+                readout[f, 5, col] = a0 * b1 - a1 * b0
+                readout[f, 6 + 3 * j, col] = b0
+                readout[f, 7 + 3 * j, col] = b1
+                readout[f, 8 + 3 * j, col] = b2
+                rho0[out] = per_column / b2
+    return basis, readout, corners, rho0, sole_origins
+
+
+@_njit
+def k_spread_weights_dual(  # pragma: no cover - compiled
+    basis: np.ndarray,
+    rho0: np.ndarray,
+    target: np.ndarray,
+    delta: float,
+    free_in: np.ndarray,
+    check_admissible: bool,
+    max_iterations: int,
+    max_condition: float,
+    sign_tolerance: float,
+    admissible_tolerance: float,
+) -> tuple[int, np.ndarray, np.ndarray]:
+    """:func:`_spread_weights_dual` of w = target − Φ ρ₀ (and, with ``check_admissible``,
+    the fast path's admissibility test). Returns (1, ρ', w) on success, else (0, ., w)."""
+    n = basis.shape[1]
+    wrench = np.empty(6)
+    for i in range(6):
+        acc = target[i]
+        for c in range(n):
+            acc -= basis[i, c] * rho0[c]
+        wrench[i] = acc
+    free = free_in.copy()
+    gram = np.empty((6, 6))
+    low = np.empty((6, 6))
+    y = np.empty(6)
+    s = np.empty(n)
+    spread = np.zeros(n)
+    for _ in range(max_iterations):
+        for i in range(6):
+            for k in range(i + 1):
+                acc = 0.0
+                for c in range(n):
+                    if free[c]:
+                        acc += basis[i, c] * basis[k, c]
+                gram[i, k] = acc
+            gram[i, i] += delta
+        # Cholesky G = L Lᵀ; its pivots L_ii estimate the conditioning as dposv's do.
+        for i in range(6):
+            for k in range(i + 1):
+                acc = gram[i, k]
+                for t in range(k):
+                    acc -= low[i, t] * low[k, t]
+                if i == k:
+                    if not acc > 0.0:
+                        return 0, spread, wrench
+                    low[i, i] = np.sqrt(acc)
+                else:
+                    low[i, k] = acc / low[k, k]
+        smallest = low[0, 0]
+        largest = low[0, 0]
+        for i in range(1, 6):
+            smallest = min(smallest, low[i, i])
+            largest = max(largest, low[i, i])
+        if smallest * smallest * max_condition < largest * largest:
+            return 0, spread, wrench
+        for i in range(6):  # L z = w, then Lᵀ y = z
+            acc = wrench[i]
+            for t in range(i):
+                acc -= low[i, t] * y[t]
+            y[i] = acc / low[i, i]
+        for i in range(5, -1, -1):
+            acc = y[i]
+            for t in range(i + 1, 6):
+                acc -= low[t, i] * y[t]
+            y[i] = acc / low[i, i]
+        largest_s = 0.0
+        changed = False
+        for c in range(n):
+            acc = 0.0
+            for i in range(6):
+                acc += y[i] * basis[i, c]
+            s[c] = acc
+            largest_s = max(largest_s, abs(acc))
+            if (acc > 0.0) != free[c]:
+                changed = True
+        settled = not changed
+        if changed:
+            # Columns within rounding of zero do not count as a change of the free set.
+            tol = sign_tolerance * largest_s
+            settled = True
+            for c in range(n):
+                if (s[c] > 0.0) != free[c] and abs(s[c]) > tol:
+                    settled = False
+                    break
+        if settled:
+            for c in range(n):
+                spread[c] = s[c] if (s[c] > 0.0 and (free[c] or not changed)) else 0.0
+            if check_admissible:
+                yy = 0.0
+                ww = 0.0
+                for i in range(6):
+                    yy += y[i] * y[i]
+                    ww += wrench[i] * wrench[i]
+                # Φ ρ' = w − δ y: admissible when δ |y| is rounding-level.
+                if delta * delta * yy > admissible_tolerance * admissible_tolerance * ww:
+                    return 0, spread, wrench
+            return 1, spread, wrench
+        for c in range(n):
+            free[c] = s[c] > 0.0
+    return 0, spread, wrench
+
+
+@_njit
+def k_solution(  # pragma: no cover - compiled
+    basis: np.ndarray,
+    gravity_wrench: np.ndarray,
+    readout: np.ndarray,
+    corners_in_world: np.ndarray,
+    rho: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+    """ḣ_a, per foot ``readout_f @ ρ_f`` (wrench, corner forces), the CoPs and the net CoP.
+
+    CoP of foot f: Σ_j f_z,j c_j / f_z (the corners' mean if f_z ≤ 1e-9); net CoP: the CoPs
+    weighted by max(f_z, 0), if their sum exceeds 1e-9.
+    """
+    n_feet, n_rows, m = readout.shape
+    n_c = (n_rows - 6) // 3
+    admissible = np.empty(6)
+    for i in range(6):
+        acc = 0.0
+        for c in range(basis.shape[1]):
+            acc += basis[i, c] * rho[c]
+        admissible[i] = acc + gravity_wrench[i]
+    per_foot = np.empty((n_feet, n_rows))
+    cops = np.empty((n_feet, 3))
+    net = np.zeros(3)
+    total = 0.0
+    for f in range(n_feet):
+        for r in range(n_rows):
+            acc = 0.0
+            for c in range(m):
+                acc += readout[f, r, c] * rho[f * m + c]
+            per_foot[f, r] = acc
+        fz = per_foot[f, 2]
+        for i in range(3):
+            acc = 0.0
+            for j in range(n_c):
+                acc += per_foot[f, 8 + 3 * j] * corners_in_world[f, j, i]
+            if fz > 1e-9:
+                cops[f, i] = acc / fz
+            else:
+                mean = 0.0
+                for j in range(n_c):
+                    mean += corners_in_world[f, j, i]
+                cops[f, i] = mean / n_c
+        load = max(fz, 0.0)
+        total += load
+        for i in range(3):
+            net[i] += load * cops[f, i]
+    if total > 1e-9:
+        for i in range(3):
+            net[i] /= total
+    return admissible, per_foot, cops, net, total > 1e-9
+
+
+#: The NNLS kernel's optimality test: w_j ≤ this × ‖a_j‖ ‖b‖ counts as w_j ≤ 0. Zero, as in
+#: Lawson and Hanson's: in stage 1's spreading step the multipliers that decide the positive
+#: set can be below 1e-15 ‖a_j‖ ‖b‖ (ε/K² = 1e-12 times small weights).
+_NNLS_ROUNDING = 0.0
+
+
+@_njit
+def k_least_squares(  # pragma: no cover - compiled
+    a: np.ndarray, b: np.ndarray, passive: np.ndarray
+) -> tuple[np.ndarray, bool]:
+    """argmin_z ‖a_P z_P − b‖ with z = 0 off P, by Householder QR of a_P (m × k).
+
+    Returns (z, ok); ok is False if a_P does not have full column rank (k > m, or a column
+    within 1e-12 of the span of the others, relative to its norm).
+    """
+    m, n = a.shape
+    z = np.zeros(n)
+    k = 0
+    for j in range(n):
+        if passive[j]:
+            k += 1
+    if k == 0:
+        return z, True
+    if k > m:
+        return z, False
+    columns = np.empty(k, dtype=np.int64)
+    q = np.empty((m, k))
+    norms = np.empty(k)
+    c = 0
+    for j in range(n):
+        if passive[j]:
+            columns[c] = j
+            acc = 0.0
+            for i in range(m):
+                q[i, c] = a[i, j]
+                acc += a[i, j] * a[i, j]
+            norms[c] = np.sqrt(acc)
+            c += 1
+    rhs = b.copy()
+    v = np.empty(m)
+    for j in range(k):
+        acc = 0.0
+        for i in range(j, m):
+            acc += q[i, j] * q[i, j]
+        norm = np.sqrt(acc)
+        if not norm > 1e-12 * norms[j]:
+            return z, False
+        alpha = -norm if q[j, j] > 0.0 else norm
+        vv = 0.0
+        for i in range(j, m):
+            v[i] = q[i, j]
+        v[j] -= alpha
+        for i in range(j, m):
+            vv += v[i] * v[i]
+        if vv > 0.0:
+            for col in range(j, k):
+                s = 0.0
+                for i in range(j, m):
+                    s += v[i] * q[i, col]
+                s *= 2.0 / vv
+                for i in range(j, m):
+                    q[i, col] -= s * v[i]
+            s = 0.0
+            for i in range(j, m):
+                s += v[i] * rhs[i]
+            s *= 2.0 / vv
+            for i in range(j, m):
+                rhs[i] -= s * v[i]
+        q[j, j] = alpha
+    solution = np.empty(k)
+    for j in range(k - 1, -1, -1):
+        acc = rhs[j]
+        for col in range(j + 1, k):
+            acc -= q[j, col] * solution[col]
+        solution[j] = acc / q[j, j]
+    for c in range(k):
+        z[columns[c]] = solution[c]
+    return z, True
+
+
+@_njit
+def k_nnls(  # pragma: no cover - compiled
+    a: np.ndarray, b: np.ndarray, warm: np.ndarray, max_iterations: int
+) -> tuple[int, np.ndarray, np.ndarray]:
+    """argmin_{x ≥ 0} ‖a x − b‖ by Lawson and Hanson's active-set method, started from the
+    passive set ``warm`` when the least squares on it is strictly positive (else from ∅).
+
+    Optimality: x_P > 0 solves the least squares on P, and w = aᵀ (b − a x) ≤ 0 off P (see
+    :data:`_NNLS_ROUNDING`). A column whose least squares does not keep it positive (a w_j of
+    rounding size) or that depends on the others is left out until the next successful step.
+    Returns (1, x, P) at the optimum, (0, x, P) if it did not settle within
+    ``max_iterations`` (the caller then runs SciPy's).
+    """
+    m, n = a.shape
+    x = np.zeros(n)
+    passive = np.zeros(n, dtype=np.bool_)
+    excluded = np.zeros(n, dtype=np.bool_)
+    norms = np.empty(n)
+    for j in range(n):
+        acc = 0.0
+        for i in range(m):
+            acc += a[i, j] * a[i, j]
+        norms[j] = np.sqrt(acc)
+    b_norm = 0.0
+    for i in range(m):
+        b_norm += b[i] * b[i]
+    b_norm = np.sqrt(b_norm)
+    count = 0
+    for j in range(n):
+        if warm[j]:
+            count += 1
+    if 0 < count <= m:
+        z, ok = k_least_squares(a, b, warm)
+        if ok:
+            positive = True
+            for j in range(n):
+                if warm[j] and not z[j] > 0.0:
+                    positive = False
+            if positive:
+                for j in range(n):
+                    x[j] = z[j]
+                    passive[j] = warm[j]
+    residual = np.empty(m)
+    for _ in range(max_iterations):
+        for i in range(m):
+            acc = b[i]
+            for j in range(n):
+                acc -= a[i, j] * x[j]
+            residual[i] = acc
+        entering = -1
+        largest = 0.0
+        for j in range(n):
+            if passive[j] or excluded[j]:
+                continue
+            w = 0.0
+            for i in range(m):
+                w += a[i, j] * residual[i]
+            if w > _NNLS_ROUNDING * norms[j] * b_norm and w > largest:
+                largest = w
+                entering = j
+        if entering < 0:
+            return 1, x, passive
+        passive[entering] = True
+        for _ in range(n + 1):  # each pass drops a column from P (or ends)
+            z, ok = k_least_squares(a, b, passive)
+            if not ok:  # the entering column depends on the others: leave it out this time
+                passive[entering] = False
+                excluded[entering] = True
+                break
+            feasible = True
+            for j in range(n):
+                if passive[j] and not z[j] > 0.0:
+                    feasible = False
+            if feasible:
+                for j in range(n):
+                    x[j] = z[j] if passive[j] else 0.0
+                    excluded[j] = False
+                break
+            # Move toward z until the first passive weight reaches zero; it leaves P.
+            step = 1.0
+            leaving = -1
+            for j in range(n):
+                if passive[j] and not z[j] > 0.0:
+                    gap = x[j] - z[j]
+                    ratio = x[j] / gap if gap > 0.0 else 0.0
+                    if leaving < 0 or ratio < step:
+                        step = ratio
+                        leaving = j
+            for j in range(n):
+                if passive[j]:
+                    x[j] += step * (z[j] - x[j])
+                    if j == leaving or not x[j] > 0.0:
+                        x[j] = 0.0
+                        passive[j] = False
+            if not passive[entering]:  # it left at once: rounding; do not pick it again now
+                excluded[entering] = True
+                break
+    return 0, x, passive
+
+
+#: :func:`k_solve_stage1`'s status: the dual fast path settled (step 1 needed no solve), or
+#: step 1 ran the compiled NNLS (its positive set is the next warm start); below zero: an NNLS
+#: did not settle, run :func:`_solve_with_kernels` (SciPy's NNLS) instead.
+DUAL_SOLVED = 1
+FIRST_STEP_SOLVED = 2
+NEEDS_SCIPY = -1
+
+
+@_njit
+def k_stage1_failure(  # pragma: no cover - compiled
+    rho0: np.ndarray, free: np.ndarray, first_free: np.ndarray, target: np.ndarray
+) -> tuple[
+    int, np.ndarray, np.ndarray, bool, bool, np.ndarray,
+    np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool,
+]:  # fmt: skip
+    """:func:`k_solve_stage1`'s answer when an NNLS did not settle (placeholders but status)."""
+    empty = np.empty((0, 0))
+    return NEEDS_SCIPY, rho0, free, False, False, first_free, target, empty, empty, target, False
+
+
+@_njit
+def k_solve_stage1(  # pragma: no cover - compiled
+    basis: np.ndarray,
+    rho0: np.ndarray,
+    full_target: np.ndarray,
+    weights: np.ndarray,
+    delta: float,
+    free: np.ndarray,
+    admissible_last: bool,
+    first_free: np.ndarray,
+    root_regularizer: np.ndarray,
+    gravity_wrench: np.ndarray,
+    readout: np.ndarray,
+    corners_in_world: np.ndarray,
+    lexicographic_weight: float,
+    admissible_tolerance_squared: float,
+    max_iterations: int,
+    max_condition: float,
+    sign_tolerance: float,
+    admissible_tolerance: float,
+) -> tuple[
+    int, np.ndarray, np.ndarray, bool, bool, np.ndarray,
+    np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool,
+]:  # fmt: skip
+    """:func:`_solve_with_kernels` then :func:`k_solution`, step for step (``np.dot`` where
+    that uses ``@``: the same BLAS calls, so the same bits).
+
+    Returns (status, ρ, free set, all free, admissible, step 1's positive set, ḣ_a, per-foot
+    readout, CoPs, net CoP, has net CoP); status as :data:`DUAL_SOLVED`.
+    """
+    n = basis.shape[1]
+    status = 0
+    if admissible_last:
+        status, spread, target = k_spread_weights_dual(
+            basis, rho0, full_target, delta, free, True,
+            max_iterations, max_condition, sign_tolerance, admissible_tolerance,
+        )  # fmt: skip
+    else:
+        target = full_target - np.dot(basis, rho0)
+    admissible = admissible_last
+    new_first_free = first_free
+    if status == 0:
+        weighted = weights.reshape(6, 1) * basis
+        weighted_target = weights * target
+        solved, first, new_first_free = k_nnls(weighted, weighted_target, first_free, 50 * n)
+        if not solved:
+            return k_stage1_failure(rho0, free, first_free, target)
+        best = np.dot(basis, first)
+        miss = best - target
+        admissible = np.dot(miss, miss) <= admissible_tolerance_squared * np.dot(target, target)
+        if admissible:
+            status, spread, _ = k_spread_weights_dual(
+                basis, np.zeros(n), best, delta, free, False,
+                max_iterations, max_condition, sign_tolerance, admissible_tolerance,
+            )  # fmt: skip
+        if status == 0:
+            a = np.concatenate((lexicographic_weight * basis, root_regularizer))
+            b = np.zeros(6 + n)
+            b[:6] = best * lexicographic_weight
+            status, spread, _ = k_nnls(a, b, free, 50 * n)
+            if status == 0:
+                return k_stage1_failure(rho0, free, first_free, target)
+        status = FIRST_STEP_SOLVED
+    else:
+        status = DUAL_SOLVED
+    new_free = spread > 0.0
+    all_free = True
+    for c in range(n):
+        if not new_free[c]:
+            all_free = False
+            break
+    spread += rho0
+    admissible_rate, per_foot, cops, net, has_net = k_solution(
+        basis, gravity_wrench, readout, corners_in_world, spread
+    )
+    return (
+        status, spread, new_free, all_free, admissible, new_first_free,
+        admissible_rate, per_foot, cops, net, has_net,
+    )  # fmt: skip
+
+
+@_njit
+def k_stage1(  # pragma: no cover - compiled
+    rotations: Any,
+    origins: Any,
+    com: np.ndarray,
+    corners_in_sole: np.ndarray,
+    edges_in_sole: np.ndarray,
+    per_column: float,
+    full_target: np.ndarray,
+    weights: np.ndarray,
+    delta: float,
+    free: np.ndarray,
+    admissible_last: bool,
+    first_free: np.ndarray,
+    root_regularizer: np.ndarray,
+    gravity_wrench: np.ndarray,
+    lexicographic_weight: float,
+    admissible_tolerance_squared: float,
+    max_iterations: int,
+    max_condition: float,
+    sign_tolerance: float,
+    admissible_tolerance: float,
+) -> tuple[Any, ...]:
+    """:func:`k_stage1_problem`, then :func:`k_solve_stage1` on it: the problem's five
+    arrays followed by the solve's eleven results."""
+    basis, readout, corners, rho0, sole_origins = k_stage1_problem(
+        rotations, origins, com, corners_in_sole, edges_in_sole, per_column
+    )
+    solved = k_solve_stage1(
+        basis, rho0, full_target, weights, delta, free, admissible_last, first_free,
+        root_regularizer, gravity_wrench, readout, corners,
+        lexicographic_weight, admissible_tolerance_squared,
+        max_iterations, max_condition, sign_tolerance, admissible_tolerance,
+    )  # fmt: skip
+    return (basis, readout, corners, rho0, sole_origins) + solved  # noqa: RUF005 (numba)
+
+
+_llvm.add_symbol(
+    "reactive_stepping_dsysv",
+    get_cython_function_address("scipy.linalg.cython_lapack", "dsysv"),
+)
+_pointer = _nb_types.voidptr
+_dsysv: Any = _nb_types.ExternalFunction(
+    "reactive_stepping_dsysv", _nb_types.void(*([_pointer] * 11))
+)
+
+
+@_njit
+def k_build(  # pragma: no cover - compiled
+    mass_matrix: np.ndarray,
+    nonlinear_effects: np.ndarray,
+    contact_force: np.ndarray,
+    torque_scale: np.ndarray,
+    swing_jacobian: np.ndarray,
+    swing_rhs: np.ndarray,
+    swing_root_weight: float,
+    centroidal_matrix: np.ndarray,
+    bias_minus_admissible: np.ndarray,
+    soft_root_weights: np.ndarray,
+    diagonal: np.ndarray,
+    selection: np.ndarray,
+    task_values: np.ndarray,
+    selection_offset: np.ndarray,
+    support_jacobian: np.ndarray,
+    support_bias: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """H, g, C, d of :meth:`JointAccelerationTasks.build` (its docstring has the math).
+
+    ``contact_force`` empty: no torque term; ``swing_jacobian`` with no rows: no swing
+    task; ``soft_root_weights[r] > 0``: momentum row r soft with weight (that)² / 2.
+    """
+    nv = mass_matrix.shape[0]
+    n_torque = torque_scale.shape[0] if contact_force.shape[0] > 0 else 0
+    n_swing = swing_jacobian.shape[0]
+    n_soft = 0
+    for r in range(6):
+        if soft_root_weights[r] > 0.0:
+            n_soft += 1
+    n_rows = n_torque + n_swing + n_soft
+    rows = np.empty((n_rows, nv))
+    rhs = np.empty(n_rows)
+    for i in range(n_torque):
+        s = torque_scale[i]
+        for c in range(nv):
+            rows[i, c] = mass_matrix[6 + i, c] * s
+        rhs[i] = (contact_force[6 + i] - nonlinear_effects[6 + i]) * s
+    k = n_torque
+    for i in range(n_swing):
+        for c in range(nv):
+            rows[k, c] = swing_jacobian[i, c] * swing_root_weight
+        rhs[k] = swing_rhs[i] * swing_root_weight
+        k += 1
+    for r in range(6):
+        w = soft_root_weights[r]
+        if w > 0.0:
+            for c in range(nv):
+                rows[k, c] = centroidal_matrix[r, c] * w
+            rhs[k] = -(bias_minus_admissible[r] * w)
+            k += 1
+    if n_rows > 0:
+        hessian = np.dot(rows.T, rows)
+        gradient = np.dot(rows.T, rhs)
+    else:
+        hessian = np.zeros((nv, nv))
+        gradient = np.zeros(nv)
+    for c in range(nv):
+        hessian[c, c] += diagonal[c]
+    gradient += np.dot(selection, task_values)
+    gradient += selection_offset
+    n_support = support_jacobian.shape[0]
+    nc = n_support + 6 - n_soft
+    constraints = np.empty((nc, nv))
+    vector = np.empty(nc)
+    for i in range(n_support):
+        for c in range(nv):
+            constraints[i, c] = support_jacobian[i, c]
+        vector[i] = -support_bias[i]
+    k = n_support
+    for r in range(6):
+        if not soft_root_weights[r] > 0.0:
+            for c in range(nv):
+                constraints[k, c] = centroidal_matrix[r, c]
+            vector[k] = -bias_minus_admissible[r]
+            k += 1
+    return hessian, gradient, constraints, vector
+
+
+@_njit
+def k_solve(  # pragma: no cover - compiled
+    hessian: np.ndarray,
+    constraints: np.ndarray,
+    gradient: np.ndarray,
+    vector: np.ndarray,
+    dual_regularization: float,
+) -> tuple[np.ndarray, int]:
+    """v̇ of the KKT system by LAPACK ``dsysv`` (upper triangle, lwork = n, as
+    :func:`solve_joint_accelerations`); returns (v̇, info)."""
+    nv = hessian.shape[0]
+    nc = constraints.shape[0]
+    n = nv + nc
+    # C-ordered a[j, i] is the Fortran-ordered element (i, j): fill its upper triangle.
+    a = np.zeros((n, n))
+    for j in range(nv):
+        for i in range(j + 1):
+            a[j, i] = hessian[i, j]
+    for r in range(nc):
+        j = nv + r
+        for i in range(nv):
+            a[j, i] = constraints[r, i]
+        a[j, j] = -dual_regularization
+    b = np.empty(n)
+    b[:nv] = gradient
+    b[nv:] = vector
+    uplo = np.array([85], dtype=np.uint8)  # "U"
+    ints = np.array([n, 1, n, n, n, 0], dtype=np.int32)  # n, nrhs, lda, ldb, lwork, info
+    pivots = np.empty(n, dtype=np.int32)
+    work = np.empty(n)
+    _dsysv(
+        uplo.ctypes,
+        ints[0:].ctypes,
+        ints[1:].ctypes,
+        a.ctypes,
+        ints[2:].ctypes,
+        pivots.ctypes,
+        b.ctypes,
+        ints[3:].ctypes,
+        work.ctypes,
+        ints[4:].ctypes,
+        ints[5:].ctypes,
+    )
+    return b[:nv].copy(), int(ints[5])
+
+
+@_njit
+def k_build_and_solve(  # pragma: no cover - compiled
+    dual_regularization: float,
+    mass_matrix: np.ndarray,
+    nonlinear_effects: np.ndarray,
+    contact_force: np.ndarray,
+    torque_scale: np.ndarray,
+    swing_jacobian: np.ndarray,
+    swing_rhs: np.ndarray,
+    swing_root_weight: float,
+    centroidal_matrix: np.ndarray,
+    bias_minus_admissible: np.ndarray,
+    soft_root_weights: np.ndarray,
+    diagonal: np.ndarray,
+    selection: np.ndarray,
+    task_values: np.ndarray,
+    selection_offset: np.ndarray,
+    support_jacobian: np.ndarray,
+    support_bias: np.ndarray,
+) -> tuple[np.ndarray, int]:
+    """:func:`k_solve` of :func:`k_build`: (v̇, LAPACK info)."""
+    hessian, gradient, constraints, vector = k_build(
+        mass_matrix,
+        nonlinear_effects,
+        contact_force,
+        torque_scale,
+        swing_jacobian,
+        swing_rhs,
+        swing_root_weight,
+        centroidal_matrix,
+        bias_minus_admissible,
+        soft_root_weights,
+        diagonal,
+        selection,
+        task_values,
+        selection_offset,
+        support_jacobian,
+        support_bias,
+    )
+    return k_solve(hessian, constraints, gradient, vector, dual_regularization)
+
+
+@_njit
+def k_inverse_dynamics(  # pragma: no cover - compiled
+    mass_matrix: np.ndarray,
+    joint_accelerations: np.ndarray,
+    nonlinear_effects: np.ndarray,
+    contact_generalized_force: np.ndarray,
+    torque_limits_nm: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, float, bool]:
+    """(clipped τ, unclipped τ, base residual, saturated) of
+    :func:`inverse_dynamics_from_contact_force`."""
+    nv = mass_matrix.shape[0]
+    generalized = np.dot(mass_matrix, joint_accelerations)
+    raw = np.empty(nv - 6)
+    clipped = np.empty(nv - 6)
+    base = 0.0
+    saturated = False
+    for i in range(nv):
+        value = generalized[i] + nonlinear_effects[i] - contact_generalized_force[i]
+        if i < 6:
+            base += value * value
+        else:
+            limit = torque_limits_nm[i - 6]
+            raw[i - 6] = value
+            # As np.minimum(np.maximum(...)): a NaN stays NaN (and counts as saturated).
+            bounded = limit if value > limit else -limit if value < -limit else value
+            clipped[i - 6] = bounded
+            saturated = saturated or bounded != value
+    return clipped, raw, np.sqrt(base), saturated
+
+
+# ----------------------------------------------------------------- the clock, inside kernels
+_libc = ctypes.CDLL(None)
+_llvm.add_symbol(
+    "reactive_stepping_clock_gettime",
+    ctypes.cast(_libc.clock_gettime, ctypes.c_void_p).value,
+)
+_clock_gettime: Any = _nb_types.ExternalFunction(
+    "reactive_stepping_clock_gettime", _nb_types.int32(_nb_types.int32, _nb_types.voidptr)
+)
+#: The clock of ``time.perf_counter`` on Linux, so that times taken inside a kernel and in
+#: Python are on one time line (:func:`monotonic_ns`).
+_CLOCK_MONOTONIC = time.CLOCK_MONOTONIC
+
+
+def monotonic_ns() -> int:
+    """Now on the kernels' clock (ns)."""
+    return time.clock_gettime_ns(_CLOCK_MONOTONIC)
+
+
+@_njit
+def k_monotonic_ns() -> int:  # pragma: no cover - compiled
+    """:func:`monotonic_ns` inside a kernel."""
+    timespec = np.zeros(2, dtype=np.int64)  # struct timespec: seconds, nanoseconds
+    _clock_gettime(_CLOCK_MONOTONIC, timespec.ctypes)
+    return timespec[0] * 1_000_000_000 + timespec[1]
+
+
+# --------------------------------------------------------------------- one tick, stages 1-3
+#: :func:`k_momentum_tick`'s status: done; or the tick must be computed the long way (an NNLS
+#: of stage 1 or of the refit did not settle, or the KKT system of stage 2 was singular).
+TICK_DONE = 0
+TICK_NEEDS_LONG_WAY = -1
+
+
+@_njit
+def _contact_generalized_force(  # pragma: no cover - compiled
+    support_jacobian: np.ndarray, per_foot: np.ndarray
+) -> np.ndarray:
+    """Σ_i J_iᵀ w_i = J_sᵀ vec(w), the wrenches being the first 6 readout rows per foot."""
+    n_feet = per_foot.shape[0]
+    wrenches = np.empty(6 * n_feet)
+    for f in range(n_feet):
+        for i in range(6):
+            wrenches[6 * f + i] = per_foot[f, i]
+    return np.dot(support_jacobian.T, wrenches)
+
+
+@_njit
+def k_momentum_tick(  # pragma: no cover - compiled
+    stage1: Any,
+    stage1_constants: Any,
+    stage2: Any,
+    dual_regularization: float,
+    torque_term: bool,
+    refit: bool,
+    refit_free: np.ndarray,
+    refit_admissible_last: bool,
+    refit_first_free: np.ndarray,
+    torque_limits_nm: np.ndarray,
+) -> tuple[Any, ...]:
+    """Stages 1-3 of :meth:`.MomentumController.compute` in one call, step for step.
+
+    ``stage1``: the first 14 arguments of :func:`k_stage1`, ``stage1_constants`` its last 6;
+    ``stage2``: :func:`k_build`'s arguments but ``contact_force`` (computed here from stage
+    1's wrenches, used by the torque term if ``torque_term``) and ``bias_minus_admissible``
+    (``centroidal_bias`` is passed in its place). With ``refit``, stage 1 is solved again for
+    the momentum rate v̇ produces, from the refit warm start, and stage 3 uses those wrenches.
+
+    Returns (status, stage 1's eleven results, v̇, v̇ was not finite, the refit's status, free
+    set, all free, admissible and step-1 positive set, then τ clipped, τ, base residual,
+    saturated, and the clock after stage 1 and after stage 2).
+    """
+    (
+        rotations, origins, com, corners_in_sole, edges_in_sole, per_column, full_target,
+        weights, delta, free, admissible_last, first_free, root_regularizer, gravity_wrench,
+    ) = stage1  # fmt: skip
+    lexicographic_weight, tolerance_squared, iterations, condition, sign, tolerance = (
+        stage1_constants
+    )
+    (
+        mass_matrix, nonlinear_effects, torque_scale, swing_jacobian, swing_rhs,
+        swing_root_weight, centroidal_matrix, centroidal_bias, soft_root_weights, diagonal,
+        selection, task_values, selection_offset, support_jacobian, support_bias,
+    ) = stage2  # fmt: skip
+    basis, readout, corners, rho0, _ = k_stage1_problem(
+        rotations, origins, com, corners_in_sole, edges_in_sole, per_column
+    )
+    solved = k_solve_stage1(
+        basis, rho0, full_target, weights, delta, free, admissible_last, first_free,
+        root_regularizer, gravity_wrench, readout, corners,
+        lexicographic_weight, tolerance_squared, iterations, condition, sign, tolerance,
+    )  # fmt: skip
+    after_stage1 = k_monotonic_ns()
+    nv = mass_matrix.shape[0]
+    empty_mask = np.zeros(0, dtype=np.bool_)
+    if solved[0] < 0:
+        return _tick_failure(solved, nv, empty_mask, after_stage1)
+    contact_force = _contact_generalized_force(support_jacobian, solved[7])
+    vdot, info = k_build_and_solve(
+        dual_regularization,
+        mass_matrix,
+        nonlinear_effects,
+        contact_force if torque_term else np.zeros(0),
+        torque_scale,
+        swing_jacobian,
+        swing_rhs,
+        swing_root_weight,
+        centroidal_matrix,
+        centroidal_bias - solved[6],
+        soft_root_weights,
+        diagonal,
+        selection,
+        task_values,
+        selection_offset,
+        support_jacobian,
+        support_bias,
+    )
+    after_stage2 = k_monotonic_ns()
+    if info != 0:
+        return _tick_failure(solved, nv, empty_mask, after_stage1)
+    not_finite = False
+    for c in range(nv):
+        if not np.isfinite(vdot[c]):
+            not_finite = True
+    if not_finite:
+        vdot = np.zeros(nv)
+    refit_status = 0
+    refit_all_free = False
+    refit_admissible = refit_admissible_last
+    new_refit_free = refit_free
+    new_refit_first_free = refit_first_free
+    if refit:
+        produced = np.dot(centroidal_matrix, vdot)
+        produced += centroidal_bias
+        produced -= gravity_wrench
+        again = k_solve_stage1(
+            basis, rho0, produced, weights, delta, refit_free, refit_admissible_last,
+            refit_first_free, root_regularizer, gravity_wrench, readout, corners,
+            lexicographic_weight, tolerance_squared, iterations, condition, sign, tolerance,
+        )  # fmt: skip
+        if again[0] < 0:
+            return _tick_failure(solved, nv, empty_mask, after_stage1)
+        refit_status = again[0]
+        new_refit_free = again[2]
+        refit_all_free = again[3]
+        refit_admissible = again[4]
+        new_refit_first_free = again[5]
+        contact_force = _contact_generalized_force(support_jacobian, again[7])
+    clipped, raw, base_residual, saturated = k_inverse_dynamics(
+        mass_matrix, vdot, nonlinear_effects, contact_force, torque_limits_nm
+    )
+    return (
+        TICK_DONE, solved, vdot, not_finite,
+        refit_status, new_refit_free, refit_all_free, refit_admissible, new_refit_first_free,
+        clipped, raw, base_residual, saturated, after_stage1, after_stage2,
+    )  # fmt: skip
+
+
+@_njit
+def _tick_failure(  # pragma: no cover - compiled
+    solved: Any, nv: int, empty_mask: np.ndarray, now: int
+) -> tuple[Any, ...]:
+    """:func:`k_momentum_tick`'s answer when the tick must go the long way (placeholders)."""
+    zeros = np.zeros(nv)
+    return (
+        TICK_NEEDS_LONG_WAY, solved, zeros, False,
+        0, empty_mask, False, False, empty_mask,
+        zeros, zeros, 0.0, False, now, now,
+    )  # fmt: skip
