@@ -441,6 +441,13 @@ class ContactWrenchWarmStart:
         #: The first least squares' positive set last time (its warm start), or None.
         self.first_free: np.ndarray | None = None
 
+    def first_free_mask(self, n_rho: int) -> np.ndarray:
+        """:attr:`first_free`, or no column if there is none of this size (do not write)."""
+        first_free = self.first_free
+        if first_free is None or first_free.shape != (n_rho,):
+            return _no_columns(n_rho)
+        return first_free
+
     def match(self, feet: tuple[str, ...], n_rho: int) -> None:
         """Start cold unless the warm start is of this support set and size."""
         if self.feet != feet or self.free is None or self.free.shape != (n_rho,):
@@ -469,7 +476,7 @@ _DUAL_KERNEL_CONSTANTS = (
     _ADMISSIBLE_TOLERANCE,
 )
 #: The trailing arguments of :func:`.kernels.k_solve_stage1`.
-_STAGE1_KERNEL_CONSTANTS = (
+STAGE1_KERNEL_CONSTANTS = (
     LEXICOGRAPHIC_WEIGHT,
     _ADMISSIBLE_TOLERANCE**2,
     *_DUAL_KERNEL_CONSTANTS,
@@ -670,22 +677,14 @@ def _solve_in_one_kernel(
         delta,
         warm_start.free,
         warm_start.admissible,
-        _first_free(warm_start, problem.basis.shape[1]),
+        warm_start.first_free_mask(problem.basis.shape[1]),
         _root_regularizer(problem.basis.shape[1], problem.regularization),
         problem.gravity_wrench,
         readout,
         problem.corners_in_world,
-        *_STAGE1_KERNEL_CONSTANTS,
+        *STAGE1_KERNEL_CONSTANTS,
     )
     return _finish_solve(problem, warm_start, full_target, delta, result)
-
-
-def _first_free(warm_start: ContactWrenchWarmStart, n_rho: int) -> np.ndarray:
-    """The first least squares' warm start (no column if there is none of this size)."""
-    first_free = warm_start.first_free
-    if first_free is None or first_free.shape != (n_rho,):
-        return _no_columns(n_rho)
-    return first_free
 
 
 def _finish_solve(
@@ -697,6 +696,16 @@ def _finish_solve(
 ) -> ContactWrenchSolution:
     """The solution of :func:`.kernels.k_solve_stage1`'s ``result``, with the warm start updated;
     :func:`_solve_with_kernels` if an NNLS of the kernel did not settle."""
+    if result[0] < 0:
+        return _solve_with_kernels(problem, warm_start, full_target, delta)
+    return accept_kernel_solution(warm_start, problem.feet, result)
+
+
+def accept_kernel_solution(
+    warm_start: ContactWrenchWarmStart, feet: tuple[str, ...], result: tuple[Any, ...]
+) -> ContactWrenchSolution:
+    """The solution of a settled :func:`.kernels.k_solve_stage1` ``result`` (status ≥ 0), with
+    ``warm_start`` moved on as :func:`solve_contact_wrench` does."""
     (
         status,
         rho,
@@ -710,8 +719,6 @@ def _finish_solve(
         net_cop,
         has_net,
     ) = result
-    if status < 0:
-        return _solve_with_kernels(problem, warm_start, full_target, delta)
     warm_start.free = free
     warm_start.all_free = all_free
     warm_start.admissible = admissible
@@ -722,11 +729,55 @@ def _finish_solve(
     wrenches = per_foot[:, :6]
     reactions = {
         name: FootReaction(wrenches[i, :3], wrenches[i, 3:], cops[i], corner_forces[i])
-        for i, name in enumerate(problem.feet)
+        for i, name in enumerate(feet)
     }
     return ContactWrenchSolution(
         rho, admissible_rate, reactions, net_cop if has_net else None, wrenches
     )
+
+
+def stage1_kernel_arguments(
+    description: RobotDescription,
+    dynamics: DynamicsSnapshot,
+    inputs: MomentumInputs,
+    config: MomentumControllerConfig,
+    warm_start: ContactWrenchWarmStart,
+) -> tuple[tuple[Any, ...], int]:
+    """The first 14 arguments of :func:`.kernels.k_stage1` for the supporting feet of
+    ``inputs`` (at least one), with ``warm_start`` matched to them, and the edges per corner.
+    The remaining arguments are :data:`STAGE1_KERNEL_CONSTANTS`."""
+    feet = inputs.support_feet
+    gravity_wrench, target, weights = _targets_and_weights(dynamics, inputs, config)
+    constants = _support_constants(
+        description,
+        feet,
+        description.friction_coefficient * config.friction_margin,
+        config.friction_basis_per_corner,
+        config.cop_margin_m,
+    )
+    m = constants.n_corners * constants.n_edges
+    n_rho = len(feet) * m
+    warm_start.match(feet, n_rho)
+    assert warm_start.free is not None
+    regularization = config.force_regularization
+    kins = [dynamics.feet[name] for name in feet]
+    arguments = (
+        tuple(k.rotation_in_world for k in kins),
+        tuple(k.position_in_world_m for k in kins),
+        dynamics.com_position_in_world_m,
+        constants.corners_in_sole,
+        constants.edges_in_sole,
+        config.min_normal_force_n / m,
+        target,
+        weights,
+        regularization / LEXICOGRAPHIC_WEIGHT**2,
+        warm_start.free,
+        warm_start.admissible,
+        warm_start.first_free_mask(n_rho),
+        _root_regularizer(n_rho, regularization),
+        gravity_wrench,
+    )
+    return arguments, constants.n_edges
 
 
 def build_and_solve_contact_wrench(
@@ -737,50 +788,22 @@ def build_and_solve_contact_wrench(
     warm_start: ContactWrenchWarmStart,
 ) -> tuple[ContactWrenchProblem, ContactWrenchSolution]:
     """:func:`build_contact_wrench_problem`, then :func:`solve_contact_wrench` from
-    ``warm_start``; with the compiled kernels both are one call (:func:`.kernels.k_stage1`: the same
-    numbers, bit for bit)."""
+    ``warm_start``; with the compiled kernels both are one call (:func:`.kernels.k_stage1`: the
+    same numbers, bit for bit)."""
     feet = inputs.support_feet
     if not _USE_KERNELS or not feet:
         problem = build_contact_wrench_problem(description, dynamics, inputs, config)
         return problem, solve_contact_wrench(problem, warm_start)
-    gravity_wrench, target, weights = _targets_and_weights(dynamics, inputs, config)
-    constants = _support_constants(
-        description,
-        feet,
-        description.friction_coefficient * config.friction_margin,
-        config.friction_basis_per_corner,
-        config.cop_margin_m,
-    )
-    n_e = constants.n_edges
-    m = constants.n_corners * n_e
-    n_rho = len(feet) * m
-    warm_start.match(feet, n_rho)
-    assert warm_start.free is not None
-    regularization = config.force_regularization
-    delta = regularization / LEXICOGRAPHIC_WEIGHT**2
-    kins = [dynamics.feet[name] for name in feet]
+    arguments, n_e = stage1_kernel_arguments(description, dynamics, inputs, config, warm_start)
     basis, readout, corners, rho0, origins, *result = kernels.k_stage1(
-        tuple(k.rotation_in_world for k in kins),
-        tuple(k.position_in_world_m for k in kins),
-        dynamics.com_position_in_world_m,
-        constants.corners_in_sole,
-        constants.edges_in_sole,
-        config.min_normal_force_n / m,
-        target,
-        weights,
-        delta,
-        warm_start.free,
-        warm_start.admissible,
-        _first_free(warm_start, n_rho),
-        _root_regularizer(n_rho, regularization),
-        gravity_wrench,
-        *_STAGE1_KERNEL_CONSTANTS,
+        *arguments, *STAGE1_KERNEL_CONSTANTS
     )
+    target, weights, delta, gravity_wrench = arguments[6], arguments[7], arguments[8], arguments[13]
     problem = ContactWrenchProblem(
         basis=basis,
         target=target,
         weights=weights,
-        regularization=regularization,
+        regularization=config.force_regularization,
         feet=feet,
         corners_in_world=corners,
         edges_in_world=readout[:, :3, :n_e].transpose(0, 2, 1),

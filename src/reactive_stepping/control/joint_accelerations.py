@@ -299,6 +299,62 @@ class JointAccelerationTasks:
             constraint_vector=constraint_vector,
         )
 
+    def tick_arguments(
+        self,
+        dynamics: DynamicsSnapshot,
+        inputs: MomentumInputs,
+        config: MomentumControllerConfig,
+        support_jacobian: np.ndarray | None = None,
+        constants: _TaskConstants | None = None,
+    ) -> tuple[Any, ...]:
+        """This tick's stage-2 data that does not depend on stage 1, for the kernels: the
+        arguments of :func:`.kernels.k_build` without ``contact_force`` and with
+        ``centroidal_bias`` in place of ``bias_minus_admissible`` (15 values)."""
+        if constants is None:
+            constants = self._task_constants(config)
+        nv = self.nv
+        swing = inputs.swing
+        if swing is not None:
+            kin = dynamics.feet[swing.foot]
+            swing_jacobian = kin.jacobian
+            swing_rhs = np.subtract(_swing_acceleration(swing, kin, config), kin.bias_acceleration)
+            root_weight = math.sqrt(2.0 * config.swing_weight)
+        else:
+            swing_jacobian = _empty_rows(nv)
+            swing_rhs = _EMPTY
+            root_weight = 0.0
+        support = inputs.support_feet
+        if support_jacobian is None:
+            support_jacobian = (
+                np.concatenate([dynamics.feet[f].jacobian for f in support])
+                if support
+                else _empty_rows(nv)
+            )
+        support_bias = (
+            np.concatenate([dynamics.feet[f].bias_acceleration for f in support])
+            if len(support) > 1
+            else dynamics.feet[support[0]].bias_acceleration
+            if support
+            else _EMPTY
+        )
+        return (
+            dynamics.mass_matrix,
+            dynamics.nonlinear_effects,
+            constants.torque_scale,
+            swing_jacobian,
+            swing_rhs,
+            root_weight,
+            dynamics.centroidal_matrix,
+            dynamics.centroidal_bias,
+            constants.soft_root_weights[inputs.respected],
+            constants.diagonal,
+            constants.selection,
+            _selection_task_values(dynamics, inputs),
+            constants.selection_offset,
+            support_jacobian,
+            support_bias,
+        )
+
     def solve(
         self,
         dynamics: DynamicsSnapshot,
@@ -350,50 +406,14 @@ def _kernel_arguments(
 ) -> tuple[Any, ...]:
     """The arguments of :func:`.kernels.k_build` (and of :func:`.kernels.k_build_and_solve`
     after its first)."""
-    nv = tasks.nv
     torque = config.torque_weight > 0.0 and contact_generalized_force is not None
-    swing = inputs.swing
-    if swing is not None:
-        kin = dynamics.feet[swing.foot]
-        swing_jacobian = kin.jacobian
-        swing_rhs = np.subtract(_swing_acceleration(swing, kin, config), kin.bias_acceleration)
-        root_weight = math.sqrt(2.0 * config.swing_weight)
-    else:
-        swing_jacobian = _empty_rows(nv)
-        swing_rhs = _EMPTY
-        root_weight = 0.0
-    support = inputs.support_feet
-    if support_jacobian is None:
-        support_jacobian = (
-            np.concatenate([dynamics.feet[f].jacobian for f in support])
-            if support
-            else _empty_rows(nv)
-        )
-    support_bias = (
-        np.concatenate([dynamics.feet[f].bias_acceleration for f in support])
-        if len(support) > 1
-        else dynamics.feet[support[0]].bias_acceleration
-        if support
-        else _EMPTY
+    tick = tasks.tick_arguments(dynamics, inputs, config, support_jacobian, constants)
+    force = (
+        contact_generalized_force if torque and contact_generalized_force is not None else _EMPTY
     )
-    return (
-        dynamics.mass_matrix,
-        dynamics.nonlinear_effects,
-        contact_generalized_force if torque and contact_generalized_force is not None else _EMPTY,
-        constants.torque_scale,
-        swing_jacobian,
-        swing_rhs,
-        root_weight,
-        dynamics.centroidal_matrix,
-        dynamics.centroidal_bias - admissible_momentum_rate,
-        constants.soft_root_weights[inputs.respected],
-        constants.diagonal,
-        constants.selection,
-        _selection_task_values(dynamics, inputs),
-        constants.selection_offset,
-        support_jacobian,
-        support_bias,
-    )
+    # tick = (M, b, torque scale, swing J, rhs, weight, A_G, Ȧ_G v, soft weights, ...): insert the
+    # contact force after b and turn Ȧ_G v into Ȧ_G v − ḣ_a.
+    return (*tick[:2], force, *tick[2:7], tick[7] - admissible_momentum_rate, *tick[8:])
 
 
 _EMPTY = np.zeros(0)

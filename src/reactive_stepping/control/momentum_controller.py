@@ -12,6 +12,7 @@ compensation with zero acceleration, and the result says so.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -19,17 +20,21 @@ import numpy as np
 
 from ..errors import ControllerError
 from ..model.dynamics import DynamicsSnapshot, RobotModel
+from . import kernels
 from .config import MomentumControllerConfig
 from .contact_wrench import (
+    STAGE1_KERNEL_CONSTANTS,
     ContactWrenchSolution,
     ContactWrenchWarmStart,
     FootReaction,
+    accept_kernel_solution,
     build_and_solve_contact_wrench,
     solve_contact_wrench,
+    stage1_kernel_arguments,
 )
 from .inputs import MomentumInputs, RespectedMomentum
 from .inverse_dynamics import InverseDynamicsResult, inverse_dynamics_from_contact_force
-from .joint_accelerations import JointAccelerationTasks
+from .joint_accelerations import KKT_DUAL_REGULARIZATION, JointAccelerationTasks
 
 
 @dataclass(frozen=True)
@@ -140,6 +145,96 @@ class MomentumController:
     def compute(self, dynamics: DynamicsSnapshot, inputs: MomentumInputs) -> MomentumControlResult:
         """Torques realising ``inputs`` as closely as the contacts allow."""
         self._check_inputs(inputs)
+        if _USE_KERNELS and inputs.support_feet:
+            result = self._compute_in_one_call(dynamics, inputs)
+            if result is not None:
+                return result
+        return self._compute_stage_by_stage(dynamics, inputs)
+
+    def _compute_in_one_call(
+        self, dynamics: DynamicsSnapshot, inputs: MomentumInputs
+    ) -> MomentumControlResult | None:
+        """:meth:`_compute_stage_by_stage` as one compiled call (:func:`.kernels.k_momentum_tick`:
+        the same arithmetic, bit for bit, and the same warm starts), or None when a solver of
+        the kernel gave way (the caller then goes stage by stage, which falls back to SciPy)."""
+        start = kernels.monotonic_ns()
+        cfg = self.config
+        feet = inputs.support_feet
+        stage1, _ = stage1_kernel_arguments(
+            self.model.description, dynamics, inputs, cfg, self._warm_start
+        )
+        support_jacobian = (
+            np.concatenate([dynamics.feet[f].jacobian for f in feet])
+            if len(feet) > 1
+            else dynamics.feet[feet[0]].jacobian
+        )
+        refit = self._has_soft_rows(inputs)
+        refit_start = self._refit_warm_start
+        if refit:
+            refit_start.match(feet, stage1[9].shape[0])
+        refit_free = refit_start.free if refit and refit_start.free is not None else stage1[9]
+        refit_first_free = refit_start.first_free_mask(refit_free.shape[0])
+        (
+            status,
+            solved,
+            vdot,
+            not_finite,
+            refit_status,
+            new_refit_free,
+            refit_all_free,
+            refit_admissible,
+            new_refit_first_free,
+            torques,
+            unclipped,
+            base_residual,
+            saturated,
+            after_stage1,
+            after_stage2,
+        ) = kernels.k_momentum_tick(
+            stage1,
+            STAGE1_KERNEL_CONSTANTS,
+            self._tasks.tick_arguments(dynamics, inputs, cfg, support_jacobian),
+            KKT_DUAL_REGULARIZATION,
+            cfg.torque_weight > 0.0,
+            refit,
+            refit_free,
+            refit_start.admissible,
+            refit_first_free,
+            self.model.torque_limits_nm,
+        )
+        if status != kernels.TICK_DONE:
+            return None
+        contact = accept_kernel_solution(self._warm_start, feet, solved)
+        if refit:
+            refit_start.free = new_refit_free
+            refit_start.all_free = refit_all_free
+            refit_start.admissible = refit_admissible
+            if refit_status == kernels.FIRST_STEP_SOLVED:
+                refit_start.first_free = new_refit_first_free
+        id_result = InverseDynamicsResult(torques, unclipped, base_residual, saturated)
+        fallback = bool(not_finite)
+        if not np.isfinite(torques).all():
+            fallback = True
+            zero = np.zeros(torques.shape)
+            id_result = InverseDynamicsResult(zero, zero, float("nan"), False)
+        end = kernels.monotonic_ns()
+        return MomentumControlResult(
+            torques_nm=id_result.torques_nm,
+            joint_accelerations=vdot,
+            contact=contact,
+            inverse_dynamics=id_result,
+            stage_times_us={
+                "stage1": (after_stage1 - start) * 1e-3,
+                "stage2": (after_stage2 - after_stage1) * 1e-3,
+                "stage3": (end - after_stage2) * 1e-3,
+            },
+            fallback=fallback,
+        )
+
+    def _compute_stage_by_stage(
+        self, dynamics: DynamicsSnapshot, inputs: MomentumInputs
+    ) -> MomentumControlResult:
+        """Stages 1-3 one after the other (the NumPy path, and the compiled stages one by one)."""
         cfg = self.config
         limits = self.model.torque_limits_nm
         t0 = time.perf_counter()
@@ -203,3 +298,8 @@ class MomentumController:
             },
             fallback=fallback,
         )
+
+
+#: Whether :meth:`MomentumController.compute` runs stages 1-3 as one compiled call
+#: (``REACTIVE_STEPPING_JIT=0``: stage by stage on the NumPy code).
+_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
