@@ -110,3 +110,20 @@ def test_avoidance_keeps_the_side_it_chose():
     )
     assert moved and again == side
     assert np.sign(first[0]) == np.sign(second[0])
+
+
+def test_hull_of_3d_points_ignores_z_and_matches_the_python_path(monkeypatch):
+    """Sole corners (m, 3) go into from_points as they are; the compiled and the plain-Python
+    hull give the same vertices, bit for bit."""
+    from reactive_stepping.control import support_polygon as module
+
+    rng = np.random.default_rng(2)
+    sole = np.array([[0.11, 0.055, 0.0], [-0.11, 0.055, 0.0], [-0.11, -0.055, 0.0]])
+    offset = np.array([0.0, 0.09, 0.0])
+    sets = [np.vstack([sole + offset, sole - offset])]
+    sets += [rng.normal(size=(int(rng.integers(3, 20)), 3)) for _ in range(50)]
+    compiled = [SupportPolygon.from_points(points).vertices for points in sets]
+    monkeypatch.setattr(module, "_USE_KERNELS", False)
+    for points, vertices in zip(sets, compiled, strict=True):
+        np.testing.assert_array_equal(SupportPolygon.from_points(points).vertices, vertices)
+        np.testing.assert_array_equal(SupportPolygon.from_points(points[:, :2]).vertices, vertices)

@@ -180,3 +180,23 @@ def test_target_is_kept_on_the_swing_side_of_the_support_foot(model, corners):
     left_y = dynamics.feet["left"].position_in_world_m[1]
     assert tick.raw_target_step_in_world_m[1] > left_y
     assert tick.target_step_in_world_m[1] == pytest.approx(left_y - 0.12, abs=1e-9)
+
+
+@pytest.mark.parametrize("speed", [0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.6])
+def test_the_inset_polygon_shortcut_gives_the_same_trigger_decision(model, corners, speed):
+    """needs_step with the controller's inset polygon as ``inner`` answers as without it."""
+    from reactive_stepping.control.contact_wrench import inset_sole_corners
+    from reactive_stepping.control.stepping import sole_corners_in_world
+    from reactive_stepping.control.support_polygon import SupportPolygon
+
+    config = ControllerConfig()
+    inset = {
+        f.name: inset_sole_corners(f, config.momentum.cop_margin_m) for f in model.description.feet
+    }
+    feet = ("left", "right")
+    for angle in np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False):
+        dynamics = moving(model, (speed * np.cos(angle), speed * np.sin(angle), 0.0))
+        inner = SupportPolygon.from_points(sole_corners_in_world(dynamics, inset, feet))
+        assert needs_step(dynamics, feet, corners, config, inner) == needs_step(
+            dynamics, feet, corners, config
+        )

@@ -9,20 +9,36 @@ so that the foot goes round the support foot. Points outside are returned unchan
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+_Point = tuple[float, float]
+
+
+def _triangle(
+    swing_xy: np.ndarray, support_xy: np.ndarray, height_m: float, half_base_m: float
+) -> tuple[_Point, _Point, _Point]:
+    """:func:`triangle_vertices` as plain floats (the same arithmetic, element by element)."""
+    ax, ay = float(swing_xy[0]), float(swing_xy[1])
+    axis = np.array([float(support_xy[0]) - ax, float(support_xy[1]) - ay])
+    norm = math.sqrt(axis.dot(axis))  # what np.linalg.norm computes (its dot, then sqrt)
+    ex, ey = axis.tolist()
+    ux, uy = (ex / norm, ey / norm) if norm > 1e-9 else (0.0, 1.0)
+    nx, ny = -uy, ux
+    bx, by = ax + height_m * ux, ay + height_m * uy
+    return (
+        (ax, ay),
+        (bx + half_base_m * nx, by + half_base_m * ny),
+        (bx - half_base_m * nx, by - half_base_m * ny),
+    )
 
 
 def triangle_vertices(
     swing_xy: np.ndarray, support_xy: np.ndarray, height_m: float, half_base_m: float
 ) -> np.ndarray:
     """The triangle (3, 2): apex, then the two base corners."""
-    apex = np.asarray(swing_xy, dtype=float)[:2]
-    axis = np.asarray(support_xy, dtype=float)[:2] - apex
-    norm = float(np.linalg.norm(axis))
-    u = axis / norm if norm > 1e-9 else np.array([0.0, 1.0])
-    n = np.array([-u[1], u[0]])
-    base = apex + height_m * u
-    return np.array([apex, base + half_base_m * n, base - half_base_m * n])
+    return np.array(_triangle(swing_xy, support_xy, height_m, half_base_m))
 
 
 def cross2(a: np.ndarray, b: np.ndarray) -> float:
@@ -54,13 +70,19 @@ def avoid_support_foot(
     the right, 0 the nearer one. Pass back the returned side on later ticks: a target near the
     axis would otherwise flip between the two sides from one tick to the next.
     """
-    p = np.asarray(target_xy, dtype=float)[:2]
-    tri = triangle_vertices(swing_xy, support_xy, height_m, half_base_m)
-    edges = [(tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0])]
-    crosses = [cross2(b - a, p - a) for a, b in edges]
-    inside = all(c >= 0.0 for c in crosses) or all(c <= 0.0 for c in crosses)
+    # The inside test in plain floats (speed); a target inside is moved with the arrays below.
+    px, py = float(target_xy[0]), float(target_xy[1])
+    corners = _triangle(swing_xy, support_xy, height_m, half_base_m)
+    (x0, y0), (x1, y1), (x2, y2) = corners
+    # cross2(b − a, p − a) for the edges (0, 1), (1, 2), (2, 0)
+    c0 = (x1 - x0) * (py - y0) - (y1 - y0) * (px - x0)
+    c1 = (x2 - x1) * (py - y1) - (y2 - y1) * (px - x1)
+    c2 = (x0 - x2) * (py - y2) - (y0 - y2) * (px - x2)
+    inside = (c0 >= 0.0 and c1 >= 0.0 and c2 >= 0.0) or (c0 <= 0.0 and c1 <= 0.0 and c2 <= 0.0)
+    p = np.array([px, py])
     if not inside:
-        return p.copy(), False, side
+        return p, False, side
+    tri = np.array(corners)
     sides = {+1: tri[1], -1: tri[2]}  # base corners: +n (left of the axis) and −n
     if side == 0:
         side = min(
@@ -84,13 +106,18 @@ def keep_clear_of_support(
     support foot (same-size soles at the support foot's heading). The move keeps the side the
     target is on (ahead of or behind the support sole's centre).
     """
-    axis_x = support_rotation[:2, 0] / max(float(np.linalg.norm(support_rotation[:2, 0])), 1e-9)
-    axis_y = np.array([-axis_x[1], axis_x[0]])
-    offset = np.asarray(target_xy, dtype=float)[:2] - np.asarray(support_xy, dtype=float)[:2]
-    dx, dy = float(offset @ axis_x), float(offset @ axis_y)
+    # Element-wise steps in plain floats (speed); the dot products stay NumPy's (BLAS).
+    hx, hy = float(support_rotation[0, 0]), float(support_rotation[1, 0])
+    heading = np.array([hx, hy])
+    norm = max(math.sqrt(heading.dot(heading)), 1e-9)  # what np.linalg.norm computes
+    ax, ay = hx / norm, hy / norm
+    axis_x, axis_y = np.array([ax, ay]), np.array([-ay, ax])
+    tx, ty = float(target_xy[0]), float(target_xy[1])
+    offset = np.array([tx - float(support_xy[0]), ty - float(support_xy[1])])
+    dx, dy = float(offset.dot(axis_x)), float(offset.dot(axis_y))
     reach_x = 2.0 * half_length_m + clearance_m
     reach_y = 2.0 * half_width_m + clearance_m
     if abs(dx) >= reach_x or abs(dy) >= reach_y:
-        return np.asarray(target_xy, dtype=float)[:2].copy(), False
+        return np.array([tx, ty]), False
     dx = reach_x if dx >= 0.0 else -reach_x
     return np.asarray(support_xy, dtype=float)[:2] + dx * axis_x + dy * axis_y, True

@@ -23,7 +23,7 @@ from .desired_cop import desired_cops
 from .inputs import MomentumInputs
 from .momentum_controller import MomentumController, MomentumControlResult
 from .postural import postural_inputs
-from .stepping import Phase, ReactiveStep, StepTick
+from .stepping import Phase, ReactiveStep, StepTick, sole_corners_in_world
 from .supervisor import needs_step
 from .support_polygon import SupportPolygon
 from .upper_body import UpperBodyPose
@@ -108,9 +108,16 @@ class BalanceController:
         self.config = config or ControllerConfig()
         self.kind = kind
         description = model.description
+        self._foot_names = description.foot_names  # a property that builds a tuple: once
         self.corners_in_sole = {f.name: f.sole_corners_in_sole for f in description.feet}
         margin = self.config.momentum.cop_margin_m
         self._inset_corners = {f.name: inset_sole_corners(f, margin) for f in description.feet}
+        # The inset polygon lies inside the support polygon of the same feet (margin ≥ 0): a
+        # trigger CoP inside it needs no test against the full one (see needs_step).
+        self._inset_is_inner = margin >= 0.0 and self.config.postural.clamp_to_support_polygon
+        # The last inset support polygon, (dynamics, feet, polygon): built once per tick.
+        self._inset_memo: tuple[DynamicsSnapshot, tuple[str, ...], SupportPolygon | None] | None
+        self._inset_memo = None
         # The sole corners as plain floats, for the per-tick sole heights (speed).
         self._corner_floats = {name: c.tolist() for name, c in self.corners_in_sole.items()}
         self.momentum = MomentumController(model, self.config.momentum)
@@ -151,12 +158,10 @@ class BalanceController:
         dynamics = self.model.compute(q, v)
         t1 = time.perf_counter()
         contacts = self.contacts.update(state)
-        heights = {
-            name: self._lowest_corner_z(dynamics, name)
-            for name in self.model.description.foot_names
-        }
+        feet = self._foot_names
+        heights = {name: self._lowest_corner_z(dynamics, name) for name in feet}
         on_ground = self.contacts.on_ground(contacts, heights)
-        in_contact = tuple(f for f in self.model.description.foot_names if on_ground[f])
+        in_contact = tuple(f for f in feet if on_ground[f])
         upper = self.upper_body.accelerations(dynamics)
 
         tick: StepTick | None = None
@@ -233,21 +238,23 @@ class BalanceController:
         self, dynamics: DynamicsSnapshot, feet: tuple[str, ...]
     ) -> SupportPolygon | None:
         """Support polygon of ``feet`` with the sole corners inset by the stage-1 CoP margin."""
-        if not feet:
-            return None
-        points = [
-            dynamics.feet[name].position_in_world_m
-            + self._inset_corners[name] @ dynamics.feet[name].rotation_in_world.T
-            for name in feet
-        ]
-        return SupportPolygon.from_points(np.vstack(points))
+        memo = self._inset_memo
+        if memo is not None and memo[0] is dynamics and memo[1] == feet:
+            return memo[2]  # the supervisor's test and postural balance share it in a tick
+        polygon = (
+            SupportPolygon.from_points(sole_corners_in_world(dynamics, self._inset_corners, feet))
+            if feet
+            else None
+        )
+        self._inset_memo = (dynamics, feet, polygon)
+        return polygon
 
     def _lowest_corner_z(self, dynamics: DynamicsSnapshot, name: str) -> float:
         """Height of the foot's lowest sole corner: p_z + min_j R₂ · c_j."""
         kin = dynamics.feet[name]
         r20, r21, r22 = kin.rotation_in_world[2].tolist()
         pz = float(kin.position_in_world_m[2])
-        return pz + min(r20 * x + r21 * y + r22 * z for x, y, z in self._corner_floats[name])
+        return pz + min([r20 * x + r21 * y + r22 * z for x, y, z in self._corner_floats[name]])
 
     def _maybe_start_step(
         self,
@@ -258,9 +265,10 @@ class BalanceController:
         time_s: float,
     ) -> StepTick | None:
         """Start a reactive step if stepping is enabled and the trigger indicator says so."""
-        if self.kind != "stepping" or len(in_contact) < len(self.model.description.feet):
+        if self.kind != "stepping" or len(in_contact) < len(self._foot_names):
             return None
-        if not needs_step(dynamics, in_contact, self.corners_in_sole, self.config):
+        inner = self._inset_support_polygon(dynamics, in_contact) if self._inset_is_inner else None
+        if not needs_step(dynamics, in_contact, self.corners_in_sole, self.config, inner):
             return None
         swing, support = ReactiveStep.choose_swing_foot(dynamics, self.config, self.corners_in_sole)
         self.step_in_progress = ReactiveStep(

@@ -14,6 +14,8 @@ support foot when it is out of reach), so that it settles back onto the ground.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from ..model.dynamics import DynamicsSnapshot
@@ -27,11 +29,25 @@ from .support_polygon import SupportPolygon
 SETTLE_REACH_M = 0.45
 
 
+def feet_midpoint_xy(
+    dynamics: DynamicsSnapshot, feet: tuple[str, ...] | None = None
+) -> tuple[float, float]:
+    """(x, y) of the midpoint of the sole centres of ``feet`` (all feet by default)."""
+    # Plain floats: the sum from the first foot on, then / n, is what np.mean computes (bit for
+    # bit) at a small fraction of its cost.
+    names = tuple(dynamics.feet) if feet is None else feet
+    if not names:
+        raise ValueError("feet_midpoint_xy needs at least one foot")
+    x, y, _ = dynamics.feet[names[0]].position_in_world_m.tolist()
+    for name in names[1:]:
+        px, py, _ = dynamics.feet[name].position_in_world_m.tolist()
+        x, y = x + px, y + py
+    return x / len(names), y / len(names)
+
+
 def feet_midpoint(dynamics: DynamicsSnapshot, feet: tuple[str, ...] | None = None) -> np.ndarray:
     """Midpoint of the sole centres of ``feet`` (all feet by default), on the ground (z = 0)."""
-    names = tuple(dynamics.feet) if feet is None else feet
-    mid = np.mean([dynamics.feet[f].position_in_world_m for f in names], axis=0)
-    return np.array([mid[0], mid[1], 0.0])
+    return np.array([*feet_midpoint_xy(dynamics, feet), 0.0])
 
 
 def postural_inputs(
@@ -48,19 +64,23 @@ def postural_inputs(
     ``stance_offsets[(foot, support)]`` is where ``foot`` stands relative to ``support`` in the
     standing pose, in the support sole's frame; an airborne foot is put down there.
     """
-    com_target = feet_midpoint(dynamics, support_feet or None)
-    com_target[2] = com_height_m
+    tx, ty = feet_midpoint_xy(dynamics, support_feet or None)
     mass = dynamics.mass_kg
-    l, k = dynamics.centroidal_momentum[:3], dynamics.centroidal_momentum[3:]
-    l_rate = (
-        np.asarray(config.com_stiffness) * mass * (com_target - dynamics.com_position_in_world_m)
-        - np.asarray(config.com_damping) * l
-    )
+    # Plain floats, element by element the arithmetic of the vector form (speed).
+    com = dynamics.com_position_in_world_m.tolist()
+    rx, ry, rz = com
+    lx, ly, lz, kx, ky, kz = dynamics.centroidal_momentum.tolist()
+    sx, sy, sz = config.com_stiffness
+    dx, dy, dz = config.com_damping
+    l_rate = [
+        sx * mass * (tx - rx) - dx * lx,
+        sy * mass * (ty - ry) - dy * ly,
+        sz * mass * (com_height_m - rz) - dz * lz,
+    ]
     if support_polygon is not None and config.clamp_to_support_polygon:
-        l_rate[:2] = clamp_horizontal_rate(
-            l_rate, dynamics.com_position_in_world_m, mass, support_polygon
-        )
-    k_rate = -np.asarray(config.angular_damping) * k
+        l_rate[:2] = clamp_horizontal_rate(l_rate, com, mass, support_polygon).tolist()
+    ax, ay, az = config.angular_damping
+    k_rate = [-ax * kx, -ay * ky, -az * kz]
     airborne = [f for f in dynamics.feet if f not in support_feet]
     swing = None
     if airborne and support_feet:
@@ -69,8 +89,8 @@ def postural_inputs(
         )
         swing = settle_foot(dynamics, airborne[0], support_feet[0], offset)
     return MomentumInputs(
-        linear_momentum_rate_n=l_rate,
-        angular_momentum_rate_nm=k_rate,
+        linear_momentum_rate_n=np.array(l_rate),
+        angular_momentum_rate_nm=np.array(k_rate),
         upper_body_accelerations_radps2=upper_body_accelerations,
         support_feet=support_feet,
         swing=swing,
@@ -79,7 +99,7 @@ def postural_inputs(
 
 
 def clamp_horizontal_rate(
-    linear_rate_n: np.ndarray, com_m: np.ndarray, mass_kg: float, polygon: SupportPolygon
+    linear_rate_n: Sequence[float], com_m: Sequence[float], mass_kg: float, polygon: SupportPolygon
 ) -> np.ndarray:
     """l̇_xy limited to what a CoP inside ``polygon`` gives without pitching the body.
 
@@ -89,10 +109,15 @@ def clamp_horizontal_rate(
     braking and its angular momentum grows without bound.
     """
     fz = max(float(linear_rate_n[2]) + mass_kg * STANDARD_GRAVITY, 1e-6)
-    height = max(float(com_m[2]), 1e-6)
-    cop = com_m[:2] - height * linear_rate_n[:2] / fz
-    clamped = polygon.clamp(cop)
-    return (com_m[:2] - clamped) * fz / height
+    # Plain floats, element by element the arithmetic of the vector form (speed).
+    rx, ry, rz = float(com_m[0]), float(com_m[1]), float(com_m[2])
+    height = max(rz, 1e-6)
+    cop = (
+        rx - height * float(linear_rate_n[0]) / fz,
+        ry - height * float(linear_rate_n[1]) / fz,
+    )
+    cx, cy = polygon.clamp(cop).tolist()
+    return np.array([(rx - cx) * fz / height, (ry - cy) * fz / height])
 
 
 def settle_foot(

@@ -25,6 +25,8 @@ swing foot's force sensing (loaded again after having been unloaded, and nearly 
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 
@@ -36,7 +38,7 @@ from .config import ControllerConfig
 from .desired_cop import desired_cop
 from .inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
 from .joint_accelerations import level_heading_rotation
-from .postural import feet_midpoint
+from .postural import feet_midpoint_xy
 from .support_polygon import SupportPolygon
 
 #: Feet whose distances to the target stepping point differ by less than this are a tie, broken
@@ -76,16 +78,25 @@ class StepTick:
     touchdown: bool
 
 
+def sole_corners_in_world(
+    dynamics: DynamicsSnapshot, corners_in_sole: dict[str, np.ndarray], feet: tuple[str, ...]
+) -> np.ndarray:
+    """World positions of the sole corners of ``feet`` (4 × len(feet), 3), C-contiguous: what
+    :meth:`SupportPolygon.from_points` takes without a copy."""
+    return np.concatenate(
+        [
+            dynamics.feet[f].position_in_world_m
+            + corners_in_sole[f] @ dynamics.feet[f].rotation_in_world.T
+            for f in feet
+        ]
+    )
+
+
 def sole_corners_xy(
     dynamics: DynamicsSnapshot, corners_in_sole: dict[str, np.ndarray], feet: tuple[str, ...]
 ) -> np.ndarray:
     """Ground-plane corners of the soles of ``feet`` (4 × len(feet), 2)."""
-    points = [
-        dynamics.feet[f].position_in_world_m
-        + corners_in_sole[f] @ dynamics.feet[f].rotation_in_world.T
-        for f in feet
-    ]
-    return np.vstack(points)[:, :2]
+    return sole_corners_in_world(dynamics, corners_in_sole, feet)[:, :2]
 
 
 def sole_corners_xyz(
@@ -144,28 +155,35 @@ class ReactiveStep:
         self.swing_foot = swing_foot
         self.support_foot = support_foot
         self.phase = Phase.PREPARATORY
-        self._previous_target: tuple[float, np.ndarray] | None = None
-        self._target_velocity = np.zeros(3)
+        self._previous_target: tuple[float, list[float]] | None = None
+        self._target_velocity = [0.0, 0.0, 0.0]
         self._left_ground = False  # the swing foot has been unloaded since the lift began
         self._liftoff_xy: np.ndarray | None = None  # swing sole's ground point at lift-off
         self._avoid_side = 0  # side of the collision triangle chosen for this step
+        # Per-step constants, once instead of every tick (speed): the sole half sizes for
+        # keep_clear_of_support and the touchdown tilt limit as cos θ.
+        self._sole_half_sizes = {
+            f: (float(np.max(c[:, 0])), float(np.max(c[:, 1]))) for f, c in corners_in_sole.items()
+        }
+        self._flat_min_normal_z = float(np.cos(np.radians(config.stepping.touchdown_max_tilt_deg)))
 
     def _swing_target_velocity(self, time_s: float, s_proj: np.ndarray) -> np.ndarray:
         """v_d: zero in the paper; optionally the (low-passed) rate of change of s_proj."""
         cfg = self.config.stepping
         if not cfg.swing_velocity_feedforward:
             return np.zeros(6)
+        s_now = s_proj.tolist()  # three numbers: plain floats (the same arithmetic, faster)
         if self._previous_target is not None:
             t_prev, s_prev = self._previous_target
             dt = time_s - t_prev
             if dt > 0.0:
-                raw = (s_proj - s_prev) / dt
                 blend = min(1.0, dt / max(cfg.swing_velocity_filter_s, dt))
-                self._target_velocity = self._target_velocity + blend * (
-                    raw - self._target_velocity
-                )
-        self._previous_target = (time_s, s_proj.copy())
-        return np.concatenate([self._target_velocity, np.zeros(3)])
+                self._target_velocity = [
+                    v + blend * ((s - p) / dt - v)
+                    for v, s, p in zip(self._target_velocity, s_now, s_prev, strict=True)
+                ]
+        self._previous_target = (time_s, s_now)
+        return np.array([*self._target_velocity, 0.0, 0.0, 0.0])
 
     @staticmethod
     def choose_swing_foot(
@@ -219,16 +237,19 @@ class ReactiveStep:
         """
         cfg = self.config.stepping
         factor = cfg.lift_length_factor if phase is Phase.LIFTING else cfg.land_length_factor
-        length = factor * float(np.linalg.norm(com - support_pos))
+        # |x| as sqrt(x · x), what np.linalg.norm computes, without its overhead (speed).
+        to_support = com - support_pos
+        length = factor * math.sqrt(to_support.dot(to_support))
         ray = target - com
-        distance = max(float(np.linalg.norm(ray)), 1e-9)
+        distance = max(math.sqrt(ray.dot(ray)), 1e-9)
         if phase is Phase.LANDING and cfg.landing_reaches_ground:
             length = max(length, distance)
         s_proj = com + length * ray / distance
         s_proj[2] = min(s_proj[2], cfg.max_swing_height_m)
         if phase is Phase.LANDING and swing_pos is not None and cfg.landing_descent_slope > 0.0:
             # Come down only near the target: height at most slope × horizontal distance to go.
-            remaining = float(np.linalg.norm(s_proj[:2] - swing_pos[:2]))
+            to_go = s_proj[:2] - swing_pos[:2]
+            remaining = math.sqrt(to_go.dot(to_go))
             floor = min(cfg.landing_descent_slope * remaining, cfg.max_swing_height_m)
             s_proj[2] = max(s_proj[2], floor)
         return s_proj
@@ -240,29 +261,37 @@ class ReactiveStep:
         support: the landing PD, whose orientation target is level, keeps flattening it.
         """
         normal_z = float(dynamics.feet[self.swing_foot].rotation_in_world[2, 2])
-        return normal_z >= np.cos(np.radians(self.config.stepping.touchdown_max_tilt_deg))
+        return normal_z >= self._flat_min_normal_z
 
     def _lifted(self, swing_pos: np.ndarray, s_proj: np.ndarray) -> bool:
         """Lifting is over: the swing foot is within the switch distance of s_proj (paper), or,
         with ``switch_on_height``, has risen to within that distance of s_proj's height."""
         cfg = self.config.stepping
-        if float(np.linalg.norm(swing_pos - s_proj)) < cfg.landing_switch_distance_m:
+        offset = swing_pos - s_proj
+        if math.sqrt(offset.dot(offset)) < cfg.landing_switch_distance_m:
             return True
         return cfg.switch_on_height and swing_pos[2] >= s_proj[2] - cfg.landing_switch_distance_m
 
     def _momentum_rates(
-        self, dynamics: DynamicsSnapshot, com_target: np.ndarray, stiffness: tuple[float, ...]
+        self, dynamics: DynamicsSnapshot, com_target: Sequence[float], stiffness: Sequence[float]
     ) -> tuple[np.ndarray, np.ndarray]:
         """Eq. 1-2 with k_d = 0, l_d = l horizontally and l_d,z = 0 (vertical damping)."""
         cfg = self.config.stepping
-        l_rate = (
-            np.asarray(stiffness)
-            * dynamics.mass_kg
-            * (com_target - dynamics.com_position_in_world_m)
+        mass = dynamics.mass_kg
+        # Plain floats, element by element the arithmetic of the vector form (speed).
+        rx, ry, rz = dynamics.com_position_in_world_m.tolist()
+        _, _, lz, kx, ky, kz = dynamics.centroidal_momentum.tolist()
+        tx, ty, tz = com_target
+        sx, sy, sz = stiffness
+        dx, dy, dz = cfg.angular_damping
+        l_rate = np.array(
+            [
+                sx * mass * (tx - rx),
+                sy * mass * (ty - ry),
+                sz * mass * (tz - rz) - cfg.vertical_damping * lz,
+            ]
         )
-        l_rate[2] -= cfg.vertical_damping * dynamics.centroidal_momentum[2]
-        k_rate = -np.asarray(cfg.angular_damping) * dynamics.centroidal_momentum[3:]
-        return l_rate, k_rate
+        return l_rate, np.array([-dx * kx, -dy * ky, -dz * kz])
 
     def tick(
         self,
@@ -274,8 +303,10 @@ class ReactiveStep:
         """Inputs for this tick; advances the phase when its exit condition holds."""
         cfg = self.config.stepping
         com = dynamics.com_position_in_world_m
-        com_star = feet_midpoint(dynamics)
-        com_star[2] = self.standing_com_height_m if cfg.hold_standing_height else com[2]
+        com_star = [
+            *feet_midpoint_xy(dynamics),
+            self.standing_com_height_m if cfg.hold_standing_height else float(com[2]),
+        ]
 
         if self.phase is Phase.PREPARATORY:
             if cfg.rechoose_swing_in_preparatory:
@@ -286,23 +317,24 @@ class ReactiveStep:
                 com, dynamics.centroidal_momentum, dynamics.mass_kg, self.config.indicators.lift
             )
             polygon = SupportPolygon.from_points(
-                sole_corners_xy(
+                sole_corners_in_world(
                     dynamics, self.corners_in_sole, (self.swing_foot, self.support_foot)
                 )
             ).scaled(cfg.lift_polygon_scale)
-            if polygon.contains(lift[:2]):
+            if polygon.contains(lift):
                 lateral = dynamics.base_rotation_in_world[:, 1].copy()
                 lateral[2] = 0.0
-                lateral /= np.linalg.norm(lateral)
+                lateral /= math.sqrt(lateral.dot(lateral))
                 to_support = (
                     dynamics.feet[self.support_foot].position_in_world_m
                     - dynamics.feet[self.swing_foot].position_in_world_m
                 )
                 if np.dot(lateral, to_support) < 0.0:
                     lateral = -lateral
+                alpha = cfg.alpha_m
                 return self._double_support(
                     dynamics,
-                    com_star + cfg.alpha_m * lateral,
+                    [c + alpha * s for c, s in zip(com_star, lateral.tolist(), strict=True)],
                     cfg.preparatory_com_stiffness,
                     upper_body_accelerations,
                     touchdown=False,
@@ -310,8 +342,8 @@ class ReactiveStep:
             self.phase = Phase.LIFTING
 
         swing_loaded = contacts.get(self.swing_foot, False)
-        lowest = float(
-            np.min(sole_corners_xyz(dynamics, self.corners_in_sole, self.swing_foot)[:, 2])
+        lowest = min(
+            sole_corners_xyz(dynamics, self.corners_in_sole, self.swing_foot)[:, 2].tolist()
         )
         self._left_ground = self._left_ground or (
             not swing_loaded and lowest > self.config.stepping.liftoff_clearance_m
@@ -336,7 +368,7 @@ class ReactiveStep:
         support_pos = dynamics.feet[self.support_foot].position_in_world_m
         swing_pos = dynamics.feet[self.swing_foot].position_in_world_m
         reach = target[:2] - support_pos[:2]
-        distance = float(np.linalg.norm(reach))
+        distance = math.sqrt(reach.dot(reach))
         if distance > cfg.max_step_length_m:
             target[:2] = support_pos[:2] + reach * (cfg.max_step_length_m / distance)
         if cfg.min_step_width_m > 0.0 and cfg.swing_foot_rule == "no_crossover":
@@ -353,13 +385,13 @@ class ReactiveStep:
                 cfg.collision_half_base_m,
                 self._avoid_side,
             )
-            foot = self.corners_in_sole[self.support_foot]
+            half_length, half_width = self._sole_half_sizes[self.support_foot]
             xy, cleared = keep_clear_of_support(
                 xy,
                 support_pos[:2],
                 dynamics.feet[self.support_foot].rotation_in_world,
-                float(np.max(foot[:, 0])),
-                float(np.max(foot[:, 1])),
+                half_length,
+                half_width,
                 cfg.landing_clearance_m,
             )
             avoided = avoided or cleared
@@ -412,8 +444,8 @@ class ReactiveStep:
     def _double_support(
         self,
         dynamics: DynamicsSnapshot,
-        com_target: np.ndarray,
-        stiffness: tuple[float, ...],
+        com_target: Sequence[float],
+        stiffness: Sequence[float],
         upper_body_accelerations: np.ndarray,
         touchdown: bool,
     ) -> StepTick:

@@ -12,7 +12,7 @@ import numpy as np
 from ..model.dynamics import DynamicsSnapshot
 from .config import ControllerConfig
 from .desired_cop import desired_cop
-from .stepping import sole_corners_xy
+from .stepping import sole_corners_in_world
 from .support_polygon import SupportPolygon
 
 
@@ -31,9 +31,20 @@ def needs_step(
     support_feet: tuple[str, ...],
     corners_in_sole: dict[str, np.ndarray],
     config: ControllerConfig,
+    inner: SupportPolygon | None = None,
 ) -> bool:
-    """Whether the trigger indicator lies outside the support polygon of ``support_feet``."""
+    """Whether the trigger indicator lies outside the support polygon of ``support_feet``.
+
+    ``inner``, a polygon known to lie inside that support polygon (the controller's, of the sole
+    corners inset by the stage-1 CoP margin), saves building the support polygon while the
+    trigger lies inside it (speed; the answer is the same).
+    """
     if not support_feet:
         return False
-    polygon = SupportPolygon.from_points(sole_corners_xy(dynamics, corners_in_sole, support_feet))
-    return not polygon.contains(trigger_indicator(dynamics, config)[:2])
+    trigger = trigger_indicator(dynamics, config)
+    if inner is not None and inner.contains(trigger):
+        return False
+    polygon = SupportPolygon.from_points(
+        sole_corners_in_world(dynamics, corners_in_sole, support_feet)
+    )
+    return not polygon.contains(trigger)

@@ -16,10 +16,14 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import ConvexHull
+
+#: A ground point: (x, y, ...) as an array or a sequence of floats (later entries ignored).
+Point = np.ndarray | Sequence[float]
 
 #: Point sets up to this size use the monotone chain; larger ones Qhull.
 _SMALL_HULL = 32
@@ -128,7 +132,7 @@ class SupportPolygon:
         c = self.centroid
         return SupportPolygon(c + factor * (self.vertices - c))
 
-    def signed_distance(self, point_xy: np.ndarray) -> float:
+    def signed_distance(self, point_xy: Point) -> float:
         """Distance from the boundary, negative inside, positive outside (m)."""
         px, py = float(point_xy[0]), float(point_xy[1])
         if _USE_KERNELS:
@@ -151,11 +155,11 @@ class SupportPolygon:
         distance = math.sqrt(nearest_sq)
         return distance if outside else -distance
 
-    def contains(self, point_xy: np.ndarray) -> bool:
+    def contains(self, point_xy: Point) -> bool:
         """Whether the point is inside or on the boundary."""
         return self.signed_distance(point_xy) <= 0.0
 
-    def clamp(self, point_xy: np.ndarray) -> np.ndarray:
+    def clamp(self, point_xy: Point) -> np.ndarray:
         """The point itself if inside, else the nearest point of the boundary (2,)."""
         if _USE_KERNELS:
             return _k_clamp(self.vertices, float(point_xy[0]), float(point_xy[1]))
