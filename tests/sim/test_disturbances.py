@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from reactive_stepping.errors import InvalidInputError
-from reactive_stepping.sim.disturbances import BoxThrow, Push
+from reactive_stepping.sim.disturbances import TIME_TOLERANCE_S, BoxThrow, Push
 
 
 @pytest.mark.parametrize(
@@ -104,3 +104,42 @@ def test_disturbances_are_frozen() -> None:
     push = Push(1.0, 1.0, 0.0)
     with pytest.raises(AttributeError):
         push.force_n = 2.0  # type: ignore[misc]
+
+
+def _reference_mean_force(push: Push, t0: float, t1: float) -> np.ndarray:
+    """The step-averaged force by the definition: snapped overlap over the step length."""
+    tol = TIME_TOLERANCE_S
+    if t1 <= t0 or push.duration_s <= 0.0:
+        return np.zeros(3)
+
+    def snap(t: float) -> float:
+        t = push.start_s if abs(t - push.start_s) <= tol else t
+        return push.end_s if abs(t - push.end_s) <= tol else t
+
+    overlap = min(snap(t1), push.end_s) - max(snap(t0), push.start_s)
+    if overlap <= 0.0:
+        return np.zeros(3)
+    fraction = overlap / (t1 - t0)
+    return (1.0 if fraction > 1.0 - 1e-6 else fraction) * push.force_in_world_n
+
+
+def test_fraction_active_is_the_mean_force_share_near_every_edge() -> None:
+    """Windows straddling, touching and just missing the start and end (within and beyond the
+    time tolerance), also for pushes shorter than a step: bit-identical to the definition."""
+    dt = 0.001
+    for push in (
+        Push(force_n=100.0, duration_s=0.1, direction_deg=200.0, start_s=0.5),
+        Push(force_n=80.0, duration_s=0.0004, direction_deg=30.0, start_s=0.3002),
+        Push(force_n=50.0, duration_s=0.0, direction_deg=0.0, start_s=0.2),
+    ):
+        for edge in (push.start_s, push.end_s):
+            for shift in (-2 * dt, -dt, -0.5 * dt, -2e-9, -5e-10, 0.0, 5e-10, 2e-9, 0.5 * dt, dt):
+                for t0 in (edge + shift, edge + shift - dt):
+                    t1 = t0 + dt
+                    fraction = push.fraction_active_over(t0, t1)
+                    expected = _reference_mean_force(push, t0, t1)
+                    assert 0.0 <= fraction <= 1.0
+                    assert np.array_equal(push.mean_force_over(t0, t1), expected)
+                    assert np.array_equal(
+                        fraction * push.force_in_world_n if fraction else np.zeros(3), expected
+                    )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 from collections.abc import Callable
 
 import mujoco
@@ -320,3 +321,197 @@ def test_reset_replays_bit_identically(robot: RobotDescription, pd_hold: MakeCon
     first = _run_disturbed(robot, pd_hold, sim)
     second = _run_disturbed(robot, pd_hold, sim)
     assert np.array_equal(first, second)
+
+
+def test_step_names_infinite_torques_and_takes_huge_finite_ones(robot: RobotDescription) -> None:
+    sim = MujocoSimulation(robot)
+    n = len(robot.joint_names)
+    bad = np.zeros(n)
+    bad[5] = -np.inf
+    with pytest.raises(ControllerError, match=robot.joint_names[5]):
+        sim.step(bad)
+    sim.step(np.full(n, 1e200))  # τ·τ overflows, yet every torque is finite: clipped
+    assert np.all(np.isfinite(sim.data.ctrl))
+
+
+def test_state_snapshots_own_their_arrays(robot: RobotDescription) -> None:
+    """A state read stays as it was while the simulation goes on (no view of MuJoCo's data)."""
+    sim = MujocoSimulation(robot)
+    zero = np.zeros(len(robot.joint_names))
+    sim.step(zero)
+    state = sim.read_state()
+    arrays = [
+        state.base_position_in_world_m,
+        state.base_orientation_xyzw,
+        state.base_linear_velocity_in_world_mps,
+        state.base_angular_velocity_in_base_radps,
+        state.joint_positions_rad,
+        state.joint_velocities_radps,
+    ] + [a for f in state.feet.values() for a in (f.force_in_world_n, f.torque_at_sole_in_world_nm)]
+    kept = [a.copy() for a in arrays]
+    data = sim.data
+    buffers = (data.qpos, data.qvel, data.sensordata, data.site_xmat, data.site_xpos)
+    assert not any(np.shares_memory(a, b) for a in arrays for b in buffers)
+    for _ in range(5):
+        sim.step(zero)
+        sim.read_state()
+    assert all(np.array_equal(a, k) for a, k in zip(arrays, kept, strict=True))
+
+
+def _array_foot_sensing(sim: MujocoSimulation) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The foot sensing by the module docstring's array formulas, from the current data."""
+    model, data = sim.model, sim.data
+    out = {}
+    for foot in sim.description.feet:
+        site = model.site(foot.sole_site).id
+        plate = int(model.site_bodyid[site])
+        force = data.sensordata[model.sensor_adr[model.sensor(foot.force_sensor).id] + np.arange(3)]
+        torque = data.sensordata[
+            model.sensor_adr[model.sensor(foot.torque_sensor).id] + np.arange(3)
+        ]
+        rotation = data.site_xmat[site].reshape(1, 3, 3)
+        weight = model.body_subtreemass[plate] * model.opt.gravity
+        lever = data.subtree_com[plate] - data.site_xpos[site]
+        out[foot.name] = (
+            -np.matmul(rotation, force[None, :, None])[0, :, 0] - weight,
+            -np.matmul(rotation, torque[None, :, None])[0, :, 0] - np.cross(lever, weight),
+        )
+    return out
+
+
+def test_foot_sensing_is_bit_identical_to_the_array_formulas(robot: RobotDescription) -> None:
+    """Plain-float arithmetic must give the bits of the documented formula (checked where the
+    data still holds the sensed instant: after reset and set_state)."""
+    sim = MujocoSimulation(robot)
+    for _ in range(2):
+        state = sim.read_state()
+        expected = _array_foot_sensing(sim)
+        for name, (force, torque) in expected.items():
+            assert np.array_equal(state.feet[name].force_in_world_n, force)
+            assert np.array_equal(state.feet[name].torque_at_sole_in_world_nm, torque)
+        tilted = state.joint_positions_rad.copy()
+        tilted[list(robot.joint_names).index("left_ankle_roll")] = 0.1
+        sim.set_state(
+            RobotState(
+                time_s=0.0,
+                base_position_in_world_m=state.base_position_in_world_m
+                + np.array([0.01, 0.0, -0.001]),
+                base_orientation_xyzw=np.array([0.02, 0.03, 0.1, 1.0]),
+                base_linear_velocity_in_world_mps=np.zeros(3),
+                base_angular_velocity_in_base_radps=np.zeros(3),
+                joint_positions_rad=tilted,
+                joint_velocities_radps=np.zeros_like(tilted),
+                feet=state.feet,
+            )
+        )
+
+
+def _reference_contact_facts(sim: MujocoSimulation) -> tuple:
+    """The contact facts straight from MuJoCo's contact list, by geom and body names."""
+    model, data = sim.model, sim.data
+    floor = model.geom("floor").id
+    pelvis = model.body(sim.description.pelvis_body).id
+    robot_geoms = {
+        g for g in range(model.ngeom) if model.body_rootid[model.geom_bodyid[g]] == pelvis
+    }
+    soles = {
+        f.name: {
+            g
+            for g in range(model.ngeom)
+            if model.geom_bodyid[g] == model.site_bodyid[model.site(f.sole_site).id]
+        }
+        for f in sim.description.feet
+    }
+    name = {g: model.geom(g).name for g in range(model.ngeom)}
+    left_leg = {"left_thigh", "left_shank", "left_foot", "left_sole"}
+    right_leg = {"right_thigh", "right_shank", "right_foot", "right_sole"}
+    pairs = [
+        (int(data.contact.geom[i][0]), int(data.contact.geom[i][1]))
+        for i in range(data.ncon)
+        if data.contact.dist[i] <= 0.0
+    ]
+    both_ways = pairs + [(b, a) for a, b in pairs]
+    on_floor = {a for a, b in both_ways if b == floor and a in robot_geoms}
+    on_other = {a for a, b in both_ways if b != floor}
+    legs = []
+    for a, b in pairs:
+        if name[a] in left_leg and name[b] in right_leg:
+            legs.append((name[a], name[b]))
+        elif name[b] in left_leg and name[a] in right_leg:
+            legs.append((name[b], name[a]))
+    return (
+        tuple(bool(soles[f] & on_floor) for f in soles),
+        tuple(bool(soles[f] & on_other) for f in soles),
+        tuple(legs),
+        frozenset(on_floor),
+        bool(on_floor - set().union(*soles.values())),
+    )
+
+
+def _crossed_legs_state(sim: MujocoSimulation, lift_m: float) -> RobotState:
+    """The standing state with both hips rolled inward (the legs cross), lifted by ``lift_m``."""
+    state = sim.reset()
+    crossed = state.joint_positions_rad.copy()
+    names = list(sim.description.joint_names)
+    crossed[names.index("left_hip_roll")] = -0.2
+    crossed[names.index("right_hip_roll")] = 0.2
+    return dataclasses.replace(
+        state,
+        base_position_in_world_m=state.base_position_in_world_m + np.array([0.0, 0.0, lift_m]),
+        joint_positions_rad=crossed,
+    )
+
+
+def test_contact_facts_match_the_contact_list(robot: RobotDescription) -> None:
+    """Limp under a thrown box, then dropped with crossed legs: the one-pass facts agree with a
+    direct reading of the contacts at every step, and so do the per-question methods."""
+    sim = MujocoSimulation(robot, boxes=[BoxThrow(direction_deg=90.0, start_s=0.05, height_m=0.3)])
+    zero = np.zeros(len(robot.joint_names))
+    feet = robot.foot_names
+    seen = np.zeros(5, dtype=bool)
+    for tick in range(3000):
+        if tick == 2000:
+            sim.set_state(_crossed_legs_state(sim, 0.3))
+        else:
+            sim.step(zero)
+        facts = sim.contact_facts()
+        assert (
+            facts.feet_in_contact,
+            facts.soles_touching_other_than_floor,
+            facts.leg_collisions,
+            facts.robot_floor_geoms,
+            facts.non_sole_on_floor,
+        ) == _reference_contact_facts(sim)
+        assert sim.feet_in_contact() == dict(zip(feet, facts.feet_in_contact, strict=True))
+        assert sim.soles_touching_other_than_floor() == dict(
+            zip(feet, facts.soles_touching_other_than_floor, strict=True)
+        )
+        assert sim.leg_collisions() == list(facts.leg_collisions)
+        assert sim.fallen() == (
+            sim.pelvis_height_m() < 0.5 * sim.standing_pelvis_height_m or facts.non_sole_on_floor
+        )
+        seen |= [
+            any(facts.feet_in_contact),
+            any(facts.soles_touching_other_than_floor),
+            bool(facts.leg_collisions),
+            facts.non_sole_on_floor,
+            not all(facts.feet_in_contact),
+        ]
+    assert seen.all(), seen
+
+
+def test_contact_facts_follow_step_reset_and_set_state(robot: RobotDescription) -> None:
+    sim = MujocoSimulation(robot)
+    state = sim.read_state()
+    assert sim.contact_facts().feet_in_contact == (True, True)
+    lifted = dataclasses.replace(
+        state, base_position_in_world_m=state.base_position_in_world_m + np.array([0.0, 0.0, 0.2])
+    )
+    sim.set_state(lifted)
+    assert sim.contact_facts().feet_in_contact == (False, False)
+    sim.reset()
+    assert sim.contact_facts().feet_in_contact == (True, True)
+    sim.set_state(lifted)
+    for _ in range(400):  # falls back onto the ground
+        sim.step(np.zeros(len(robot.joint_names)))
+    assert any(sim.contact_facts().feet_in_contact)

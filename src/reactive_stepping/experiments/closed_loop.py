@@ -6,6 +6,7 @@ recorder are hooks called after every physics step, so the loop itself never cha
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -72,18 +73,42 @@ class RunOutcome:
     controller_config: ControllerConfig
 
 
+#: Normal force (N) below which a foot's CoP is not defined (NaN).
+MIN_COP_FORCE_N = 1.0
+
+
 def measured_cops(
-    state_feet: dict[str, FootSensing], foot_names: Sequence[str], min_force_n: float = 1.0
+    state_feet: dict[str, FootSensing],
+    foot_names: Sequence[str],
+    min_force_n: float = MIN_COP_FORCE_N,
 ) -> np.ndarray:
     """Per foot, the CoP from its F/T reading: p = o + (−τ_y, τ_x, 0) / f_z (flat ground)."""
-    out = np.full((len(foot_names), 3), np.nan)
-    for i, name in enumerate(foot_names):
-        sensing = state_feet[name]
-        fz = sensing.normal_force_n
-        if fz > min_force_n:
-            tau = sensing.torque_at_sole_in_world_nm
-            out[i] = np.array([-tau[1] / fz, tau[0] / fz, 0.0])
-    return out
+    rows = [_cop_in_sole(state_feet[name], min_force_n) for name in foot_names]
+    return np.array(rows, dtype=float).reshape(len(foot_names), 3)
+
+
+def _cop_in_sole(sensing: FootSensing, min_force_n: float) -> tuple[float, float, float]:
+    """One foot's CoP relative to its sole origin (NaN below ``min_force_n``), plain floats:
+    a few numbers per tick, where numpy's per-call cost would dominate."""
+    fz = sensing.normal_force_n
+    if fz > min_force_n:
+        tau_x, tau_y, _ = sensing.torque_at_sole_in_world_nm.tolist()
+        return (-tau_y / fz, tau_x / fz, 0.0)
+    return (math.nan, math.nan, math.nan)
+
+
+def _cops_in_world(
+    state_feet: dict[str, FootSensing],
+    foot_names: Sequence[str],
+    sole_positions: dict[str, np.ndarray],
+) -> np.ndarray:
+    """:func:`measured_cops` moved from the sole origins to the world frame, z = 0 (n_feet, 3)."""
+    rows = []
+    for name in foot_names:
+        x, y, _ = _cop_in_sole(state_feet[name], MIN_COP_FORCE_N)
+        sole_x, sole_y, _ = sole_positions[name].tolist()
+        rows.append((x + sole_x, y + sole_y, 0.0))
+    return np.array(rows, dtype=float).reshape(len(foot_names), 3)
 
 
 def build_controller(
@@ -122,6 +147,7 @@ def run_scenario(
     n_steps = round(scenario.sim_time_s / sim.timestep_s)
     fall_time: float | None = None
     fall_reason: str | None = None
+    push_forces = [(push, push.force_in_world_n) for push in scenario.pushes]
     wall0 = time.perf_counter()
     for _ in range(n_steps):
         out = ctrl.step(state)
@@ -130,24 +156,16 @@ def run_scenario(
         log.time_s.append(state.time_s)
         log.records.append(out.record)
         log.torques_nm.append(out.torques_nm)
-        cops = measured_cops(state.feet, feet)
-        positions = sim.sole_positions_in_world_m()
-        for i, name in enumerate(feet):
-            cops[i] += positions[name]
-            cops[i, 2] = 0.0
-        log.measured_cop_m.append(cops)
+        log.measured_cop_m.append(_cops_in_world(state.feet, feet, sim.sole_positions_in_world_m()))
         log.foot_normal_force_n.append(np.array([state.feet[f].normal_force_n for f in feet]))
-        contact = sim.feet_in_contact()
-        log.feet_in_contact.append(np.array([contact[f] for f in feet]))
-        other = sim.soles_touching_other_than_floor()
-        log.soles_touching_objects.append(np.array([other[f] for f in feet]))
+        contacts = sim.contact_facts()  # one pass over the contacts for all of this tick's facts
+        log.feet_in_contact.append(np.array(contacts.feet_in_contact))
+        log.soles_touching_objects.append(np.array(contacts.soles_touching_other_than_floor))
         log.push_force_n.append(
-            sum(
-                (p.force_in_world_n for p in scenario.pushes if p.active(state.time_s)), np.zeros(3)
-            )
+            sum((force for push, force in push_forces if push.active(state.time_s)), np.zeros(3))
         )
         log.pelvis_height_m.append(float(state.base_position_in_world_m[2]))
-        for pair in sim.leg_collisions():
+        for pair in contacts.leg_collisions:
             log.leg_collisions.append((state.time_s, pair))
         for hook in hooks:
             hook.on_step(sim, out.record)

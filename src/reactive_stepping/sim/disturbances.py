@@ -102,22 +102,37 @@ class Push:
             and self.duration_s > 0.0
         )
 
+    def fraction_active_over(self, t0_s: float, t1_s: float) -> float:
+        """The fraction (0 to 1) of ``[t0_s, t1_s)`` during which the push acts.
+
+        Start and end within :data:`TIME_TOLERANCE_S` of a step boundary count as on it; a
+        fraction within 1e-6 of 1 is 1 (the rounding noise of accumulated time).
+        """
+        if (
+            t1_s <= t0_s
+            or self.duration_s <= 0.0
+            # clear of the push even after snapping (the cheap answer for most steps)
+            or t1_s < self.start_s - TIME_TOLERANCE_S
+            or t0_s > self.start_s + self.duration_s + TIME_TOLERANCE_S
+        ):
+            return 0.0
+        t0 = _snap(_snap(t0_s, self.start_s), self.end_s)
+        t1 = _snap(_snap(t1_s, self.start_s), self.end_s)
+        overlap = min(t1, self.end_s) - max(t0, self.start_s)
+        if overlap <= 0.0:
+            return 0.0
+        fraction = overlap / (t1_s - t0_s)
+        return 1.0 if fraction > 1.0 - 1e-6 else fraction
+
     def mean_force_over(self, t0_s: float, t1_s: float) -> np.ndarray:
         """The force (3,) averaged over ``[t0_s, t1_s)``.
 
         A simulator applying this during a step of ``[t0, t1)`` delivers exactly the push's
         impulse in total, even when the push starts, ends or lasts a fraction of a step.
         """
-        if t1_s <= t0_s or self.duration_s <= 0.0:
+        fraction = self.fraction_active_over(t0_s, t1_s)
+        if fraction == 0.0:
             return np.zeros(3)
-        t0 = _snap(_snap(t0_s, self.start_s), self.end_s)
-        t1 = _snap(_snap(t1_s, self.start_s), self.end_s)
-        overlap = min(t1, self.end_s) - max(t0, self.start_s)
-        if overlap <= 0.0:
-            return np.zeros(3)
-        fraction = overlap / (t1_s - t0_s)
-        if fraction > 1.0 - 1e-6:  # a whole step: drop the rounding noise of accumulated time
-            fraction = 1.0
         return fraction * self.force_in_world_n
 
 

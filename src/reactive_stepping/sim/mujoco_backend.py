@@ -86,6 +86,29 @@ class _BoxIndex:
     parking_position_m: tuple[float, float, float]
 
 
+@dataclass(frozen=True)
+class ContactFacts:
+    """What the current contacts say, from one pass over them (only touching ones, distance <= 0).
+
+    Per-foot tuples follow ``description.feet``; geoms are MuJoCo geom ids.
+
+    Attributes:
+        feet_in_contact: per foot, one of its sole geoms touches the floor.
+        soles_touching_other_than_floor: per foot, one of its sole geoms touches something that
+            is not the floor (see :meth:`MujocoSimulation.soles_touching_other_than_floor`).
+        leg_collisions: (geom of ``feet[0]``'s leg, geom of ``feet[1]``'s leg) name pairs, in
+            contact order.
+        robot_floor_geoms: the robot geoms touching the floor.
+        non_sole_on_floor: a robot geom other than a sole touches the floor.
+    """
+
+    feet_in_contact: tuple[bool, ...]
+    soles_touching_other_than_floor: tuple[bool, ...]
+    leg_collisions: tuple[tuple[str, str], ...]
+    robot_floor_geoms: frozenset[int]
+    non_sole_on_floor: bool
+
+
 class MujocoSimulation:
     """One robot on flat ground in MuJoCo, with scheduled pushes and thrown boxes.
 
@@ -203,7 +226,6 @@ class MujocoSimulation:
         self._floor_geom_mask = self._find_floor(model)
 
         feet: list[_FootIndex] = []
-        self._sole_geom_mask = np.zeros(model.ngeom, dtype=bool)
         for foot in description.feet:
             site_id = self._named_id(mujoco.mjtObj.mjOBJ_SITE, foot.sole_site, "site")
             plate = int(model.site_bodyid[site_id])
@@ -212,7 +234,6 @@ class MujocoSimulation:
                 raise RobotDescriptionError(
                     f"{description.name}: the body of site {foot.sole_site!r} carries no geom"
                 )
-            self._sole_geom_mask[list(sole_geoms)] = True
             feet.append(
                 _FootIndex(
                     name=foot.name,
@@ -249,14 +270,39 @@ class MujocoSimulation:
 
         self._foot_site_ids = np.array([f.site_id for f in self._feet], dtype=int)
         self._foot_plate_ids = np.array([f.plate_body_id for f in self._feet], dtype=int)
-        self._foot_force_adr = np.array([f.force_adr + np.arange(3) for f in self._feet])
-        self._foot_torque_adr = np.array([f.torque_adr + np.arange(3) for f in self._feet])
-        self._plate_weights = np.outer(
-            model.body_subtreemass[self._foot_plate_ids], model.opt.gravity
+        # sensordata addresses (2, n_feet, 3): forces, then torques; one gather reads them all
+        self._foot_wrench_adr = np.array(
+            [
+                [f.force_adr + np.arange(3) for f in self._feet],
+                [f.torque_adr + np.arange(3) for f in self._feet],
+            ]
         )
+        # m_plate * g per foot, as floats: the foot sensing is plain-float arithmetic
+        self._plate_weights: list[list[float]] = np.outer(
+            model.body_subtreemass[self._foot_plate_ids], model.opt.gravity
+        ).tolist()
         self._sensor_snapshot: tuple[np.ndarray, ...] = ()
         self._foot_sensing_cache: dict[str, FootSensing] = {}
         self._foot_sensing_valid = False
+        self._contact_cache: ContactFacts | None = None
+
+        # --- per-tick fast paths (see step, read_state, contact_facts) ---------------
+        self._timestep = float(model.opt.timestep)  # = timestep_s, read once
+        self._unit_gear = bool(np.all(self._gear == 1.0))
+        r = self._root_qpos
+        self._quat_xyzw_adr = np.array([r + 4, r + 5, r + 6, r + 3])
+        self._push_terms = tuple(
+            (push, body_id, push.force_in_world_n)
+            for push, body_id in zip(self._pushes, self._push_body_ids, strict=True)
+        )
+        # geom id -> flag lists: indexing a Python list is far cheaper than a numpy scalar
+        self._is_floor: list[bool] = self._floor_geom_mask.tolist()
+        self._is_robot: list[bool] = self._robot_geom_mask.tolist()
+        self._sole_geom_sets = tuple(frozenset(f.sole_geom_ids) for f in self._feet)
+        self._all_sole_geoms = frozenset(g for f in self._feet for g in f.sole_geom_ids)
+        self._leg_flags: list[list[bool]] = [mask.tolist() for mask in self._leg_geom_masks]
+        self._geom_names = [self._geom_name(g) for g in range(model.ngeom)]
+
         self._standing_pelvis_height_m = float("nan")
         self.reset()
 
@@ -331,23 +377,23 @@ class MujocoSimulation:
         mujoco.mj_forward(model, data)
         self._standing_pelvis_height_m = float(data.xpos[self._pelvis_id, 2])
         self._read_foot_sensors()
+        self._contact_cache = None
         return self.read_state()
 
     def read_state(self) -> RobotState:
         """What the robot measures now (see the module docstring for the foot sensing)."""
         data = self._data
         r, d = self._root_qpos, self._root_dof
-        quat_wxyz = data.qpos[r + 3 : r + 7]
+        qpos, qvel = data.qpos, data.qvel
+        # gathers with index arrays return fresh copies: the state never aliases MuJoCo's buffers
         return RobotState(
             time_s=float(data.time),
-            base_position_in_world_m=data.qpos[r : r + 3].copy(),
-            base_orientation_xyzw=np.array(
-                [quat_wxyz[1], quat_wxyz[2], quat_wxyz[3], quat_wxyz[0]]
-            ),
-            base_linear_velocity_in_world_mps=data.qvel[d : d + 3].copy(),
-            base_angular_velocity_in_base_radps=data.qvel[d + 3 : d + 6].copy(),
-            joint_positions_rad=data.qpos[self._joint_qpos].copy(),
-            joint_velocities_radps=data.qvel[self._joint_dof].copy(),
+            base_position_in_world_m=qpos[r : r + 3].copy(),
+            base_orientation_xyzw=qpos[self._quat_xyzw_adr],  # (w, x, y, z) -> (x, y, z, w)
+            base_linear_velocity_in_world_mps=qvel[d : d + 3].copy(),
+            base_angular_velocity_in_base_radps=qvel[d + 3 : d + 6].copy(),
+            joint_positions_rad=qpos[self._joint_qpos],
+            joint_velocities_radps=qvel[self._joint_dof],
             feet=dict(self._foot_sensing()),
         )
 
@@ -376,6 +422,7 @@ class MujocoSimulation:
         data.xfrc_applied[:] = 0.0
         mujoco.mj_forward(self._model, data)
         self._read_foot_sensors()
+        self._contact_cache = None
 
     # ------------------------------------------------------------------ stepping
     def step(self, joint_torques_nm: np.ndarray) -> None:
@@ -392,23 +439,29 @@ class MujocoSimulation:
                 f"joint_torques_nm must have shape ({n},) in description.joint_names order, "
                 f"got shape {tau.shape}"
             )
-        if not np.all(np.isfinite(tau)):
+        if not np.isfinite(tau).all():  # the method: half the cost of np.all(...)
             bad = [self._description.joint_names[i] for i in np.flatnonzero(~np.isfinite(tau))]
             raise ControllerError(f"non-finite joint torques for {bad}")
         model, data = self._model, self._data
-        data.ctrl[self._actuator_ids] = np.clip(tau / self._gear, self._ctrl_low, self._ctrl_high)
+        ctrl = tau if self._unit_gear else tau / self._gear  # x / 1.0 is x exactly
+        data.ctrl[self._actuator_ids] = ctrl.clip(self._ctrl_low, self._ctrl_high)
 
         t0 = float(data.time)
-        if self._launch_due_boxes(t0):
+        if self._boxes and self._launch_due_boxes(t0):
             mujoco.mj_step1(model, data)  # the boxes moved: redo the position/velocity stages
         if self._pushes:
-            data.xfrc_applied[self._push_rows] = 0.0
-            t1 = t0 + self.timestep_s
-            for push, body_id in zip(self._pushes, self._push_body_ids, strict=True):
-                data.xfrc_applied[body_id, :3] += push.mean_force_over(t0, t1)
+            xfrc = data.xfrc_applied
+            xfrc[self._push_rows] = 0.0
+            t1 = t0 + self._timestep
+            for push, body_id, force in self._push_terms:
+                # = push.mean_force_over(t0, t1); a push not acting would add zeros: skipped
+                fraction = push.fraction_active_over(t0, t1)
+                if fraction > 0.0:
+                    xfrc[body_id, :3] += fraction * force
         mujoco.mj_step2(model, data)
         self._read_foot_sensors()
         mujoco.mj_step1(model, data)
+        self._contact_cache = None
 
     def _launch_due_boxes(self, t_s: float) -> bool:
         launched_any = False
@@ -428,14 +481,18 @@ class MujocoSimulation:
         return launched_any
 
     def _read_foot_sensors(self) -> None:
-        """Snapshot what the foot sensing needs; it is evaluated lazily by :meth:`read_state`."""
+        """Snapshot what the foot sensing needs; it is evaluated lazily by :meth:`read_state`.
+
+        Gathers return copies, so the snapshot survives the next ``mj_step1`` (``take`` is the
+        cheaper gather of whole rows).
+        """
         data = self._data
+        sites = self._foot_site_ids
         self._sensor_snapshot = (
-            data.sensordata[self._foot_force_adr].copy(),
-            data.sensordata[self._foot_torque_adr].copy(),
-            data.site_xmat[self._foot_site_ids].copy(),
-            data.site_xpos[self._foot_site_ids].copy(),
-            data.subtree_com[self._foot_plate_ids].copy(),
+            data.sensordata[self._foot_wrench_adr],  # (2, n_feet, 3) forces, torques; site frame
+            data.site_xmat.take(sites, axis=0),
+            data.site_xpos.take(sites, axis=0),
+            data.subtree_com.take(self._foot_plate_ids, axis=0),
         )
         self._foot_sensing_valid = False
 
@@ -443,72 +500,124 @@ class MujocoSimulation:
         """Ground reaction on each sole, from its F/T sensor, in world axes (see module doc)."""
         if self._foot_sensing_valid:
             return self._foot_sensing_cache
-        force_site, torque_site, xmat, site_pos, plate_com = self._sensor_snapshot
-        rotations = xmat.reshape(-1, 3, 3)
-        force_sensor = np.matmul(rotations, force_site[:, :, None])[:, :, 0]
-        torque_sensor = np.matmul(rotations, torque_site[:, :, None])[:, :, 0]
-        weight = self._plate_weights  # (n_feet, 3), m_plate * g
-        lever = plate_com - site_pos
-        moment_of_weight = np.stack(
-            [
-                lever[:, 1] * weight[:, 2] - lever[:, 2] * weight[:, 1],
-                lever[:, 2] * weight[:, 0] - lever[:, 0] * weight[:, 2],
-                lever[:, 0] * weight[:, 1] - lever[:, 1] * weight[:, 0],
-            ],
-            axis=1,
-        )
-        grf = -force_sensor - weight
-        moment = -torque_sensor - moment_of_weight
-        self._foot_sensing_cache = {
-            foot.name: FootSensing(force_in_world_n=grf[i], torque_at_sole_in_world_nm=moment[i])
-            for i, foot in enumerate(self._feet)
-        }
+        wrench_site, xmat, site_pos, plate_com = self._sensor_snapshot
+        # R·f and R·τ of every foot in one broadcast matmul: each product is the same BLAS
+        # matrix-vector call as a foot-by-foot matmul, so the bits are the same
+        forces, torques = np.matmul(xmat.reshape(-1, 3, 3), wrench_site[..., None]).tolist()
+        levers = (plate_com - site_pos).tolist()
+        # The rest in plain floats (a dozen numbers: numpy's per-call cost would dominate), the
+        # same IEEE operations as the array formulas F = -R·f - m·g, τ = -R·τ_s - lever × m·g.
+        sensing = {}
+        for foot, ((fx,), (fy,), (fz,)), ((tx,), (ty,), (tz,)), (lx, ly, lz), (wx, wy, wz) in zip(
+            self._feet, forces, torques, levers, self._plate_weights, strict=True
+        ):
+            sensing[foot.name] = FootSensing(
+                force_in_world_n=np.array((-fx - wx, -fy - wy, -fz - wz)),
+                torque_at_sole_in_world_nm=np.array(
+                    (
+                        -tx - (ly * wz - lz * wy),
+                        -ty - (lz * wx - lx * wz),
+                        -tz - (lx * wy - ly * wx),
+                    )
+                ),
+            )
+        self._foot_sensing_cache = sensing
         self._foot_sensing_valid = True
-        return self._foot_sensing_cache
+        return sensing
 
     # ------------------------------------------------------------------ queries
-    def _touching_contacts(self) -> np.ndarray:
-        """Geom pairs (k, 2) of the current contacts that touch (distance <= 0)."""
+    def contact_facts(self) -> ContactFacts:
+        """Every contact fact of the current state, from one pass over MuJoCo's contacts.
+
+        Computed on first use after a step, reset or set_state and kept until the next one, so
+        the per-tick questions (feet in contact, soles touching objects, leg collisions, fallen)
+        share one pass.
+        """
+        if self._contact_cache is None:
+            self._contact_cache = self._scan_contacts()
+        return self._contact_cache
+
+    def _touching_pairs(self) -> list[list[int]]:
+        """Geom pairs [g1, g2] of the current contacts that touch (distance <= 0), in order."""
         data = self._data
         if data.ncon == 0:
-            return np.zeros((0, 2), dtype=int)
-        geoms = np.asarray(data.contact.geom)
-        return geoms[np.asarray(data.contact.dist) <= 0.0]
+            return []
+        contact = data.contact
+        return [
+            pair
+            for pair, dist in zip(contact.geom.tolist(), contact.dist.tolist(), strict=True)
+            if dist <= 0.0
+        ]
 
-    def _robot_floor_geoms(self) -> np.ndarray:
-        """Robot geoms currently touching the floor."""
-        pairs = self._touching_contacts()
-        floor = self._floor_geom_mask
-        robot = self._robot_geom_mask
-        first = pairs[floor[pairs[:, 1]] & robot[pairs[:, 0]], 0]
-        second = pairs[floor[pairs[:, 0]] & robot[pairs[:, 1]], 1]
-        return np.concatenate([first, second])
+    def _scan_contacts(self) -> ContactFacts:
+        # One plain-Python pass with geom-id -> flag lists: a dozen contacts, so numpy's
+        # per-call cost would dominate.
+        floor, robot = self._is_floor, self._is_robot
+        on_floor: set[int] = set()
+        touching_other: set[int] = set()
+        legs: list[tuple[int, int]] = []
+        first_leg, second_leg = self._leg_flags if len(self._leg_flags) >= 2 else ([], [])
+        previous: list[int] = []
+        leg: tuple[int, int] | None = None
+        for pair in self._touching_pairs():
+            # MuJoCo lists the contact points of one geom pair one after the other: a repeat
+            # adds nothing but its leg collision again
+            if pair != previous:
+                previous = pair
+                g1, g2 = pair
+                floor1, floor2 = floor[g1], floor[g2]
+                if floor2:
+                    if robot[g1]:
+                        on_floor.add(g1)
+                else:
+                    touching_other.add(g1)
+                if floor1:
+                    if robot[g2]:
+                        on_floor.add(g2)
+                else:
+                    touching_other.add(g2)
+                leg = None
+                if first_leg:
+                    if first_leg[g1] and second_leg[g2]:
+                        leg = (g1, g2)
+                    elif first_leg[g2] and second_leg[g1]:
+                        leg = (g2, g1)
+            if leg is not None:
+                legs.append(leg)
+        names = self._geom_names
+        soles = self._sole_geom_sets
+        return ContactFacts(
+            feet_in_contact=tuple([not on_floor.isdisjoint(sole) for sole in soles]),
+            soles_touching_other_than_floor=tuple(
+                [not touching_other.isdisjoint(sole) for sole in soles]
+            ),
+            leg_collisions=tuple([(names[g1], names[g2]) for g1, g2 in legs]),
+            robot_floor_geoms=frozenset(on_floor),
+            non_sole_on_floor=not on_floor <= self._all_sole_geoms,
+        )
 
     def foot_contact_bodies(self) -> frozenset[str]:
         """Names of the robot bodies touching the floor (normally only the sole bodies)."""
         model = self._model
-        bodies = {int(model.geom_bodyid[g]) for g in self._robot_floor_geoms()}
+        bodies = {int(model.geom_bodyid[g]) for g in self.contact_facts().robot_floor_geoms}
         return frozenset(model.body(b).name for b in bodies)
 
     def feet_in_contact(self) -> dict[str, bool]:
         """Per foot name: whether one of its sole geoms touches the floor."""
-        touching = set(self._robot_floor_geoms().tolist())
-        return {f.name: any(g in touching for g in f.sole_geom_ids) for f in self._feet}
+        flags = self.contact_facts().feet_in_contact
+        return {f.name: flag for f, flag in zip(self._feet, flags, strict=True)}
 
     def soles_touching_other_than_floor(self) -> dict[str, bool]:
         """Per foot name: whether one of its sole geoms touches anything but the floor (a thrown
         box lying on the ground, the other foot). The sole's F/T reading then includes that
         force, and the CoP computed from it is not the ground's CoP."""
-        pairs = self._touching_contacts()
-        floor = self._floor_geom_mask
-        other = np.concatenate([pairs[~floor[pairs[:, 1]], 0], pairs[~floor[pairs[:, 0]], 1]])
-        touching = set(other.tolist())
-        return {f.name: any(g in touching for g in f.sole_geom_ids) for f in self._feet}
+        flags = self.contact_facts().soles_touching_other_than_floor
+        return {f.name: flag for f, flag in zip(self._feet, flags, strict=True)}
 
     def non_sole_floor_contacts(self) -> list[str]:
         """Names of the robot geoms other than soles that touch the floor."""
-        geoms = [g for g in self._robot_floor_geoms().tolist() if not self._sole_geom_mask[g]]
-        return [self._geom_name(g) for g in sorted(set(geoms))]
+        geoms = self.contact_facts().robot_floor_geoms - self._all_sole_geoms
+        return [self._geom_names[g] for g in sorted(geoms)]
 
     def pelvis_height_m(self) -> float:
         return float(self._data.xpos[self._pelvis_id, 2])
@@ -517,8 +626,7 @@ class MujocoSimulation:
         """Pelvis below 50 % of its standing height, or a non-sole robot geom on the floor."""
         if self.pelvis_height_m() < FALL_HEIGHT_FRACTION * self._standing_pelvis_height_m:
             return True
-        geoms = self._robot_floor_geoms()
-        return bool(np.any(~self._sole_geom_mask[geoms]))
+        return self.contact_facts().non_sole_on_floor
 
     def leg_collisions(self) -> list[tuple[str, str]]:
         """Active contacts between a geom of the first foot's leg and one of the second's.
@@ -526,16 +634,7 @@ class MujocoSimulation:
         Each pair is (geom of ``feet[0]``'s leg, geom of ``feet[1]``'s leg). Empty if the
         robot's collision bits exclude leg-leg contacts.
         """
-        if len(self._leg_geom_masks) < 2:
-            return []
-        first, second = self._leg_geom_masks[0], self._leg_geom_masks[1]
-        found: list[tuple[str, str]] = []
-        for g1, g2 in self._touching_contacts().tolist():
-            if first[g1] and second[g2]:
-                found.append((self._geom_name(g1), self._geom_name(g2)))
-            elif first[g2] and second[g1]:
-                found.append((self._geom_name(g2), self._geom_name(g1)))
-        return found
+        return list(self.contact_facts().leg_collisions)
 
     def sole_positions_in_world_m(self) -> dict[str, np.ndarray]:
         """Per foot name: the sole site (centre of the sole's bottom face), world frame."""
@@ -578,7 +677,7 @@ class MujocoSimulation:
         model = self._model
         geom_to_box = {b.geom_id: i for i, b in enumerate(self._boxes)}
         found: list[tuple[int, str]] = []
-        for g1, g2 in self._touching_contacts().tolist():
+        for g1, g2 in self._touching_pairs():
             for box_geom, other in ((g1, g2), (g2, g1)):
                 if box_geom in geom_to_box and self._robot_geom_mask[other]:
                     body = model.body(int(model.geom_bodyid[other])).name
