@@ -200,3 +200,177 @@ def test_the_inset_polygon_shortcut_gives_the_same_trigger_decision(model, corne
         assert needs_step(dynamics, feet, corners, config, inner) == needs_step(
             dynamics, feet, corners, config
         )
+
+
+def _fake_dynamics(rng: np.random.Generator, model: RobotModel) -> DynamicsSnapshot:
+    """A standing snapshot with the CoM, the momentum and the feet poses perturbed."""
+    import types
+
+    base = model.compute(model.standing_configuration(), np.zeros(model.nv))
+    feet = {}
+    for name, kin in base.feet.items():
+        angle = rng.normal(scale=0.3)
+        tilt = rng.normal(scale=0.05, size=2)
+        c, s = np.cos(angle), np.sin(angle)
+        yaw = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        roll = np.array(
+            [
+                [1.0, 0.0, 0.0],
+                [0.0, np.cos(tilt[0]), -np.sin(tilt[0])],
+                [0.0, np.sin(tilt[0]), np.cos(tilt[0])],
+            ]
+        )
+        position = kin.position_in_world_m + rng.normal(scale=[0.1, 0.1, 0.03])
+        feet[name] = types.SimpleNamespace(
+            position_in_world_m=position, rotation_in_world=yaw @ roll @ kin.rotation_in_world
+        )
+    return types.SimpleNamespace(  # type: ignore[return-value]
+        feet=feet,
+        com_position_in_world_m=base.com_position_in_world_m + rng.normal(scale=0.05, size=3),
+        centroidal_momentum=rng.normal(scale=[40.0, 40.0, 5.0, 3.0, 3.0, 1.0]),
+        mass_kg=base.mass_kg,
+        base_rotation_in_world=base.base_rotation_in_world,
+    )
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [{}, {"stepping.landing_descent_slope": 0.5}, {"stepping.collision_apex_at_liftoff": False}],
+)
+def test_compiled_swing_geometry_matches_the_numpy_form(model, corners, overrides):
+    """_swing_geometry_compiled (one kernel) and _swing_geometry (NumPy) agree, to rounding
+    (bit for bit on FMA hardware with OpenBLAS), on s_des, s_proj, the avoidance flag and side,
+    and the phase switch, over random states in lifting and landing."""
+    from reactive_stepping.control import stepping as module
+
+    if not module._USE_KERNELS:
+        pytest.skip("REACTIVE_STEPPING_JIT=0: only the NumPy form exists")
+    config = apply_overrides(ControllerConfig(), overrides) if overrides else ControllerConfig()
+    rng = np.random.default_rng(11)
+    names = sorted(corners)
+    switched = avoided = 0
+    for trial in range(400):
+        dynamics = _fake_dynamics(rng, model)
+        swing, support = names[trial % 2], names[1 - trial % 2]
+        phase = Phase.LIFTING if trial % 3 else Phase.LANDING
+        side = int(rng.integers(-1, 2))
+        offset = rng.normal(scale=0.05, size=2)
+        steps = []
+        for _ in range(2):
+            step = ReactiveStep(config, corners, swing, support, 0.8)
+            step.phase = phase
+            step._left_ground = bool(trial % 4)
+            step._avoid_side = side
+            if trial % 5:
+                step._liftoff_xy = dynamics.feet[swing].position_in_world_m[:2] + offset
+            steps.append(step)
+        a = steps[0]._swing_geometry_compiled(dynamics)
+        b = steps[1]._swing_geometry(dynamics)
+        for x, y in zip(a[:3], b[:3], strict=True):
+            np.testing.assert_allclose(x, y, rtol=0.0, atol=1e-12)
+        assert a[3] == b[3]
+        assert steps[0].phase is steps[1].phase
+        assert steps[0]._avoid_side == steps[1]._avoid_side
+        np.testing.assert_array_equal(steps[0]._liftoff_xy, steps[1]._liftoff_xy)
+        switched += steps[0].phase is not phase
+        avoided += bool(a[3])
+    assert switched > 0 and avoided > 0  # both branches were exercised
+
+
+def test_compiled_sole_heights_and_upper_body_match_the_numpy_form(model, corners):
+    """The controller's lowest-corner height, stepping's swing-sole height and the upper-body
+    PD: their kernels give the Python/NumPy values."""
+    from reactive_stepping.control import controller as ctrl_module
+    from reactive_stepping.control import stepping as module
+    from reactive_stepping.control import upper_body as ub_module
+    from reactive_stepping.control.controller import BalanceController
+    from reactive_stepping.control.stepping import sole_corners_xyz
+
+    controller = BalanceController(model)
+    rng = np.random.default_rng(3)
+    for _ in range(100):
+        dynamics = _fake_dynamics(rng, model)
+        for name in corners:
+            kin = dynamics.feet[name]
+            r20, r21, r22 = kin.rotation_in_world[2].tolist()
+            expected = float(kin.position_in_world_m[2]) + min(
+                r20 * x + r21 * y + r22 * z for x, y, z in corners[name].tolist()
+            )
+            assert controller._lowest_corner_z(dynamics, name) == expected
+            if module._USE_KERNELS:
+                lowest = module._k_lowest_corner_z(
+                    kin.position_in_world_m,
+                    kin.rotation_in_world,
+                    np.ascontiguousarray(corners[name]),
+                )
+                reference = float(np.min(sole_corners_xyz(dynamics, corners, name)[:, 2]))
+                assert lowest == pytest.approx(reference, abs=1e-12)
+    q = model.standing_configuration() + rng.normal(scale=0.1, size=model.nq)
+    v = rng.normal(size=model.nv)
+    dynamics = model.compute(q, v)
+    pose = controller.upper_body
+    compiled = pose.accelerations(dynamics)
+    saved = ub_module._USE_KERNELS
+    ub_module._USE_KERNELS = False
+    try:
+        np.testing.assert_array_equal(pose.accelerations(dynamics), compiled)
+    finally:
+        ub_module._USE_KERNELS = saved
+    assert ctrl_module._USE_KERNELS in (True, False)
+
+
+def test_record_lazy_fields_equal_the_eager_values_and_the_record_is_frozen(model):
+    """The record's lazily computed fields are the tick's values; the record cannot be changed,
+    and pickles and copies as a plain record."""
+    import copy
+    import pickle
+
+    from reactive_stepping.control.controller import BalanceController
+    from reactive_stepping.control.desired_cop import desired_cop
+    from reactive_stepping.model.state import FootSensing, RobotState, to_pinocchio
+
+    q = model.standing_configuration()
+    weight = 56.0 * 9.81 / 2
+    state = RobotState(
+        time_s=0.0,
+        base_position_in_world_m=q[:3].copy(),
+        base_orientation_xyzw=q[3:7].copy(),
+        base_linear_velocity_in_world_mps=np.array([0.3, 0.1, 0.0]),
+        base_angular_velocity_in_base_radps=np.zeros(3),
+        joint_positions_rad=q[7:].copy(),
+        joint_velocities_radps=np.zeros(model.nv - 6),
+        feet={
+            f: FootSensing(np.array([0.0, 0.0, weight]), np.zeros(3))
+            for f in model.description.foot_names
+        },
+    )
+    controller = BalanceController(model)
+    controller.reset()
+    out = controller.step(state)
+    record = out.record
+    clone = pickle.loads(pickle.dumps(record))
+    copied = copy.deepcopy(record)
+    snapshot = model.compute(*to_pinocchio(state))
+    indicators = controller.config.indicators
+    for name, gains in (
+        ("trigger_cop_m", indicators.trigger),
+        ("lift_cop_m", indicators.lift),
+        ("target_cop_m", indicators.target),
+    ):
+        expected = desired_cop(
+            snapshot.com_position_in_world_m, snapshot.centroidal_momentum, snapshot.mass_kg, gains
+        )
+        for r in (record, clone, copied):
+            np.testing.assert_array_equal(getattr(r, name), expected)
+    assert record.trigger_cop_m is record.trigger_cop_m  # computed once
+    assert record.desired_momentum_rate.shape == (6,)
+    for name, kin in snapshot.feet.items():
+        np.testing.assert_array_equal(record.foot_positions_m[name], kin.position_in_world_m)
+        np.testing.assert_array_equal(record.foot_rotations[name], kin.rotation_in_world)
+    assert set(record.foot_cops_m) == set(out.momentum.contact.reactions)
+    assert "_lazy" not in vars(clone)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        record.trigger_cop_m = np.zeros(3)  # type: ignore[misc]
+    with pytest.raises(AttributeError):
+        _ = record.no_such_field
+    assert {f.name for f in dataclasses.fields(record)} <= set(vars(record))

@@ -11,6 +11,8 @@ This uses what a real robot has (F/T sensors and joint encoders); no simulator c
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from ..model.state import RobotState
 from .config import ContactConfig
 
@@ -33,13 +35,13 @@ class ContactEstimator:
 
     def update(self, state: RobotState) -> dict[str, bool]:
         """Loaded flags after this measurement."""
+        flags = self._in_contact
+        feet = state.feet
+        liftoff, touchdown = self.config.liftoff_force_n, self.config.touchdown_force_n
         for name in self.foot_names:
-            fz = state.feet[name].normal_force_n
-            if self._in_contact[name]:
-                self._in_contact[name] = fz >= self.config.liftoff_force_n
-            else:
-                self._in_contact[name] = fz > self.config.touchdown_force_n
-        return dict(self._in_contact)
+            fz = feet[name].normal_force_n
+            flags[name] = fz >= liftoff if flags[name] else fz > touchdown
+        return dict(flags)
 
     def on_ground(
         self, loaded: dict[str, bool], sole_heights_m: dict[str, float]
@@ -49,3 +51,11 @@ class ContactEstimator:
             name: loaded[name] or sole_heights_m[name] <= self.config.ground_height_m
             for name in self.foot_names
         }
+
+    def feet_on_ground(
+        self, loaded: dict[str, bool], sole_height_m: Callable[[str], float]
+    ) -> tuple[str, ...]:
+        """The feet :meth:`on_ground` says are on the ground, in foot order; the sole height
+        is asked for the unloaded feet only (the loaded ones are on the ground whatever it is)."""
+        ground_m = self.config.ground_height_m
+        return tuple(f for f in self.foot_names if loaded[f] or sole_height_m(f) <= ground_m)

@@ -8,24 +8,26 @@ Imports no simulator; hand it a :class:`RobotState` and it answers.
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..errors import ControllerError, InvalidInputError
 from ..model.dynamics import DynamicsSnapshot, RobotModel
 from ..model.state import RobotState, to_pinocchio
-from .config import ControllerConfig
+from .config import ControllerConfig, IndicatorsConfig
 from .contact_estimation import ContactEstimator
 from .contact_wrench import inset_sole_corners
 from .desired_cop import desired_cops
 from .inputs import MomentumInputs
 from .momentum_controller import MomentumController, MomentumControlResult
 from .postural import postural_inputs
-from .stepping import Phase, ReactiveStep, StepTick, sole_corners_in_world
+from .stepping import Phase, ReactiveStep, StepTick
 from .supervisor import needs_step
-from .support_polygon import SupportPolygon
+from .support_polygon import SupportPolygon, soles_polygon
 from .upper_body import UpperBodyPose
 
 CONTROLLER_KINDS = ("postural", "stepping", "capture-point")
@@ -81,6 +83,66 @@ class ControlRecord:
     saturated: bool
     fallback: bool
 
+    # Speed: the controller builds its records with _make_record, which leaves the fields that
+    # are only logged (the three indicators, the per-foot CoPs, ḣ_d) to be worked out from the
+    # tick's values on first access; the record is as immutable as any frozen dataclass.
+    def __getattr__(self, name: str) -> Any:
+        """A lazy field, computed (once) on first access; only called for missing attributes."""
+        sources = self.__dict__.get("_lazy") if name in _LAZY_FIELDS else None
+        if sources is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        self.__dict__.update(_lazy_fields(*sources))
+        del self.__dict__["_lazy"]
+        return self.__dict__[name]
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Every field with its value (pickling and copying see a plain record)."""
+        if "_lazy" in self.__dict__:
+            self.__getattr__("trigger_cop_m")
+        return dict(self.__dict__)
+
+
+#: The fields of a record that _make_record leaves to :func:`_lazy_fields`.
+_LAZY_FIELDS = frozenset(
+    (
+        "trigger_cop_m",
+        "lift_cop_m",
+        "target_cop_m",
+        "foot_cops_m",
+        "desired_momentum_rate",
+    )
+)
+
+
+def _lazy_fields(
+    com: np.ndarray,
+    momentum: np.ndarray,
+    mass_kg: float,
+    indicators: IndicatorsConfig,
+    reactions: dict[str, Any],
+    inputs: MomentumInputs,
+) -> dict[str, Any]:
+    """The record fields of :data:`_LAZY_FIELDS` from the tick's values."""
+    trigger_cop, lift_cop, target_cop = desired_cops(
+        com, momentum, mass_kg, (indicators.trigger, indicators.lift, indicators.target)
+    )
+    return {
+        "trigger_cop_m": trigger_cop,
+        "lift_cop_m": lift_cop,
+        "target_cop_m": target_cop,
+        "foot_cops_m": {f: r.cop_in_world_m for f, r in reactions.items()},
+        "desired_momentum_rate": inputs.momentum_rate,
+    }
+
+
+def _make_record(values: dict[str, Any]) -> ControlRecord:
+    """A :class:`ControlRecord` of ``values`` (every field but the lazy ones, plus "_lazy", the
+    arguments of :func:`_lazy_fields`), without the per-field cost of the dataclass's
+    ``__init__`` (speed)."""
+    record = object.__new__(ControlRecord)
+    object.__setattr__(record, "__dict__", values)
+    return record
+
 
 @dataclass(frozen=True)
 class ControlOutput:
@@ -111,15 +173,22 @@ class BalanceController:
         self._foot_names = description.foot_names  # a property that builds a tuple: once
         self.corners_in_sole = {f.name: f.sole_corners_in_sole for f in description.feet}
         margin = self.config.momentum.cop_margin_m
-        self._inset_corners = {f.name: inset_sole_corners(f, margin) for f in description.feet}
+        self._inset_corners = {
+            f.name: np.ascontiguousarray(inset_sole_corners(f, margin), dtype=float)
+            for f in description.feet
+        }
         # The inset polygon lies inside the support polygon of the same feet (margin ≥ 0): a
         # trigger CoP inside it needs no test against the full one (see needs_step).
         self._inset_is_inner = margin >= 0.0 and self.config.postural.clamp_to_support_polygon
         # The last inset support polygon, (dynamics, feet, polygon): built once per tick.
         self._inset_memo: tuple[DynamicsSnapshot, tuple[str, ...], SupportPolygon | None] | None
         self._inset_memo = None
-        # The sole corners as plain floats, for the per-tick sole heights (speed).
+        # The sole corners as plain floats and as C-contiguous arrays, for the per-tick sole
+        # heights (speed).
         self._corner_floats = {name: c.tolist() for name, c in self.corners_in_sole.items()}
+        self._corner_arrays = {
+            name: np.ascontiguousarray(c, dtype=float) for name, c in self.corners_in_sole.items()
+        }
         self.momentum = MomentumController(model, self.config.momentum)
         # While stepping, stage 2 trades the pitch/roll rate of ḣ_a for the swing foot (see
         # SteppingConfig.stage2_momentum_weights); postural balance keeps every row hard.
@@ -158,10 +227,9 @@ class BalanceController:
         dynamics = self.model.compute(q, v)
         t1 = time.perf_counter()
         contacts = self.contacts.update(state)
-        feet = self._foot_names
-        heights = {name: self._lowest_corner_z(dynamics, name) for name in feet}
-        on_ground = self.contacts.on_ground(contacts, heights)
-        in_contact = tuple(f for f in feet if on_ground[f])
+        in_contact = self.contacts.feet_on_ground(
+            contacts, lambda name: self._lowest_corner_z(dynamics, name)
+        )
         upper = self.upper_body.accelerations(dynamics)
 
         tick: StepTick | None = None
@@ -200,37 +268,37 @@ class BalanceController:
         times = dict(result.stage_times_us)
         times["dynamics"] = (t1 - t0) * 1e6
         times["total"] = (t2 - t0) * 1e6
-        indicators = self.config.indicators
-        trigger_cop, lift_cop, target_cop = desired_cops(
-            dynamics.com_position_in_world_m,
-            dynamics.centroidal_momentum,
-            dynamics.mass_kg,
-            (indicators.trigger, indicators.lift, indicators.target),
-        )
-        record = ControlRecord(
-            time_s=state.time_s,
-            phase=phase,
-            support_feet=inputs.support_feet,
-            swing_foot=inputs.swing.foot if inputs.swing is not None else None,
-            contacts=contacts,
-            com_position_m=dynamics.com_position_in_world_m,
-            com_velocity_mps=dynamics.com_velocity_in_world_mps,
-            foot_positions_m={f: k.position_in_world_m for f, k in dynamics.feet.items()},
-            foot_rotations={f: k.rotation_in_world for f, k in dynamics.feet.items()},
-            trigger_cop_m=trigger_cop,
-            lift_cop_m=lift_cop,
-            target_cop_m=target_cop,
-            cop_m=result.contact.cop_in_world_m,
-            foot_cops_m={f: r.cop_in_world_m for f, r in result.contact.reactions.items()},
-            target_step_m=None if tick is None else tick.target_step_in_world_m,
-            swing_target_m=None if tick is None else tick.swing_target_in_world_m,
-            avoided=False if tick is None else tick.avoided,
-            touchdown=touched_down,
-            desired_momentum_rate=inputs.momentum_rate,
-            admissible_momentum_rate=result.contact.admissible_momentum_rate,
-            stage_times_us=times,
-            saturated=result.inverse_dynamics.saturated,
-            fallback=result.fallback,
+        contact = result.contact
+        swing = inputs.swing
+        record = _make_record(
+            {
+                "time_s": state.time_s,
+                "phase": phase,
+                "support_feet": inputs.support_feet,
+                "swing_foot": swing.foot if swing is not None else None,
+                "contacts": contacts,
+                "com_position_m": dynamics.com_position_in_world_m,
+                "com_velocity_mps": dynamics.com_velocity_in_world_mps,
+                "foot_positions_m": {f: k.position_in_world_m for f, k in dynamics.feet.items()},
+                "foot_rotations": {f: k.rotation_in_world for f, k in dynamics.feet.items()},
+                "cop_m": contact.cop_in_world_m,
+                "target_step_m": None if tick is None else tick.target_step_in_world_m,
+                "swing_target_m": None if tick is None else tick.swing_target_in_world_m,
+                "avoided": False if tick is None else tick.avoided,
+                "touchdown": touched_down,
+                "admissible_momentum_rate": contact.admissible_momentum_rate,
+                "stage_times_us": times,
+                "saturated": result.inverse_dynamics.saturated,
+                "fallback": result.fallback,
+                "_lazy": (
+                    dynamics.com_position_in_world_m,
+                    dynamics.centroidal_momentum,
+                    dynamics.mass_kg,
+                    self.config.indicators,
+                    contact.reactions,
+                    inputs,
+                ),
+            }
         )
         return ControlOutput(result.torques_nm, record, result)
 
@@ -242,7 +310,11 @@ class BalanceController:
         if memo is not None and memo[0] is dynamics and memo[1] == feet:
             return memo[2]  # the supervisor's test and postural balance share it in a tick
         polygon = (
-            SupportPolygon.from_points(sole_corners_in_world(dynamics, self._inset_corners, feet))
+            soles_polygon(
+                [dynamics.feet[f].position_in_world_m for f in feet],
+                [dynamics.feet[f].rotation_in_world for f in feet],
+                [self._inset_corners[f] for f in feet],
+            )
             if feet
             else None
         )
@@ -252,6 +324,10 @@ class BalanceController:
     def _lowest_corner_z(self, dynamics: DynamicsSnapshot, name: str) -> float:
         """Height of the foot's lowest sole corner: p_z + min_j R₂ · c_j."""
         kin = dynamics.feet[name]
+        if _USE_KERNELS:
+            return _k_lowest_corner_z(
+                kin.position_in_world_m, kin.rotation_in_world, self._corner_arrays[name]
+            )
         r20, r21, r22 = kin.rotation_in_world[2].tolist()
         pz = float(kin.position_in_world_m[2])
         return pz + min([r20 * x + r21 * y + r22 * z for x, y, z in self._corner_floats[name]])
@@ -275,3 +351,26 @@ class BalanceController:
             self.config, self.corners_in_sole, swing, support, self.standing_com_height_m
         )
         return self.step_in_progress.tick(dynamics, contacts, upper, time_s)
+
+
+# ------------------------------------------------------------------------- compiled kernels
+try:
+    import numba
+except ImportError:  # pragma: no cover - numba is a dependency
+    numba = None  # type: ignore[assignment]
+
+#: Whether the controller uses its compiled kernel (``REACTIVE_STEPPING_JIT=0``: plain Python).
+_USE_KERNELS = numba is not None and os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+
+if _USE_KERNELS:
+
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def _k_lowest_corner_z(  # pragma: no cover - compiled
+        position: np.ndarray, rotation: np.ndarray, corners: np.ndarray
+    ) -> float:
+        """:meth:`BalanceController._lowest_corner_z`: the same products and sums, in order."""
+        r20, r21, r22 = rotation[2, 0], rotation[2, 1], rotation[2, 2]
+        lowest = np.inf
+        for j in range(corners.shape[0]):
+            lowest = min(lowest, r20 * corners[j, 0] + r21 * corners[j, 1] + r22 * corners[j, 2])
+        return position[2] + lowest

@@ -12,8 +12,7 @@ import numpy as np
 from ..model.dynamics import DynamicsSnapshot
 from .config import ControllerConfig
 from .desired_cop import desired_cop
-from .stepping import sole_corners_in_world
-from .support_polygon import SupportPolygon
+from .support_polygon import SupportPolygon, soles_polygon
 
 
 def trigger_indicator(dynamics: DynamicsSnapshot, config: ControllerConfig) -> np.ndarray:
@@ -44,7 +43,10 @@ def needs_step(
     trigger = trigger_indicator(dynamics, config)
     if inner is not None and inner.contains(trigger):
         return False
-    polygon = SupportPolygon.from_points(
-        sole_corners_in_world(dynamics, corners_in_sole, support_feet)
+    feet = dynamics.feet
+    polygon = soles_polygon(
+        [feet[f].position_in_world_m for f in support_feet],
+        [feet[f].rotation_in_world for f in support_feet],
+        [np.ascontiguousarray(corners_in_sole[f], dtype=float) for f in support_feet],
     )
     return not polygon.contains(trigger)

@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from scipy.spatial import ConvexHull
@@ -175,6 +176,41 @@ class SupportPolygon:
         return candidates[int(np.argmin(np.linalg.norm(candidates - p, axis=1)))]
 
 
+def soles_polygon(
+    positions: Sequence[np.ndarray],
+    rotations: Sequence[np.ndarray],
+    corners_in_sole: Sequence[np.ndarray],
+) -> SupportPolygon:
+    """:meth:`SupportPolygon.from_points` of the sole corners ``p_i + c_i R_iᵀ`` of one or more
+    soles (``corners_in_sole[i]`` (4, 3) C-contiguous, at pose ``positions[i]`` (3,),
+    ``rotations[i]`` (3, 3)), without building the corner array (speed).
+
+    Compiled, the corner products are written as the chain of fused multiply-adds that
+    OpenBLAS's small matrix product computes on FMA hardware, so the corners (and the hull)
+    are those of the NumPy form bit for bit there, and within rounding elsewhere.
+    """
+    n = len(positions)
+    if _USE_KERNELS and n in (1, 2):
+        if n == 1:
+            vertices = _k_soles_hull1(positions[0], rotations[0], corners_in_sole[0])
+        else:
+            vertices = _k_soles_hull2(
+                positions[0],
+                rotations[0],
+                corners_in_sole[0],
+                positions[1],
+                rotations[1],
+                corners_in_sole[1],
+            )
+        if vertices.shape[0] >= 3:
+            return SupportPolygon(vertices)
+    return SupportPolygon.from_points(
+        np.concatenate(
+            [p + c @ r.T for p, r, c in zip(positions, rotations, corners_in_sole, strict=True)]
+        )
+    )
+
+
 # ------------------------------------------------------------------------- compiled kernels
 # The same algorithms as above (monotone chain with the same collinearity tolerance, the
 # same distance and nearest-point rules), compiled: the controller builds a hull and tests a
@@ -184,6 +220,11 @@ try:
     import numba
 except ImportError:  # pragma: no cover - numba is a dependency
     numba = None  # type: ignore[assignment]
+else:
+    from llvmlite import ir as _llvm_ir
+    from numba.core import cgutils as _cgutils
+    from numba.core import types as _nb_types
+    from numba.extending import intrinsic as _intrinsic
 
 #: Whether the polygon uses its compiled kernels (``REACTIVE_STEPPING_JIT=0``: plain Python).
 _USE_KERNELS = numba is not None and os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
@@ -345,3 +386,56 @@ if _USE_KERNELS:
                 best = distance
                 out[0], out[1] = cx, cy
         return out
+
+    def _fma_typer(typingctx, a, b, c):  # pragma: no cover - compiled
+        """a * b + c rounded once (LLVM's fma: the FMA instruction, or libm's fma)."""
+        signature = _nb_types.float64(_nb_types.float64, _nb_types.float64, _nb_types.float64)
+
+        def codegen(context, builder, sig, args):
+            double = _llvm_ir.DoubleType()
+            function = _cgutils.get_or_insert_function(
+                builder.module,
+                _llvm_ir.FunctionType(double, (double, double, double)),
+                "llvm.fma.f64",
+            )
+            return builder.call(function, args)
+
+        return signature, codegen
+
+    #: The intrinsic, typed for mypy as what it is inside a kernel.
+    _fma = cast("Callable[[float, float, float], float]", _intrinsic(_fma_typer))
+
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def _k_sole_corners_xy(  # pragma: no cover - compiled
+        out: np.ndarray, row: int, p: np.ndarray, r: np.ndarray, c: np.ndarray
+    ) -> None:
+        """Rows ``row``.. of ``out``: x, y of p + c Rᵀ, each product as OpenBLAS's fma chain."""
+        for j in range(c.shape[0]):
+            for i in range(2):
+                out[row + j, i] = p[i] + _fma(
+                    c[j, 2], r[i, 2], _fma(c[j, 1], r[i, 1], c[j, 0] * r[i, 0])
+                )
+
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def _k_soles_hull1(  # pragma: no cover - compiled
+        p0: np.ndarray, r0: np.ndarray, c0: np.ndarray
+    ) -> np.ndarray:
+        """:func:`soles_polygon`'s vertices for one sole."""
+        points = np.empty((c0.shape[0], 2))
+        _k_sole_corners_xy(points, 0, p0, r0, c0)
+        return _k_hull(points)
+
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def _k_soles_hull2(  # pragma: no cover - compiled
+        p0: np.ndarray,
+        r0: np.ndarray,
+        c0: np.ndarray,
+        p1: np.ndarray,
+        r1: np.ndarray,
+        c1: np.ndarray,
+    ) -> np.ndarray:
+        """:func:`soles_polygon`'s vertices for two soles."""
+        points = np.empty((c0.shape[0] + c1.shape[0], 2))
+        _k_sole_corners_xy(points, 0, p0, r0, c0)
+        _k_sole_corners_xy(points, c0.shape[0], p1, r1, c1)
+        return _k_hull(points)
