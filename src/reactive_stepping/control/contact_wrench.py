@@ -43,6 +43,7 @@ import numpy as np
 from scipy.linalg import lapack
 from scipy.optimize import nnls
 
+from ..frozen import frozen_from_fields
 from ..model.description import FootDescription, RobotDescription
 from ..model.dynamics import DynamicsSnapshot
 from . import kernels
@@ -728,11 +729,26 @@ def accept_kernel_solution(
     corner_forces = per_foot[:, 6:].reshape(n_feet, -1, 3)
     wrenches = per_foot[:, :6]
     reactions = {
-        name: FootReaction(wrenches[i, :3], wrenches[i, 3:], cops[i], corner_forces[i])
+        name: frozen_from_fields(
+            FootReaction,
+            {
+                "force_in_world_n": wrenches[i, :3],
+                "torque_at_sole_in_world_nm": wrenches[i, 3:],
+                "cop_in_world_m": cops[i],
+                "corner_forces_in_world_n": corner_forces[i],
+            },
+        )
         for i, name in enumerate(feet)
     }
-    return ContactWrenchSolution(
-        rho, admissible_rate, reactions, net_cop if has_net else None, wrenches
+    return frozen_from_fields(
+        ContactWrenchSolution,
+        {
+            "weights": rho,
+            "admissible_momentum_rate": admissible_rate,
+            "reactions": reactions,
+            "cop_in_world_m": net_cop if has_net else None,
+            "foot_wrenches": wrenches,
+        },
     )
 
 

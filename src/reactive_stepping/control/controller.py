@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ControllerError, InvalidInputError
+from ..frozen import frozen_from_fields
 from ..model.dynamics import DynamicsSnapshot, RobotModel
 from ..model.state import RobotState, to_pinocchio
 from .config import ControllerConfig, IndicatorsConfig
@@ -83,7 +84,7 @@ class ControlRecord:
     saturated: bool
     fallback: bool
 
-    # Speed: the controller builds its records with _make_record, which leaves the fields that
+    # Speed: the controller builds its records with frozen_from_fields, leaving the fields that
     # are only logged (the three indicators, the per-foot CoPs, ḣ_d) to be worked out from the
     # tick's values on first access; the record is as immutable as any frozen dataclass.
     def __getattr__(self, name: str) -> Any:
@@ -102,7 +103,7 @@ class ControlRecord:
         return dict(self.__dict__)
 
 
-#: The fields of a record that _make_record leaves to :func:`_lazy_fields`.
+#: The fields of a record the controller leaves to :func:`_lazy_fields`.
 _LAZY_FIELDS = frozenset(
     (
         "trigger_cop_m",
@@ -133,15 +134,6 @@ def _lazy_fields(
         "foot_cops_m": {f: r.cop_in_world_m for f, r in reactions.items()},
         "desired_momentum_rate": inputs.momentum_rate,
     }
-
-
-def _make_record(values: dict[str, Any]) -> ControlRecord:
-    """A :class:`ControlRecord` of ``values`` (every field but the lazy ones, plus "_lazy", the
-    arguments of :func:`_lazy_fields`), without the per-field cost of the dataclass's
-    ``__init__`` (speed)."""
-    record = object.__new__(ControlRecord)
-    object.__setattr__(record, "__dict__", values)
-    return record
 
 
 @dataclass(frozen=True)
@@ -270,7 +262,8 @@ class BalanceController:
         times["total"] = (t2 - t0) * 1e6
         contact = result.contact
         swing = inputs.swing
-        record = _make_record(
+        record = frozen_from_fields(
+            ControlRecord,
             {
                 "time_s": state.time_s,
                 "phase": phase,
@@ -298,7 +291,7 @@ class BalanceController:
                     contact.reactions,
                     inputs,
                 ),
-            }
+            },
         )
         return ControlOutput(result.torques_nm, record, result)
 

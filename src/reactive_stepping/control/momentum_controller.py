@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ControllerError
+from ..frozen import frozen_from_fields
 from ..model.dynamics import DynamicsSnapshot, RobotModel
 from . import kernels
 from .config import MomentumControllerConfig
@@ -211,24 +212,36 @@ class MomentumController:
             refit_start.admissible = refit_admissible
             if refit_status == kernels.FIRST_STEP_SOLVED:
                 refit_start.first_free = new_refit_first_free
-        id_result = InverseDynamicsResult(torques, unclipped, base_residual, saturated)
         fallback = bool(not_finite)
-        if not np.isfinite(torques).all():
+        if np.isfinite(torques).all():
+            id_result = frozen_from_fields(
+                InverseDynamicsResult,
+                {
+                    "torques_nm": torques,
+                    "unclipped_torques_nm": unclipped,
+                    "base_residual": base_residual,
+                    "saturated": saturated,
+                },
+            )
+        else:
             fallback = True
             zero = np.zeros(torques.shape)
             id_result = InverseDynamicsResult(zero, zero, float("nan"), False)
         end = kernels.monotonic_ns()
-        return MomentumControlResult(
-            torques_nm=id_result.torques_nm,
-            joint_accelerations=vdot,
-            contact=contact,
-            inverse_dynamics=id_result,
-            stage_times_us={
-                "stage1": (after_stage1 - start) * 1e-3,
-                "stage2": (after_stage2 - after_stage1) * 1e-3,
-                "stage3": (end - after_stage2) * 1e-3,
+        return frozen_from_fields(
+            MomentumControlResult,
+            {
+                "torques_nm": id_result.torques_nm,
+                "joint_accelerations": vdot,
+                "contact": contact,
+                "inverse_dynamics": id_result,
+                "stage_times_us": {
+                    "stage1": (after_stage1 - start) * 1e-3,
+                    "stage2": (after_stage2 - after_stage1) * 1e-3,
+                    "stage3": (end - after_stage2) * 1e-3,
+                },
+                "fallback": fallback,
             },
-            fallback=fallback,
         )
 
     def _compute_stage_by_stage(

@@ -36,6 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidInputError, RobotDescriptionError, UnknownNameError
+from ..frozen import frozen_from_fields
 from .description import RobotDescription
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -314,28 +315,34 @@ class RobotModel:
         for name, fid in self._sole_frames:
             placement = pin.updateFramePlacement(model, data, fid)
             jacobian = pin.getFrameJacobian(model, data, fid, _LWA)  # a new array
-            feet[name] = FootKinematics(
-                position_in_world_m=placement.translation.copy(),
-                rotation_in_world=placement.rotation.copy(),
-                velocity_in_world=jacobian @ v,
-                jacobian=jacobian,
-                bias_acceleration=pin.getFrameClassicalAcceleration(
-                    model, data, fid, _LWA
-                ).vector.copy(),
+            feet[name] = frozen_from_fields(
+                FootKinematics,
+                {
+                    "position_in_world_m": placement.translation.copy(),
+                    "rotation_in_world": placement.rotation.copy(),
+                    "velocity_in_world": jacobian @ v,
+                    "jacobian": jacobian,
+                    "bias_acceleration": pin.getFrameClassicalAcceleration(
+                        model, data, fid, _LWA
+                    ).vector.copy(),
+                },
             )
-        return DynamicsSnapshot(
-            q=q,
-            v=v,
-            mass_kg=self.mass_kg,
-            com_position_in_world_m=data.com[0].copy(),
-            com_velocity_in_world_mps=momentum[:3] / self.mass_kg,
-            centroidal_momentum=momentum,
-            centroidal_matrix=centroidal_matrix,
-            centroidal_bias=centroidal_bias,
-            mass_matrix=mass_matrix,
-            nonlinear_effects=data.nle.copy(),
-            base_rotation_in_world=data.oMi[1].rotation.copy(),
-            feet=feet,
+        return frozen_from_fields(
+            DynamicsSnapshot,
+            {
+                "q": q,
+                "v": v,
+                "mass_kg": self.mass_kg,
+                "com_position_in_world_m": data.com[0].copy(),
+                "com_velocity_in_world_mps": momentum[:3] / self.mass_kg,
+                "centroidal_momentum": momentum,
+                "centroidal_matrix": centroidal_matrix,
+                "centroidal_bias": centroidal_bias,
+                "mass_matrix": mass_matrix,
+                "nonlinear_effects": data.nle.copy(),
+                "base_rotation_in_world": data.oMi[1].rotation.copy(),
+                "feet": feet,
+            },
         )
 
 
