@@ -293,7 +293,9 @@ class BalanceController:
                 ),
             },
         )
-        return ControlOutput(result.torques_nm, record, result)
+        return frozen_from_fields(
+            ControlOutput, {"torques_nm": result.torques_nm, "record": record, "momentum": result}
+        )
 
     def _inset_support_polygon(
         self, dynamics: DynamicsSnapshot, feet: tuple[str, ...]

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..frozen import frozen_from_fields
 from ..model.dynamics import DynamicsSnapshot
 from .config import PosturalConfig
 from .desired_cop import STANDARD_GRAVITY
@@ -88,13 +89,16 @@ def postural_inputs(
             None if stance_offsets is None else stance_offsets.get((airborne[0], support_feet[0]))
         )
         swing = settle_foot(dynamics, airborne[0], support_feet[0], offset)
-    return MomentumInputs(
-        linear_momentum_rate_n=np.array(l_rate),
-        angular_momentum_rate_nm=np.array(k_rate),
-        upper_body_accelerations_radps2=upper_body_accelerations,
-        support_feet=support_feet,
-        swing=swing,
-        respected=RespectedMomentum.LINEAR,
+    return frozen_from_fields(  # MomentumInputs(...) without its per-field __init__ (speed)
+        MomentumInputs,
+        {
+            "linear_momentum_rate_n": np.array(l_rate),
+            "angular_momentum_rate_nm": np.array(k_rate),
+            "upper_body_accelerations_radps2": upper_body_accelerations,
+            "support_feet": support_feet,
+            "swing": swing,
+            "respected": RespectedMomentum.LINEAR,
+        },
     )
 
 

@@ -37,6 +37,7 @@ import mujoco
 import numpy as np
 
 from ..errors import ControllerError, InvalidInputError, RobotDescriptionError, UnknownNameError
+from ..frozen import frozen_from_fields
 from ..model.description import RobotDescription
 from ..model.state import FootSensing, RobotState
 from .disturbances import BoxThrow, Push
@@ -386,15 +387,19 @@ class MujocoSimulation:
         r, d = self._root_qpos, self._root_dof
         qpos, qvel = data.qpos, data.qvel
         # gathers with index arrays return fresh copies: the state never aliases MuJoCo's buffers
-        return RobotState(
-            time_s=float(data.time),
-            base_position_in_world_m=qpos[r : r + 3].copy(),
-            base_orientation_xyzw=qpos[self._quat_xyzw_adr],  # (w, x, y, z) -> (x, y, z, w)
-            base_linear_velocity_in_world_mps=qvel[d : d + 3].copy(),
-            base_angular_velocity_in_base_radps=qvel[d + 3 : d + 6].copy(),
-            joint_positions_rad=qpos[self._joint_qpos],
-            joint_velocities_radps=qvel[self._joint_dof],
-            feet=dict(self._foot_sensing()),
+        return frozen_from_fields(  # RobotState(...) without its per-field __init__ (speed)
+            RobotState,
+            {
+                "time_s": float(data.time),
+                "base_position_in_world_m": qpos[r : r + 3].copy(),
+                # (w, x, y, z) -> (x, y, z, w)
+                "base_orientation_xyzw": qpos[self._quat_xyzw_adr],
+                "base_linear_velocity_in_world_mps": qvel[d : d + 3].copy(),
+                "base_angular_velocity_in_base_radps": qvel[d + 3 : d + 6].copy(),
+                "joint_positions_rad": qpos[self._joint_qpos],
+                "joint_velocities_radps": qvel[self._joint_dof],
+                "feet": dict(self._foot_sensing()),
+            },
         )
 
     def set_state(self, state: RobotState) -> None:
