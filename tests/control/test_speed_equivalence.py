@@ -843,3 +843,34 @@ def test_support_polygon_of_aligned_soles_with_rounding_noise() -> None:
             support_polygon_module._monotone_chain([(x, y) for x, y in candidate.tolist()])
         )
         np.testing.assert_array_equal(np.array(python_hull), polygon.vertices)
+
+
+def test_swing_task_kernel_is_the_float_formula(model: RobotModel) -> None:
+    """The compiled swing-foot PD (with its clipping) gives the plain-float one's bits."""
+    config = MomentumControllerConfig()
+    rng = np.random.default_rng(5)
+    for seed in range(N_STATES):
+        dynamics = model.compute(*random_state(model, seed))
+        kin = dynamics.feet["left"]
+        swing = SwingFootTarget(
+            foot="left",
+            position_in_world_m=kin.position_in_world_m + rng.normal(0.0, 0.3, 3),
+            rotation_in_world=np.eye(3),
+            velocity_in_world=rng.normal(0.0, 1.0, 6),
+        )
+        expected = np.subtract(
+            joint_accelerations_module._swing_acceleration(swing, kin, config),
+            kin.bias_acceleration,
+        )
+        got = kernels_module.k_swing_rhs(
+            swing.position_in_world_m,
+            kin.position_in_world_m,
+            joint_accelerations_module.rotation_error(
+                swing.rotation_in_world, kin.rotation_in_world
+            ),
+            swing.velocity_in_world,
+            kin.velocity_in_world,
+            kin.bias_acceleration,
+            *joint_accelerations_module._swing_gains(config),
+        )
+        assert np.array_equal(got, expected), f"seed {seed}"

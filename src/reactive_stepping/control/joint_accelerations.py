@@ -317,7 +317,19 @@ class JointAccelerationTasks:
         if swing is not None:
             kin = dynamics.feet[swing.foot]
             swing_jacobian = kin.jacobian
-            swing_rhs = np.subtract(_swing_acceleration(swing, kin, config), kin.bias_acceleration)
+            swing_rhs = (
+                kernels.k_swing_rhs(
+                    swing.position_in_world_m,
+                    kin.position_in_world_m,
+                    rotation_error(swing.rotation_in_world, kin.rotation_in_world),
+                    swing.velocity_in_world,
+                    kin.velocity_in_world,
+                    kin.bias_acceleration,
+                    *_swing_gains(config),
+                )
+                if _USE_KERNELS
+                else np.subtract(_swing_acceleration(swing, kin, config), kin.bias_acceleration)
+            )
             root_weight = math.sqrt(2.0 * config.swing_weight)
         else:
             swing_jacobian = _empty_rows(nv)
@@ -461,6 +473,18 @@ def _swing_acceleration(
         config.swing_max_angular_acceleration_radps2,
     )
     return linear + angular
+
+
+def _swing_gains(config: MomentumControllerConfig) -> tuple[float, ...]:
+    """The swing PD's gains and limits, in :func:`.kernels.k_swing_rhs`'s order."""
+    return (
+        config.swing_kp,
+        config.swing_kd,
+        config.swing_max_acceleration_mps2,
+        config.swing_rotation_kp,
+        config.swing_rotation_kd,
+        config.swing_max_angular_acceleration_radps2,
+    )
 
 
 def _clip3(x: float, y: float, z: float, limit: float) -> list[float]:

@@ -593,6 +593,61 @@ _dsysv: Any = _nb_types.ExternalFunction(
 
 
 @_njit
+def _clip3(  # pragma: no cover - compiled
+    x: float, y: float, z: float, limit: float
+) -> tuple[float, float, float]:
+    """(x, y, z) scaled down to norm ``limit`` if longer (as ``_clip3`` of stage 2)."""
+    norm = np.sqrt(x * x + y * y + z * z)
+    if norm <= limit:
+        return x, y, z
+    scale = limit / norm
+    return x * scale, y * scale, z * scale
+
+
+@_njit
+def k_swing_rhs(  # pragma: no cover - compiled
+    desired_position: np.ndarray,
+    position: np.ndarray,
+    rotation_error: np.ndarray,
+    desired_velocity: np.ndarray,
+    velocity: np.ndarray,
+    bias_acceleration: np.ndarray,
+    kp: float,
+    kd: float,
+    max_acceleration: float,
+    rotation_kp: float,
+    rotation_kd: float,
+    max_angular_acceleration: float,
+) -> np.ndarray:
+    """a_sw − J̇_sw v of the swing-foot task (``_swing_acceleration`` of stage 2, the same
+    float operations in the same order): a_sw = [clip(K_p Δp + K_d Δv); clip(K_p,R e_R +
+    K_d,R Δω)] with e_R = log(R_d Rᵀ) given."""
+    px = desired_position[0] - position[0]
+    py = desired_position[1] - position[1]
+    pz = desired_position[2] - position[2]
+    dv = np.empty(6)
+    for i in range(6):
+        dv[i] = desired_velocity[i] - velocity[i]
+    lx, ly, lz = _clip3(
+        kp * px + kd * dv[0], kp * py + kd * dv[1], kp * pz + kd * dv[2], max_acceleration
+    )
+    ax, ay, az = _clip3(
+        rotation_kp * rotation_error[0] + rotation_kd * dv[3],
+        rotation_kp * rotation_error[1] + rotation_kd * dv[4],
+        rotation_kp * rotation_error[2] + rotation_kd * dv[5],
+        max_angular_acceleration,
+    )
+    out = np.empty(6)
+    out[0] = lx - bias_acceleration[0]
+    out[1] = ly - bias_acceleration[1]
+    out[2] = lz - bias_acceleration[2]
+    out[3] = ax - bias_acceleration[3]
+    out[4] = ay - bias_acceleration[4]
+    out[5] = az - bias_acceleration[5]
+    return out
+
+
+@_njit
 def k_build(  # pragma: no cover - compiled
     mass_matrix: np.ndarray,
     nonlinear_effects: np.ndarray,

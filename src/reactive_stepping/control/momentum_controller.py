@@ -75,13 +75,16 @@ class MomentumController:
         # Stage 1 warm starts (the previous tick's free set): the main solve and the refit.
         self._warm_start = ContactWrenchWarmStart()
         self._refit_warm_start = ContactWrenchWarmStart()
+        #: (config, per respected momentum: has soft rows), for the configuration in use.
+        self._soft_rows: tuple[MomentumControllerConfig, dict[RespectedMomentum, bool]] | None
+        self._soft_rows = None
 
     def _check_inputs(self, inputs: MomentumInputs) -> None:
         known = self._known_feet
         swing = inputs.swing
         support = inputs.support_feet
         if not (
-            all(f in known for f in support)
+            known.issuperset(support)
             and (swing is None or (swing.foot in known and swing.foot not in support))
         ):
             unknown = [f for f in support if f not in known]
@@ -112,12 +115,19 @@ class MomentumController:
             raise ControllerError("momentum-controller inputs contain NaN or infinite values")
 
     def _has_soft_rows(self, inputs: MomentumInputs) -> bool:
-        weights = (
-            self.config.momentum_weights_linear_respected
-            if inputs.respected is RespectedMomentum.LINEAR
-            else self.config.momentum_weights_angular_respected
-        )
-        return any(w > 0.0 for w in weights)
+        """Whether stage 2 trades some momentum rows for its tasks (then stage 3 refits)."""
+        config = self.config
+        cached = self._soft_rows
+        if cached is None or cached[0] is not config:
+            soft = {
+                respected: any(w > 0.0 for w in weights)
+                for respected, weights in (
+                    (RespectedMomentum.LINEAR, config.momentum_weights_linear_respected),
+                    (RespectedMomentum.ANGULAR, config.momentum_weights_angular_respected),
+                )
+            }
+            cached = self._soft_rows = (config, soft)
+        return cached[1][inputs.respected]
 
     def _contact_generalized_force(
         self,
