@@ -53,6 +53,7 @@ from reactive_stepping.control.joint_accelerations import (
 )
 from reactive_stepping.control.momentum_controller import MomentumController
 from reactive_stepping.control.support_polygon import SupportPolygon
+from reactive_stepping.errors import InvalidInputError
 from reactive_stepping.model import DynamicsSnapshot, RobotModel, load_robot
 from reactive_stepping.model.state import FootSensing, RobotState, to_pinocchio
 
@@ -624,6 +625,8 @@ def test_state_conversion_and_finiteness() -> None:
             values[1] = bad
             assert not dataclasses.replace(state, **{field: values}).is_finite()
     assert not dataclasses.replace(state, time_s=float("nan")).is_finite()
+    with pytest.raises(InvalidInputError, match="non-zero quaternion"):
+        to_pinocchio(dataclasses.replace(state, base_orientation_xyzw=np.zeros(4)))
 
 
 # --------------------------------------------------------------------- support polygon

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..errors import InvalidInputError
+
 
 @dataclass(frozen=True)
 class FootSensing:
@@ -92,6 +94,10 @@ def to_pinocchio(state: RobotState) -> tuple[np.ndarray, np.ndarray]:
     """
     x, y, z, w = np.asarray(state.base_orientation_xyzw, dtype=float).tolist()
     norm = math.sqrt(x * x + y * y + z * z + w * w)
+    if norm == 0.0:
+        raise InvalidInputError(
+            "base_orientation_xyzw must be a non-zero quaternion (x, y, z, w), got all zeros"
+        )
     x, y, z, w = x / norm, y / norm, z / norm, w / norm
     # Rᵀ v for the unit quaternion (x, y, z, w), in plain floats (three numbers: numpy's
     # per-operation cost would dominate): Rᵀ v = v + 2 w (v × u) + 2 u × (u × v), u = (x, y, z).
