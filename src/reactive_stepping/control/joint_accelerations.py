@@ -74,8 +74,8 @@ def level_heading_rotation(rotations: list[np.ndarray]) -> np.ndarray:
     heading_x = 0.0
     heading_y = 0.0
     for r in rotations:
-        heading_x += float(r[0, 0])
-        heading_y += float(r[1, 0])
+        heading_x += r.item(0, 0)
+        heading_y += r.item(1, 0)
     yaw = math.atan2(heading_y, heading_x)
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -442,11 +442,10 @@ def _empty_rows(nv: int) -> np.ndarray:
 
 def _selection_task_values(dynamics: DynamicsSnapshot, inputs: MomentumInputs) -> np.ndarray:
     """[log3(Rᵀ R_d); θ̈_d^u; θ; v], the selection tasks' inputs (R_d: the feet's level heading)."""
-    rot = dynamics.base_rotation_in_world
     desired = level_heading_rotation([f.rotation_in_world for f in dynamics.feet.values()])
     return np.concatenate(
         [
-            rotation_error(rot.T, desired.T),  # log3(Rᵀ R_d)
+            pin.log3(dynamics.base_rotation_in_world.T @ desired),  # log3(Rᵀ R_d)
             inputs.upper_body_accelerations_radps2,
             dynamics.q[7:],
             dynamics.v,
