@@ -277,6 +277,77 @@ def test_compiled_swing_geometry_matches_the_numpy_form(model, corners, override
     assert switched > 0 and avoided > 0  # both branches were exercised
 
 
+@pytest.mark.parametrize("hold_standing_height", [True, False])
+def test_compiled_swing_tick_heading_and_rates_equal_the_python_values(
+    model, corners, hold_standing_height
+):
+    """The swing kernel's support heading and momentum rates are, bit for bit,
+    level_heading_rotation and _momentum_rates with r*_Gd (plain float arithmetic and libm)."""
+    from reactive_stepping.control import stepping as module
+    from reactive_stepping.control.joint_accelerations import level_heading_rotation
+
+    if not module._USE_KERNELS:
+        pytest.skip("REACTIVE_STEPPING_JIT=0: only the Python form exists")
+    config = apply_overrides(
+        ControllerConfig(), {"stepping.hold_standing_height": hold_standing_height}
+    )
+    rng = np.random.default_rng(5)
+    names = sorted(corners)
+    for trial in range(300):
+        dynamics = _fake_dynamics(rng, model)
+        if trial % 7 == 0:  # a -0.0 heading component, as level_heading_rotation sums from 0.0
+            dynamics.feet[names[1 - trial % 2]].rotation_in_world[1, 0] = -0.0
+        step = ReactiveStep(config, corners, names[trial % 2], names[1 - trial % 2], 0.8)
+        step.phase = Phase.LIFTING if trial % 3 else Phase.LANDING
+        *_, heading, l_rate, k_rate = step._swing_tick_compiled(dynamics)
+        support = dynamics.feet[step.support_foot].rotation_in_world
+        np.testing.assert_array_equal(heading, level_heading_rotation([support]))
+        expected = step._momentum_rates(
+            dynamics, step._com_star(dynamics), config.stepping.com_stiffness
+        )
+        np.testing.assert_array_equal(l_rate, expected[0])
+        np.testing.assert_array_equal(k_rate, expected[1])
+
+
+def test_compiled_postural_rates_equal_the_python_form(model):
+    """postural_inputs' kernel (midpoint, eq. 1-2, the polygon clamp) gives _postural_rates'
+    values bit for bit, with one or two support feet, clamped or not."""
+    from reactive_stepping.control import postural as module
+    from reactive_stepping.control.config import PosturalConfig
+    from reactive_stepping.control.support_polygon import SupportPolygon
+
+    if not module._USE_KERNELS:
+        pytest.skip("REACTIVE_STEPPING_JIT=0: only the Python form exists")
+    config = PosturalConfig(com_stiffness=(40.0, 35.0, 41.0), angular_damping=(9.0, 10.0, 11.0))
+    rng = np.random.default_rng(8)
+    names = tuple(model.description.foot_names)
+    clamped = 0
+    for trial in range(400):
+        dynamics = _fake_dynamics(rng, model)
+        feet = names if trial % 3 else names[trial % 2 : trial % 2 + 1]
+        polygon = SupportPolygon.from_points(rng.normal(scale=0.1, size=(8, 2)))
+        use = polygon if trial % 4 else None
+        height = float(rng.uniform(0.6, 0.9))
+        k_rates = module._k_postural_rates(
+            dynamics.feet[feet[0]].position_in_world_m,
+            dynamics.feet[feet[-1]].position_in_world_m,
+            len(feet),
+            dynamics.com_position_in_world_m,
+            dynamics.centroidal_momentum,
+            float(dynamics.mass_kg),
+            height,
+            module._gains(config),
+            polygon.vertices if use is not None else module._NO_VERTICES,
+            use is not None,
+        )
+        l_rate, k_rate = module._postural_rates(dynamics, feet, height, config, use)
+        assert k_rates.tolist() == [*l_rate, *k_rate]
+        if use is not None:
+            unclamped = module._postural_rates(dynamics, feet, height, config, None)[0]
+            clamped += unclamped[:2] != l_rate[:2]
+    assert clamped > 0  # the clamp was exercised
+
+
 def test_compiled_sole_heights_and_upper_body_match_the_numpy_form(model, corners):
     """The controller's lowest-corner height, stepping's swing-sole height and the upper-body
     PD: their kernels give the Python/NumPy values."""

@@ -175,6 +175,8 @@ class BalanceController:
         # The last inset support polygon, (dynamics, feet, polygon): built once per tick.
         self._inset_memo: tuple[DynamicsSnapshot, tuple[str, ...], SupportPolygon | None] | None
         self._inset_memo = None
+        #: feet -> their inset corners as a list (what soles_polygon takes), built once.
+        self._inset_corner_lists: dict[tuple[str, ...], list[np.ndarray]] = {}
         # The sole corners as plain floats and as C-contiguous arrays, for the per-tick sole
         # heights (speed).
         self._corner_floats = {name: c.tolist() for name, c in self.corners_in_sole.items()}
@@ -219,9 +221,12 @@ class BalanceController:
         dynamics = self.model.compute(q, v)
         t1 = time.perf_counter()
         contacts = self.contacts.update(state)
-        in_contact = self.contacts.feet_on_ground(
-            contacts, lambda name: self._lowest_corner_z(dynamics, name)
-        )
+        if all(contacts.values()):  # every foot loaded: on the ground, no sole height needed
+            in_contact = self._foot_names
+        else:
+            in_contact = self.contacts.feet_on_ground(
+                contacts, lambda name: self._lowest_corner_z(dynamics, name)
+            )
         upper = self.upper_body.accelerations(dynamics)
 
         tick: StepTick | None = None
@@ -257,9 +262,7 @@ class BalanceController:
         controller = self.momentum if tick is None else self.stepping_momentum
         result = controller.compute(dynamics, inputs)
         t2 = time.perf_counter()
-        times = dict(result.stage_times_us)
-        times["dynamics"] = (t1 - t0) * 1e6
-        times["total"] = (t2 - t0) * 1e6
+        times = {**result.stage_times_us, "dynamics": (t1 - t0) * 1e6, "total": (t2 - t0) * 1e6}
         contact = result.contact
         swing = inputs.swing
         record = frozen_from_fields(
@@ -272,6 +275,7 @@ class BalanceController:
                 "contacts": contacts,
                 "com_position_m": dynamics.com_position_in_world_m,
                 "com_velocity_mps": dynamics.com_velocity_in_world_mps,
+                # eager: lazily they would keep the whole snapshot of the feet (Jacobians)
                 "foot_positions_m": {f: k.position_in_world_m for f, k in dynamics.feet.items()},
                 "foot_rotations": {f: k.rotation_in_world for f, k in dynamics.feet.items()},
                 "cop_m": contact.cop_in_world_m,
@@ -304,15 +308,18 @@ class BalanceController:
         memo = self._inset_memo
         if memo is not None and memo[0] is dynamics and memo[1] == feet:
             return memo[2]  # the supervisor's test and postural balance share it in a tick
-        polygon = (
-            soles_polygon(
-                [dynamics.feet[f].position_in_world_m for f in feet],
-                [dynamics.feet[f].rotation_in_world for f in feet],
-                [self._inset_corners[f] for f in feet],
+        if feet:
+            corners = self._inset_corner_lists.get(feet)
+            if corners is None:
+                corners = self._inset_corner_lists[feet] = [self._inset_corners[f] for f in feet]
+            kin = dynamics.feet
+            polygon: SupportPolygon | None = soles_polygon(
+                [kin[f].position_in_world_m for f in feet],
+                [kin[f].rotation_in_world for f in feet],
+                corners,
             )
-            if feet
-            else None
-        )
+        else:
+            polygon = None
         self._inset_memo = (dynamics, feet, polygon)
         return polygon
 

@@ -34,6 +34,7 @@ from typing import cast
 
 import numpy as np
 
+from ..frozen import frozen_from_fields
 from ..model.dynamics import DynamicsSnapshot
 from .collision_avoidance import avoid_support_foot, keep_clear_of_support
 from .config import ControllerConfig
@@ -140,6 +141,51 @@ def _crosses_over(
     return across and np.degrees(np.arctan2(abs(target_side), abs(along))) >= min_angle_deg
 
 
+def _momentum_inputs(
+    l_rate: np.ndarray,
+    k_rate: np.ndarray,
+    upper_body_accelerations: np.ndarray,
+    support_feet: tuple[str, ...],
+    swing: SwingFootTarget | None,
+) -> MomentumInputs:
+    """``MomentumInputs(..., RespectedMomentum.ANGULAR)`` without its __init__ (speed)."""
+    return frozen_from_fields(
+        MomentumInputs,
+        {
+            "linear_momentum_rate_n": l_rate,
+            "angular_momentum_rate_nm": k_rate,
+            "upper_body_accelerations_radps2": upper_body_accelerations,
+            "support_feet": support_feet,
+            "swing": swing,
+            "respected": RespectedMomentum.ANGULAR,
+        },
+    )
+
+
+def _step_tick(
+    inputs: MomentumInputs,
+    phase: Phase,
+    target: np.ndarray | None,
+    raw_target: np.ndarray | None,
+    s_proj: np.ndarray | None,
+    avoided: bool,
+    touchdown: bool,
+) -> StepTick:
+    """``StepTick(...)`` without its __init__ (speed)."""
+    return frozen_from_fields(
+        StepTick,
+        {
+            "inputs": inputs,
+            "phase": phase,
+            "target_step_in_world_m": target,
+            "raw_target_step_in_world_m": raw_target,
+            "swing_target_in_world_m": s_proj,
+            "avoided": avoided,
+            "touchdown": touchdown,
+        },
+    )
+
+
 class ReactiveStep:
     """State machine of one reactive step, from trigger to touchdown."""
 
@@ -185,9 +231,11 @@ class ReactiveStep:
             dt = time_s - t_prev
             if dt > 0.0:
                 blend = min(1.0, dt / max(cfg.swing_velocity_filter_s, dt))
+                vx, vy, vz = self._target_velocity
                 self._target_velocity = [
-                    v + blend * ((s - p) / dt - v)
-                    for v, s, p in zip(self._target_velocity, s_now, s_prev, strict=True)
+                    vx + blend * ((s_now[0] - s_prev[0]) / dt - vx),
+                    vy + blend * ((s_now[1] - s_prev[1]) / dt - vy),
+                    vz + blend * ((s_now[2] - s_prev[2]) / dt - vz),
                 ]
         self._previous_target = (time_s, s_now)
         return np.array([*self._target_velocity, 0.0, 0.0, 0.0])
@@ -300,6 +348,15 @@ class ReactiveStep:
         )
         return l_rate, np.array([-dx * kx, -dy * ky, -dz * kz])
 
+    def _com_star(self, dynamics: DynamicsSnapshot) -> list[float]:
+        """r*_Gd: the midpoint of the feet, at the standing or the current CoM height."""
+        return [
+            *feet_midpoint_xy(dynamics),
+            self.standing_com_height_m
+            if self.config.stepping.hold_standing_height
+            else float(dynamics.com_position_in_world_m[2]),
+        ]
+
     def tick(
         self,
         dynamics: DynamicsSnapshot,
@@ -310,10 +367,6 @@ class ReactiveStep:
         """Inputs for this tick; advances the phase when its exit condition holds."""
         cfg = self.config.stepping
         com = dynamics.com_position_in_world_m
-        com_star = [
-            *feet_midpoint_xy(dynamics),
-            self.standing_com_height_m if cfg.hold_standing_height else float(com[2]),
-        ]
 
         if self.phase is Phase.PREPARATORY:
             if cfg.rechoose_swing_in_preparatory:
@@ -342,7 +395,10 @@ class ReactiveStep:
                 alpha = cfg.alpha_m
                 return self._double_support(
                     dynamics,
-                    [c + alpha * s for c, s in zip(com_star, lateral.tolist(), strict=True)],
+                    [
+                        c + alpha * s
+                        for c, s in zip(self._com_star(dynamics), lateral.tolist(), strict=True)
+                    ],
                     cfg.preparatory_com_stiffness,
                     upper_body_accelerations,
                     touchdown=False,
@@ -371,33 +427,42 @@ class ReactiveStep:
             and self._flat(dynamics)
         ):
             return self._double_support(
-                dynamics, com_star, cfg.com_stiffness, upper_body_accelerations, touchdown=True
+                dynamics,
+                self._com_star(dynamics),
+                cfg.com_stiffness,
+                upper_body_accelerations,
+                touchdown=True,
             )
 
-        if _USE_KERNELS and not (
-            cfg.min_step_width_m > 0.0 and cfg.swing_foot_rule == "no_crossover"
+        if (
+            _USE_KERNELS
+            and not (cfg.min_step_width_m > 0.0 and cfg.swing_foot_rule == "no_crossover")
+            and len(dynamics.feet) == 2
         ):
-            raw_target, target, s_proj, avoided = self._swing_geometry_compiled(dynamics)
+            raw_target, target, s_proj, avoided, heading, l_rate, k_rate = (
+                self._swing_tick_compiled(dynamics)
+            )
         else:
             raw_target, target, s_proj, avoided = self._swing_geometry(dynamics)
-        swing = SwingFootTarget(
-            foot=self.swing_foot,
-            position_in_world_m=s_proj,
-            rotation_in_world=level_heading_rotation(
-                [dynamics.feet[self.support_foot].rotation_in_world]
-            ),
-            velocity_in_world=self._swing_target_velocity(time_s, s_proj),
+            heading = level_heading_rotation([dynamics.feet[self.support_foot].rotation_in_world])
+            l_rate, k_rate = self._momentum_rates(
+                dynamics, self._com_star(dynamics), cfg.com_stiffness
+            )
+        # The dataclasses below are built with frozen_from_fields: what their __init__ makes,
+        # without its per-field cost (speed).
+        swing = frozen_from_fields(
+            SwingFootTarget,
+            {
+                "foot": self.swing_foot,
+                "position_in_world_m": s_proj,
+                "rotation_in_world": heading,
+                "velocity_in_world": self._swing_target_velocity(time_s, s_proj),
+            },
         )
-        l_rate, k_rate = self._momentum_rates(dynamics, com_star, cfg.com_stiffness)
-        inputs = MomentumInputs(
-            l_rate,
-            k_rate,
-            upper_body_accelerations,
-            (self.support_foot,),
-            swing,
-            RespectedMomentum.ANGULAR,
+        inputs = _momentum_inputs(
+            l_rate, k_rate, upper_body_accelerations, (self.support_foot,), swing
         )
-        return StepTick(inputs, self.phase, target, raw_target, s_proj, avoided, False)
+        return _step_tick(inputs, self.phase, target, raw_target, s_proj, avoided, False)
 
     def _swing_geometry(
         self, dynamics: DynamicsSnapshot
@@ -453,6 +518,16 @@ class ReactiveStep:
         self, dynamics: DynamicsSnapshot
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
         """:meth:`_swing_geometry` in one compiled call (speed)."""
+        raw, target, s_proj, avoided, *_ = self._swing_tick_compiled(dynamics)
+        return raw, target, s_proj, avoided
+
+    def _swing_tick_compiled(
+        self, dynamics: DynamicsSnapshot
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_swing_geometry`, the level heading of the support sole
+        (``level_heading_rotation``) and :meth:`_momentum_rates` with r*_Gd of a lifting or
+        landing tick, in one compiled call (speed; two-footed robots). Returns (raw s_des, s_des,
+        s_proj, avoided, heading rotation (3, 3), l̇_d, k̇_d)."""
         cfg = self.config.stepping
         feet = dynamics.feet
         support = feet[self.support_foot]
@@ -480,6 +555,11 @@ class ReactiveStep:
                     float(cfg.switch_on_height),
                     gains.linear,
                     gains.angular,
+                    float(cfg.hold_standing_height),
+                    self.standing_com_height_m,
+                    *cfg.com_stiffness,
+                    cfg.vertical_damping,
+                    *cfg.angular_damping,
                 ]
             )
             self._kernel_params = (self.support_foot, params)
@@ -502,7 +582,15 @@ class ReactiveStep:
         if flags[2] != 0.0:
             self.phase = Phase.LANDING
             self._previous_target = None  # s_proj jumps with L: no velocity across the switch
-        return out[0:3], out[3:6], out[6:9], flags[0] != 0.0
+        return (
+            out[0:3],
+            out[3:6],
+            out[6:9],
+            flags[0] != 0.0,
+            out[12:21].reshape(3, 3),
+            out[21:24],
+            out[24:27],
+        )
 
     def _keep_on_swing_side(
         self, dynamics: DynamicsSnapshot, target_xy: np.ndarray, width_m: float
@@ -536,16 +624,11 @@ class ReactiveStep:
         """Both feet supporting, angular momentum respected: the preparatory phase, or the
         touchdown tick that ends the landing."""
         l_rate, k_rate = self._momentum_rates(dynamics, com_target, stiffness)
-        inputs = MomentumInputs(
-            l_rate,
-            k_rate,
-            upper_body_accelerations,
-            (self.swing_foot, self.support_foot),
-            None,
-            RespectedMomentum.ANGULAR,
+        inputs = _momentum_inputs(
+            l_rate, k_rate, upper_body_accelerations, (self.swing_foot, self.support_foot), None
         )
         phase = Phase.LANDING if touchdown else Phase.PREPARATORY
-        return StepTick(inputs, phase, None, None, None, False, touchdown)
+        return _step_tick(inputs, phase, None, None, None, False, touchdown)
 
 
 # ------------------------------------------------------------------------- compiled kernels
@@ -658,9 +741,11 @@ if _USE_KERNELS:
         landing: bool,
         left_ground: bool,
     ) -> np.ndarray:
-        """ReactiveStep._swing_geometry (without the minimum step width): out (12,) = raw s_des,
-        s_des, s_proj, then avoided, side, switched-to-landing (1.0 / 0.0)."""
-        out = np.zeros(12)
+        """ReactiveStep._swing_geometry (without the minimum step width): out (27,) = raw s_des,
+        s_des, s_proj, then avoided, side, switched-to-landing (1.0 / 0.0); then the support
+        sole's level heading rotation (9,, row-major: joint_accelerations.level_heading_rotation),
+        l̇_d and k̇_d (ReactiveStep._momentum_rates with r*_Gd: the feet midpoint, two feet)."""
+        out = np.zeros(27)
         # raw s_des: desired_cop with the target gains
         rx, ry, rz = com[0], com[1], com[2]
         fz = mass * STANDARD_GRAVITY
@@ -734,4 +819,20 @@ if _USE_KERNELS:
         out[9] = 1.0 if avoided else 0.0
         out[10] = float(side)
         out[11] = 1.0 if switched else 0.0
+        # level_heading_rotation([R_support]): yaw of the x axis (0.0 + as its sum from 0.0, so
+        # that a -0.0 becomes 0.0 as there); math's atan2, cos and sin are libm's, as Python's.
+        yaw = math.atan2(0.0 + support_rotation[1, 0], 0.0 + support_rotation[0, 0])
+        c, s = math.cos(yaw), math.sin(yaw)
+        out[12], out[13], out[14] = c, -s, 0.0
+        out[15], out[16], out[17] = s, c, 0.0
+        out[18], out[19], out[20] = 0.0, 0.0, 1.0
+        # _momentum_rates: r*_Gd = (feet midpoint, standing height or r_z); a + b is b + a
+        tx, ty = (support[0] + swing[0]) / 2, (support[1] + swing[1]) / 2
+        tz = params[17] if params[16] != 0.0 else rz
+        out[21] = params[18] * mass * (tx - rx)
+        out[22] = params[19] * mass * (ty - ry)
+        out[23] = params[20] * mass * (tz - rz) - params[21] * momentum[2]
+        out[24] = -params[22] * momentum[3]
+        out[25] = -params[23] * momentum[4]
+        out[26] = -params[24] * momentum[5]
         return out

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..model.dynamics import DynamicsSnapshot
 from .config import ControllerConfig
-from .desired_cop import desired_cop
+from .desired_cop import STANDARD_GRAVITY, desired_cop
 from .support_polygon import SupportPolygon, soles_polygon
 
 
@@ -40,7 +40,15 @@ def needs_step(
     """
     if not support_feet:
         return False
-    trigger = trigger_indicator(dynamics, config)
+    # The trigger CoP as two floats: desired_cop's arithmetic without its arrays (speed).
+    rx, ry, rz = dynamics.com_position_in_world_m.tolist()
+    lx, ly, _, kx, ky, _ = dynamics.centroidal_momentum.tolist()
+    gains = config.indicators.trigger
+    fz = dynamics.mass_kg * STANDARD_GRAVITY
+    trigger = (
+        rx + (gains.linear * rz * lx + gains.angular * ky) / fz,
+        ry + (gains.linear * rz * ly - gains.angular * kx) / fz,
+    )
     if inner is not None and inner.contains(trigger):
         return False
     feet = dynamics.feet
