@@ -11,7 +11,7 @@ import pytest
 
 from reactive_stepping.control.contact_wrench import ContactWrenchSolution, FootReaction
 from reactive_stepping.control.inverse_dynamics import InverseDynamicsResult
-from reactive_stepping.frozen import frozen_from_fields
+from reactive_stepping.frozen import LazyFields, frozen_from_fields, frozen_with_lazy_fields
 from reactive_stepping.model.description import load_robot
 from reactive_stepping.model.dynamics import DynamicsSnapshot, FootKinematics, RobotModel
 
@@ -42,3 +42,32 @@ def test_dynamics_snapshots_have_every_field() -> None:
     for kin in snapshot.feet.values():
         assert set(vars(kin)) == {f.name for f in dataclasses.fields(FootKinematics)}
     assert dataclasses.asdict(snapshot)["mass_kg"] == pytest.approx(model.mass_kg)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Logged(LazyFields):
+    cheap: float
+    costly: float
+    also_costly: float
+
+
+def test_lazy_fields_are_computed_once_on_first_read_and_then_plain() -> None:
+    calls = []
+
+    def compute(x: float) -> dict[str, float]:
+        calls.append(x)
+        return {"costly": 2.0 * x, "also_costly": 3.0 * x}
+
+    lazy = frozenset(("costly", "also_costly"))
+    record = frozen_with_lazy_fields(_Logged, {"cheap": 1.0}, lazy, compute, 5.0)
+    assert calls == []
+    assert record.cheap == 1.0 and calls == []
+    assert record.costly == 10.0 and record.also_costly == 15.0 and calls == [5.0]
+    assert record == _Logged(1.0, 10.0, 15.0)
+    again = frozen_with_lazy_fields(_Logged, {"cheap": 1.0}, lazy, compute, 5.0)
+    clone = pickle.loads(pickle.dumps(again))  # filled in before pickling
+    assert vars(clone) == {"cheap": 1.0, "costly": 10.0, "also_costly": 15.0}
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        record.costly = 0.0  # type: ignore[misc]
+    with pytest.raises(AttributeError, match="no_such"):
+        _ = record.no_such

@@ -43,7 +43,7 @@ import numpy as np
 from scipy.linalg import lapack
 from scipy.optimize import nnls
 
-from ..frozen import frozen_from_fields
+from ..frozen import LazyFields, frozen_from_fields, frozen_with_lazy_fields
 from ..model.description import FootDescription, RobotDescription
 from ..model.dynamics import DynamicsSnapshot
 from . import kernels
@@ -189,7 +189,7 @@ class FootReaction:
 
 
 @dataclass(frozen=True)
-class ContactWrenchSolution:
+class ContactWrenchSolution(LazyFields):
     """Stage-1 result.
 
     Attributes:
@@ -316,23 +316,31 @@ def _targets_and_weights(
     dynamics: DynamicsSnapshot, inputs: MomentumInputs, config: MomentumControllerConfig
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """[m g; 0] (shared, read-only), ξ_d = ḣ_d − [m g; 0] (new) and the diagonal of W."""
-    gravity_wrench = _GRAVITY_WRENCHES.get(dynamics.mass_kg)
-    if gravity_wrench is None:
-        gravity_wrench = _read_only(
-            np.array([0.0, 0.0, dynamics.mass_kg * GRAVITY_IN_WORLD[2], 0.0, 0.0, 0.0])
-        )
-        if len(_GRAVITY_WRENCHES) > 64:
-            _GRAVITY_WRENCHES.clear()
-        _GRAVITY_WRENCHES[dynamics.mass_kg] = gravity_wrench
+    gravity_wrench, weights = _gravity_and_weights(dynamics.mass_kg, inputs.respected, config)
     # ξ_d = ḣ_d − [m g; 0]: only the vertical force differs from ḣ_d.
     target = np.concatenate([inputs.linear_momentum_rate_n, inputs.angular_momentum_rate_nm])
     target[2] -= gravity_wrench[2]
-    weights_key = (inputs.respected, config.respected_weight)
+    return gravity_wrench, target, weights
+
+
+def _gravity_and_weights(
+    mass_kg: float, respected: RespectedMomentum, config: MomentumControllerConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """[m g; 0] and the diagonal of W, shared and read-only."""
+    gravity_wrench = _GRAVITY_WRENCHES.get(mass_kg)
+    if gravity_wrench is None:
+        gravity_wrench = _read_only(
+            np.array([0.0, 0.0, mass_kg * GRAVITY_IN_WORLD[2], 0.0, 0.0, 0.0])
+        )
+        if len(_GRAVITY_WRENCHES) > 64:
+            _GRAVITY_WRENCHES.clear()
+        _GRAVITY_WRENCHES[mass_kg] = gravity_wrench
+    weights_key = (respected, config.respected_weight)
     weights = _RESPECTED_WEIGHTS.get(weights_key)
     if weights is None:
-        weights = _read_only(respected_weights(inputs.respected, config.respected_weight))
+        weights = _read_only(respected_weights(respected, config.respected_weight))
         _RESPECTED_WEIGHTS[weights_key] = weights
-    return gravity_wrench, target, weights
+    return gravity_wrench, weights
 
 
 def build_contact_wrench_problem(
@@ -725,31 +733,46 @@ def accept_kernel_solution(
     warm_start.admissible = admissible
     if status == kernels.FIRST_STEP_SOLVED:
         warm_start.first_free = new_first_free
-    n_feet = per_foot.shape[0]
-    corner_forces = per_foot[:, 6:].reshape(n_feet, -1, 3)
-    wrenches = per_foot[:, :6]
-    reactions = {
-        name: frozen_from_fields(
-            FootReaction,
-            {
-                "force_in_world_n": wrenches[i, :3],
-                "torque_at_sole_in_world_nm": wrenches[i, 3:],
-                "cop_in_world_m": cops[i],
-                "corner_forces_in_world_n": corner_forces[i],
-            },
-        )
-        for i, name in enumerate(feet)
-    }
-    return frozen_from_fields(
+    return frozen_with_lazy_fields(
         ContactWrenchSolution,
         {
             "weights": rho,
             "admissible_momentum_rate": admissible_rate,
-            "reactions": reactions,
             "cop_in_world_m": net_cop if has_net else None,
-            "foot_wrenches": wrenches,
+            "foot_wrenches": per_foot[:, :6],
         },
+        _LAZY_REACTIONS,
+        _reactions,
+        feet,
+        per_foot,
+        cops,
     )
+
+
+#: The field of a kernel's :class:`ContactWrenchSolution` computed when first read.
+_LAZY_REACTIONS = frozenset(("reactions",))
+
+
+def _reactions(
+    feet: tuple[str, ...], per_foot: np.ndarray, cops: np.ndarray
+) -> dict[str, dict[str, FootReaction]]:
+    """``{"reactions": ...}`` of the kernel's per-foot readout and CoPs."""
+    n_feet = per_foot.shape[0]
+    corner_forces = per_foot[:, 6:].reshape(n_feet, -1, 3)
+    return {
+        "reactions": {
+            name: frozen_from_fields(
+                FootReaction,
+                {
+                    "force_in_world_n": per_foot[i, :3],
+                    "torque_at_sole_in_world_nm": per_foot[i, 3:6],
+                    "cop_in_world_m": cops[i],
+                    "corner_forces_in_world_n": corner_forces[i],
+                },
+            )
+            for i, name in enumerate(feet)
+        }
+    }
 
 
 def stage1_kernel_arguments(
@@ -763,7 +786,53 @@ def stage1_kernel_arguments(
     ``inputs`` (at least one), with ``warm_start`` matched to them, and the edges per corner.
     The remaining arguments are :data:`STAGE1_KERNEL_CONSTANTS`."""
     feet = inputs.support_feet
-    gravity_wrench, target, weights = _targets_and_weights(dynamics, inputs, config)
+    static = _stage1_static(description, dynamics.mass_kg, feet, inputs.respected, config)
+    corners, edges, per_column, delta, root_regularizer, gravity_wrench, weights, n_rho, n_e = (
+        static
+    )
+    # ξ_d = ḣ_d − [m g; 0]: only the vertical force differs from ḣ_d.
+    target = np.concatenate([inputs.linear_momentum_rate_n, inputs.angular_momentum_rate_nm])
+    target[2] -= gravity_wrench[2]
+    warm_start.match(feet, n_rho)
+    assert warm_start.free is not None
+    kins = [dynamics.feet[name] for name in feet]
+    arguments = (
+        tuple([k.rotation_in_world for k in kins]),
+        tuple([k.position_in_world_m for k in kins]),
+        dynamics.com_position_in_world_m,
+        corners,
+        edges,
+        per_column,
+        target,
+        weights,
+        delta,
+        warm_start.free,
+        warm_start.admissible,
+        warm_start.first_free_mask(n_rho),
+        root_regularizer,
+        gravity_wrench,
+    )
+    return arguments, n_e
+
+
+#: Per (description, mass, feet, respected, config): what :func:`stage1_kernel_arguments` takes
+#: from the configuration (the objects are kept, so that the identity checks are sound).
+_STAGE1_STATIC: dict[tuple[int, float, tuple[str, ...], RespectedMomentum, int], tuple[Any, ...]]
+_STAGE1_STATIC = {}
+
+
+def _stage1_static(
+    description: RobotDescription,
+    mass_kg: float,
+    feet: tuple[str, ...],
+    respected: RespectedMomentum,
+    config: MomentumControllerConfig,
+) -> tuple[Any, ...]:
+    """The tick-invariant arguments of stage 1's kernel for one support set (cached)."""
+    key = (id(description), mass_kg, feet, respected, id(config))
+    cached = _STAGE1_STATIC.get(key)
+    if cached is not None and cached[-2] is description and cached[-1] is config:
+        return cached[:-2]
     constants = _support_constants(
         description,
         feet,
@@ -773,27 +842,23 @@ def stage1_kernel_arguments(
     )
     m = constants.n_corners * constants.n_edges
     n_rho = len(feet) * m
-    warm_start.match(feet, n_rho)
-    assert warm_start.free is not None
+    gravity_wrench, weights = _gravity_and_weights(mass_kg, respected, config)
     regularization = config.force_regularization
-    kins = [dynamics.feet[name] for name in feet]
-    arguments = (
-        tuple(k.rotation_in_world for k in kins),
-        tuple(k.position_in_world_m for k in kins),
-        dynamics.com_position_in_world_m,
+    static = (
         constants.corners_in_sole,
         constants.edges_in_sole,
         config.min_normal_force_n / m,
-        target,
-        weights,
         regularization / LEXICOGRAPHIC_WEIGHT**2,
-        warm_start.free,
-        warm_start.admissible,
-        warm_start.first_free_mask(n_rho),
         _root_regularizer(n_rho, regularization),
         gravity_wrench,
+        weights,
+        n_rho,
+        constants.n_edges,
     )
-    return arguments, constants.n_edges
+    if len(_STAGE1_STATIC) > 64:
+        _STAGE1_STATIC.clear()
+    _STAGE1_STATIC[key] = (*static, description, config)
+    return static
 
 
 def build_and_solve_contact_wrench(

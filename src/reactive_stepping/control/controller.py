@@ -16,12 +16,12 @@ from typing import Any
 import numpy as np
 
 from ..errors import ControllerError, InvalidInputError
-from ..frozen import frozen_from_fields
+from ..frozen import LazyFields, frozen_from_fields, frozen_with_lazy_fields
 from ..model.dynamics import DynamicsSnapshot, RobotModel
 from ..model.state import RobotState, to_pinocchio
 from .config import ControllerConfig, IndicatorsConfig
 from .contact_estimation import ContactEstimator
-from .contact_wrench import inset_sole_corners
+from .contact_wrench import ContactWrenchSolution, inset_sole_corners
 from .desired_cop import desired_cops
 from .inputs import MomentumInputs
 from .momentum_controller import MomentumController, MomentumControlResult
@@ -35,7 +35,7 @@ CONTROLLER_KINDS = ("postural", "stepping", "capture-point")
 
 
 @dataclass(frozen=True)
-class ControlRecord:
+class ControlRecord(LazyFields):
     """What the controller decided in one tick (all world frame, SI units).
 
     Attributes:
@@ -84,24 +84,6 @@ class ControlRecord:
     saturated: bool
     fallback: bool
 
-    # Speed: the controller builds its records with frozen_from_fields, leaving the fields that
-    # are only logged (the three indicators, the per-foot CoPs, ḣ_d) to be worked out from the
-    # tick's values on first access; the record is as immutable as any frozen dataclass.
-    def __getattr__(self, name: str) -> Any:
-        """A lazy field, computed (once) on first access; only called for missing attributes."""
-        sources = self.__dict__.get("_lazy") if name in _LAZY_FIELDS else None
-        if sources is None:
-            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
-        self.__dict__.update(_lazy_fields(*sources))
-        del self.__dict__["_lazy"]
-        return self.__dict__[name]
-
-    def __getstate__(self) -> dict[str, Any]:
-        """Every field with its value (pickling and copying see a plain record)."""
-        if "_lazy" in self.__dict__:
-            self.__getattr__("trigger_cop_m")
-        return dict(self.__dict__)
-
 
 #: The fields of a record the controller leaves to :func:`_lazy_fields`.
 _LAZY_FIELDS = frozenset(
@@ -120,7 +102,7 @@ def _lazy_fields(
     momentum: np.ndarray,
     mass_kg: float,
     indicators: IndicatorsConfig,
-    reactions: dict[str, Any],
+    contact: ContactWrenchSolution,
     inputs: MomentumInputs,
 ) -> dict[str, Any]:
     """The record fields of :data:`_LAZY_FIELDS` from the tick's values."""
@@ -131,7 +113,7 @@ def _lazy_fields(
         "trigger_cop_m": trigger_cop,
         "lift_cop_m": lift_cop,
         "target_cop_m": target_cop,
-        "foot_cops_m": {f: r.cop_in_world_m for f, r in reactions.items()},
+        "foot_cops_m": {f: r.cop_in_world_m for f, r in contact.reactions.items()},
         "desired_momentum_rate": inputs.momentum_rate,
     }
 
@@ -265,7 +247,7 @@ class BalanceController:
         times = {**result.stage_times_us, "dynamics": (t1 - t0) * 1e6, "total": (t2 - t0) * 1e6}
         contact = result.contact
         swing = inputs.swing
-        record = frozen_from_fields(
+        record = frozen_with_lazy_fields(  # the logged-only fields computed when first read
             ControlRecord,
             {
                 "time_s": state.time_s,
@@ -287,15 +269,15 @@ class BalanceController:
                 "stage_times_us": times,
                 "saturated": result.inverse_dynamics.saturated,
                 "fallback": result.fallback,
-                "_lazy": (
-                    dynamics.com_position_in_world_m,
-                    dynamics.centroidal_momentum,
-                    dynamics.mass_kg,
-                    self.config.indicators,
-                    contact.reactions,
-                    inputs,
-                ),
             },
+            _LAZY_FIELDS,
+            _lazy_fields,
+            dynamics.com_position_in_world_m,
+            dynamics.centroidal_momentum,
+            dynamics.mass_kg,
+            self.config.indicators,
+            contact,
+            inputs,
         )
         return frozen_from_fields(
             ControlOutput, {"torques_nm": result.torques_nm, "record": record, "momentum": result}
