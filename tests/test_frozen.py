@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import pickle
+from typing import Any
 
 import numpy as np
 import pytest
@@ -21,7 +22,7 @@ from reactive_stepping.model.dynamics import DynamicsSnapshot, FootKinematics, R
 )
 def test_same_object_as_the_constructor(cls: type) -> None:
     values = {f.name: np.full(3, float(i)) for i, f in enumerate(dataclasses.fields(cls))}
-    fast = frozen_from_fields(cls, dict(values))
+    fast: Any = frozen_from_fields(cls, dict(values))
     slow = cls(**values)
     assert type(fast) is cls
     assert repr(fast) == repr(slow)

@@ -267,6 +267,7 @@ def test_stage1_in_one_call_is_build_then_solve(model: RobotModel) -> None:
                 cop_a, cop_b = a.reactions[name].cop_in_world_m, b.reactions[name].cop_in_world_m
                 assert np.array_equal(cop_a, cop_b), where
             assert start_a.admissible == start_b.admissible, where
+            assert start_a.free is not None and start_b.free is not None
             assert np.array_equal(start_a.free, start_b.free), where
 
 

@@ -389,19 +389,8 @@ def build_contact_wrench_problem(
             constants.edges_in_sole,
             per_column,
         )
-        return ContactWrenchProblem(
-            basis=basis,
-            target=target,
-            weights=weights,
-            regularization=config.force_regularization,
-            feet=feet,
-            corners_in_world=corners,
-            edges_in_world=readout[:, :3, :n_e].transpose(0, 2, 1),
-            sole_origins_in_world=origins,
-            gravity_wrench=gravity_wrench,
-            minimum_weights=rho0,
-            sole_wrench_basis=readout[:, :6],
-            readout=readout,
+        return _problem_of_kernel(
+            feet, target, weights, config, gravity_wrench, basis, readout, corners, rho0, origins
         )
     rot = np.array([k.rotation_in_world for k in kins])  # (n_feet, 3, 3)
     origins = np.array([k.position_in_world_m for k in kins])  # (n_feet, 3)
@@ -781,15 +770,13 @@ def stage1_kernel_arguments(
     inputs: MomentumInputs,
     config: MomentumControllerConfig,
     warm_start: ContactWrenchWarmStart,
-) -> tuple[tuple[Any, ...], int]:
+) -> tuple[Any, ...]:
     """The first 14 arguments of :func:`.kernels.k_stage1` for the supporting feet of
-    ``inputs`` (at least one), with ``warm_start`` matched to them, and the edges per corner.
-    The remaining arguments are :data:`STAGE1_KERNEL_CONSTANTS`."""
+    ``inputs`` (at least one), with ``warm_start`` matched to them. The remaining arguments
+    are :data:`STAGE1_KERNEL_CONSTANTS`."""
     feet = inputs.support_feet
     static = _stage1_static(description, dynamics.mass_kg, feet, inputs.respected, config)
-    corners, edges, per_column, delta, root_regularizer, gravity_wrench, weights, n_rho, n_e = (
-        static
-    )
+    corners, edges, per_column, delta, root_regularizer, gravity_wrench, weights, n_rho = static
     # ξ_d = ḣ_d − [m g; 0]: only the vertical force differs from ḣ_d.
     target = np.concatenate([inputs.linear_momentum_rate_n, inputs.angular_momentum_rate_nm])
     target[2] -= gravity_wrench[2]
@@ -812,7 +799,7 @@ def stage1_kernel_arguments(
         root_regularizer,
         gravity_wrench,
     )
-    return arguments, n_e
+    return arguments
 
 
 #: Per (description, mass, feet, respected, config): what :func:`stage1_kernel_arguments` takes
@@ -853,7 +840,6 @@ def _stage1_static(
         gravity_wrench,
         weights,
         n_rho,
-        constants.n_edges,
     )
     if len(_STAGE1_STATIC) > 64:
         _STAGE1_STATIC.clear()
@@ -875,12 +861,32 @@ def build_and_solve_contact_wrench(
     if not _USE_KERNELS or not feet:
         problem = build_contact_wrench_problem(description, dynamics, inputs, config)
         return problem, solve_contact_wrench(problem, warm_start)
-    arguments, n_e = stage1_kernel_arguments(description, dynamics, inputs, config, warm_start)
+    arguments = stage1_kernel_arguments(description, dynamics, inputs, config, warm_start)
     basis, readout, corners, rho0, origins, *result = kernels.k_stage1(
         *arguments, *STAGE1_KERNEL_CONSTANTS
     )
     target, weights, delta, gravity_wrench = arguments[6], arguments[7], arguments[8], arguments[13]
-    problem = ContactWrenchProblem(
+    problem = _problem_of_kernel(
+        feet, target, weights, config, gravity_wrench, basis, readout, corners, rho0, origins
+    )
+    return problem, _finish_solve(problem, warm_start, target, delta, tuple(result))
+
+
+def _problem_of_kernel(
+    feet: tuple[str, ...],
+    target: np.ndarray,
+    weights: np.ndarray,
+    config: MomentumControllerConfig,
+    gravity_wrench: np.ndarray,
+    basis: np.ndarray,
+    readout: np.ndarray,
+    corners: np.ndarray,
+    rho0: np.ndarray,
+    origins: np.ndarray,
+) -> ContactWrenchProblem:
+    """The problem of :func:`.kernels.k_stage1_problem`'s arrays."""
+    n_e = config.friction_basis_per_corner
+    return ContactWrenchProblem(
         basis=basis,
         target=target,
         weights=weights,
@@ -894,7 +900,6 @@ def build_and_solve_contact_wrench(
         sole_wrench_basis=readout[:, :6],
         readout=readout,
     )
-    return problem, _finish_solve(problem, warm_start, target, delta, tuple(result))
 
 
 _NO_COLUMNS: dict[int, np.ndarray] = {}

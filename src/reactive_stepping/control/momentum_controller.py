@@ -171,7 +171,7 @@ class MomentumController:
         start = kernels.monotonic_ns()
         cfg = self.config
         feet = inputs.support_feet
-        stage1, _ = stage1_kernel_arguments(
+        stage1 = stage1_kernel_arguments(
             self.model.description, dynamics, inputs, cfg, self._warm_start
         )
         support_jacobian = (

@@ -140,7 +140,10 @@ def _postural_rates(
 
 
 def clamp_horizontal_rate(
-    linear_rate_n: Sequence[float], com_m: Sequence[float], mass_kg: float, polygon: SupportPolygon
+    linear_rate_n: Sequence[float] | np.ndarray,
+    com_m: Sequence[float] | np.ndarray,
+    mass_kg: float,
+    polygon: SupportPolygon,
 ) -> np.ndarray:
     """l̇_xy limited to what a CoP inside ``polygon`` gives without pitching the body.
 
