@@ -43,19 +43,11 @@ class ContactEstimator:
             flags[name] = fz >= liftoff if flags[name] else fz > touchdown
         return dict(flags)
 
-    def on_ground(
-        self, loaded: dict[str, bool], sole_heights_m: dict[str, float]
-    ) -> dict[str, bool]:
-        """Per foot: loaded, or flat on the ground within ``ground_height_m``."""
-        return {
-            name: loaded[name] or sole_heights_m[name] <= self.config.ground_height_m
-            for name in self.foot_names
-        }
-
     def feet_on_ground(
         self, loaded: dict[str, bool], sole_height_m: Callable[[str], float]
     ) -> tuple[str, ...]:
-        """The feet :meth:`on_ground` says are on the ground, in foot order; the sole height
-        is asked for the unloaded feet only (the loaded ones are on the ground whatever it is)."""
+        """The feet on the ground, in foot order: loaded, or flat on the ground within
+        ``ground_height_m`` (``sole_height_m(foot)``, the height of its lowest sole corner, is
+        asked for the unloaded feet only)."""
         ground_m = self.config.ground_height_m
         return tuple(f for f in self.foot_names if loaded[f] or sole_height_m(f) <= ground_m)

@@ -11,18 +11,8 @@ import numpy as np
 
 from ..model.dynamics import DynamicsSnapshot
 from .config import ControllerConfig
-from .desired_cop import STANDARD_GRAVITY, desired_cop
+from .desired_cop import STANDARD_GRAVITY
 from .support_polygon import SupportPolygon, soles_polygon
-
-
-def trigger_indicator(dynamics: DynamicsSnapshot, config: ControllerConfig) -> np.ndarray:
-    """The trigger desired CoP (3,)."""
-    return desired_cop(
-        dynamics.com_position_in_world_m,
-        dynamics.centroidal_momentum,
-        dynamics.mass_kg,
-        config.indicators.trigger,
-    )
 
 
 def needs_step(
