@@ -55,7 +55,12 @@ from reactive_stepping.control.momentum_controller import MomentumController
 from reactive_stepping.control.support_polygon import SupportPolygon
 from reactive_stepping.errors import InvalidInputError
 from reactive_stepping.model import DynamicsSnapshot, RobotModel, load_robot
-from reactive_stepping.model.state import FootSensing, RobotState, to_pinocchio
+from reactive_stepping.model.state import (
+    FootSensing,
+    RobotState,
+    checked_to_pinocchio,
+    to_pinocchio,
+)
 
 N_STATES = 20
 TOLERANCE = 1e-8  # relative
@@ -878,3 +883,45 @@ def test_swing_task_kernel_is_the_float_formula(model: RobotModel) -> None:
             *joint_accelerations_module._swing_gains(config),
         )
         assert np.array_equal(got, expected), f"seed {seed}"
+
+
+def test_checked_conversion_is_the_check_then_the_conversion() -> None:
+    """checked_to_pinocchio == to_pinocchio bit for bit when finite, None when not."""
+    rng = np.random.default_rng(9)
+    for _ in range(50):
+        state = RobotState(
+            time_s=0.1,
+            base_position_in_world_m=rng.normal(size=3),
+            base_orientation_xyzw=rng.normal(size=4),
+            base_linear_velocity_in_world_mps=rng.normal(size=3),
+            base_angular_velocity_in_base_radps=rng.normal(size=3),
+            joint_positions_rad=rng.normal(size=33),
+            joint_velocities_radps=rng.normal(size=33),
+            feet={},
+        )
+        checked = checked_to_pinocchio(state)
+        assert checked is not None
+        for got, expected in zip(checked, to_pinocchio(state), strict=True):
+            assert np.array_equal(got, expected)
+    for field in (
+        "base_position_in_world_m",
+        "base_orientation_xyzw",
+        "base_linear_velocity_in_world_mps",
+        "base_angular_velocity_in_base_radps",
+        "joint_positions_rad",
+        "joint_velocities_radps",
+    ):
+        for bad in (np.nan, -np.inf):
+            values = getattr(state, field).copy()
+            values[-1] = bad
+            assert checked_to_pinocchio(dataclasses.replace(state, **{field: values})) is None
+    assert checked_to_pinocchio(dataclasses.replace(state, time_s=float("inf"))) is None
+    with pytest.raises(InvalidInputError, match="non-zero quaternion"):
+        checked_to_pinocchio(dataclasses.replace(state, base_orientation_xyzw=np.zeros(4)))
+    # Other array types take the Python path, with the same answer.
+    single = dataclasses.replace(
+        state, joint_positions_rad=state.joint_positions_rad.astype(np.float32)
+    )
+    checked = checked_to_pinocchio(single)
+    assert checked is not None
+    assert np.array_equal(checked[0], to_pinocchio(single)[0])

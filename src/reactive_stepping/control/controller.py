@@ -18,7 +18,7 @@ import numpy as np
 from ..errors import ControllerError, InvalidInputError
 from ..frozen import LazyFields, frozen_from_fields, frozen_with_lazy_fields
 from ..model.dynamics import DynamicsSnapshot, RobotModel
-from ..model.state import RobotState, to_pinocchio
+from ..model.state import RobotState, checked_to_pinocchio
 from .config import ControllerConfig, IndicatorsConfig
 from .contact_estimation import ContactEstimator
 from .contact_wrench import ContactWrenchSolution, inset_sole_corners
@@ -196,11 +196,11 @@ class BalanceController:
 
     def step(self, state: RobotState) -> ControlOutput:
         """One control tick."""
-        if not state.is_finite():
-            raise ControllerError(f"state at t={state.time_s} contains NaN or infinite values")
         t0 = time.perf_counter()
-        q, v = to_pinocchio(state)
-        dynamics = self.model.compute(q, v)
+        converted = checked_to_pinocchio(state)  # to_pinocchio if state.is_finite(), else None
+        if converted is None:
+            raise ControllerError(f"state at t={state.time_s} contains NaN or infinite values")
+        dynamics = self.model.compute(*converted)
         t1 = time.perf_counter()
         contacts = self.contacts.update(state)
         if all(contacts.values()):  # every foot loaded: on the ground, no sole height needed

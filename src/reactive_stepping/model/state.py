@@ -13,8 +13,10 @@ whose linear and angular parts are both in the base (local) frame: ``v_lin_local
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import pinocchio as pin
 
@@ -116,3 +118,97 @@ def to_pinocchio(state: RobotState) -> tuple[np.ndarray, np.ndarray]:
         dtype=float,
     )
     return q, v
+
+
+def checked_to_pinocchio(state: RobotState) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`to_pinocchio` of ``state`` if :meth:`RobotState.is_finite`, else None.
+
+    The control tick's check and conversion: with float64 arrays (what a backend reads) both are
+    one compiled pass, the same arithmetic as the two functions (plain float operations, in the
+    same order), about 2 µs instead of 10.
+
+    Raises:
+        InvalidInputError: the base quaternion is all zeros.
+    """
+    if not math.isfinite(state.time_s):
+        return None
+    arrays = (
+        state.base_position_in_world_m,
+        state.base_orientation_xyzw,
+        state.base_linear_velocity_in_world_mps,
+        state.base_angular_velocity_in_base_radps,
+        state.joint_positions_rad,
+        state.joint_velocities_radps,
+    )
+    if not (
+        _USE_KERNELS
+        and all(type(a) is np.ndarray and a.dtype is _FLOAT and a.ndim == 1 for a in arrays)
+    ):
+        return to_pinocchio(state) if state.is_finite() else None
+    status, q, v = _k_checked_to_pinocchio(*arrays)
+    if status == _ZERO_QUATERNION:
+        return to_pinocchio(state)  # raises the InvalidInputError
+    return (q, v) if status == _CONVERTED else None
+
+
+_FLOAT = np.dtype(float)
+#: Whether :func:`checked_to_pinocchio` runs its kernel (``REACTIVE_STEPPING_JIT=0``: not).
+_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+#: :func:`_k_checked_to_pinocchio`'s status.
+_CONVERTED, _NOT_FINITE, _ZERO_QUATERNION = 0, 1, 2
+
+
+@numba.njit(cache=True, nogil=True)
+def _k_all_finite(values: np.ndarray) -> bool:  # pragma: no cover - compiled
+    """Whether every value of the 1-D array is finite."""
+    for value in values:  # noqa: SIM110 (a loop: numba compiles no generator into all())
+        if not np.isfinite(value):
+            return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _k_checked_to_pinocchio(  # pragma: no cover - compiled
+    position: np.ndarray,
+    quaternion_xyzw: np.ndarray,
+    linear_velocity_in_world: np.ndarray,
+    angular_velocity_in_base: np.ndarray,
+    joint_positions: np.ndarray,
+    joint_velocities: np.ndarray,
+) -> tuple[int, np.ndarray, np.ndarray]:
+    """(status, q, v): :meth:`RobotState.is_finite` of the arrays, then :func:`to_pinocchio`."""
+    empty = np.empty(0)
+    if not (
+        _k_all_finite(position)
+        and _k_all_finite(quaternion_xyzw)
+        and _k_all_finite(linear_velocity_in_world)
+        and _k_all_finite(angular_velocity_in_base)
+        and _k_all_finite(joint_positions)
+        and _k_all_finite(joint_velocities)
+    ):
+        return _NOT_FINITE, empty, empty
+    x, y, z, w = quaternion_xyzw[0], quaternion_xyzw[1], quaternion_xyzw[2], quaternion_xyzw[3]
+    norm = np.sqrt(x * x + y * y + z * z + w * w)
+    if norm == 0.0:
+        return _ZERO_QUATERNION, empty, empty
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    vx = linear_velocity_in_world[0]
+    vy = linear_velocity_in_world[1]
+    vz = linear_velocity_in_world[2]
+    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx
+    n = joint_positions.shape[0]
+    q = np.empty(7 + n)
+    q[0], q[1], q[2] = position[0], position[1], position[2]
+    q[3], q[4], q[5], q[6] = x, y, z, w
+    q[7:] = joint_positions
+    v = np.empty(6 + joint_velocities.shape[0])
+    v[0] = vx - 2.0 * w * cx + 2.0 * (y * cz - z * cy)
+    v[1] = vy - 2.0 * w * cy + 2.0 * (z * cx - x * cz)
+    v[2] = vz - 2.0 * w * cz + 2.0 * (x * cy - y * cx)
+    v[3], v[4], v[5] = (
+        angular_velocity_in_base[0],
+        angular_velocity_in_base[1],
+        angular_velocity_in_base[2],
+    )
+    v[6:] = joint_velocities
+    return _CONVERTED, q, v
