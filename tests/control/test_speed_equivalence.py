@@ -32,6 +32,7 @@ from reactive_stepping.control import contact_wrench as contact_wrench_module
 from reactive_stepping.control import inverse_dynamics as inverse_dynamics_module
 from reactive_stepping.control import joint_accelerations as joint_accelerations_module
 from reactive_stepping.control import kernels as kernels_module
+from reactive_stepping.control import momentum_controller as momentum_controller_module
 from reactive_stepping.control import support_polygon as support_polygon_module
 from reactive_stepping.control.config import MomentumControllerConfig
 from reactive_stepping.control.contact_wrench import (
@@ -925,3 +926,22 @@ def test_checked_conversion_is_the_check_then_the_conversion() -> None:
     checked = checked_to_pinocchio(single)
     assert checked is not None
     assert np.array_equal(checked[0], to_pinocchio(single)[0])
+
+
+def test_pelvis_heading_kernel_and_input_check_match_numpy() -> None:
+    """The compiled Rᵀ R_d of the pelvis task and the inputs' finiteness test give NumPy's
+    answers (bit for bit for the matrix)."""
+    rng = np.random.default_rng(13)
+    for i in range(200):
+        base, left, right = Rotation.random(3, random_state=i).as_matrix()
+        got = kernels_module.k_heading_error_matrix(base, (left, right))
+        expected = base.T @ joint_accelerations_module.level_heading_rotation([left, right])
+        assert np.array_equal(got, expected), i
+    values = [rng.normal(size=3), rng.normal(size=3), rng.normal(size=17)]
+    assert momentum_controller_module._all_finite(values)
+    for k in range(3):
+        for bad in (np.nan, np.inf):
+            broken = [v.copy() for v in values]
+            broken[k][-1] = bad
+            assert not momentum_controller_module._all_finite(broken)
+    assert momentum_controller_module._all_finite([np.zeros(3), [0.0, 1.0], np.zeros((2, 2))])

@@ -442,10 +442,14 @@ def _empty_rows(nv: int) -> np.ndarray:
 
 def _selection_task_values(dynamics: DynamicsSnapshot, inputs: MomentumInputs) -> np.ndarray:
     """[log3(Rᵀ R_d); θ̈_d^u; θ; v], the selection tasks' inputs (R_d: the feet's level heading)."""
-    desired = level_heading_rotation([f.rotation_in_world for f in dynamics.feet.values()])
+    rotations = [f.rotation_in_world for f in dynamics.feet.values()]
+    if _USE_KERNELS:  # Rᵀ R_d in one compiled call (the same operations, the same bits)
+        relative = kernels.k_heading_error_matrix(dynamics.base_rotation_in_world, tuple(rotations))
+    else:
+        relative = dynamics.base_rotation_in_world.T @ level_heading_rotation(rotations)
     return np.concatenate(
         [
-            pin.log3(dynamics.base_rotation_in_world.T @ desired),  # log3(Rᵀ R_d)
+            pin.log3(relative),  # log3(Rᵀ R_d)
             inputs.upper_body_accelerations_radps2,
             dynamics.q[7:],
             dynamics.v,

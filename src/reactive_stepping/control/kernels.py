@@ -648,6 +648,26 @@ def k_swing_rhs(  # pragma: no cover - compiled
 
 
 @_njit
+def k_heading_error_matrix(  # pragma: no cover - compiled
+    base_rotation: np.ndarray, feet_rotations: Any
+) -> np.ndarray:
+    """Rᵀ R_d with R_d = ``level_heading_rotation(feet_rotations)`` of stage 2 (the yaw of the
+    summed x axes of the feet, the same operations in the same order)."""
+    heading_x = 0.0
+    heading_y = 0.0
+    for rotation in numba.literal_unroll(feet_rotations):
+        heading_x += rotation[0, 0]
+        heading_y += rotation[1, 0]
+    yaw = np.arctan2(heading_y, heading_x)
+    c, s = np.cos(yaw), np.sin(yaw)
+    desired = np.empty((3, 3))
+    desired[0, 0], desired[0, 1], desired[0, 2] = c, -s, 0.0
+    desired[1, 0], desired[1, 1], desired[1, 2] = s, c, 0.0
+    desired[2, 0], desired[2, 1], desired[2, 2] = 0.0, 0.0, 1.0
+    return np.dot(base_rotation.T, desired)
+
+
+@_njit
 def k_build(  # pragma: no cover - compiled
     mass_matrix: np.ndarray,
     nonlinear_effects: np.ndarray,
@@ -1014,3 +1034,13 @@ def _tick_failure(  # pragma: no cover - compiled
         0, empty_mask, False, False, empty_mask,
         zeros, zeros, 0.0, False, now, now,
     )  # fmt: skip
+
+
+@_njit
+def k_all_finite(arrays: Any) -> bool:  # pragma: no cover - compiled
+    """Whether every value of every array of the tuple (1-D float64 arrays) is finite."""
+    for array in numba.literal_unroll(arrays):
+        for value in array:
+            if not np.isfinite(value):
+                return False
+    return True

@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -107,11 +108,7 @@ class MomentumController:
         ]
         if swing is not None:
             values += [swing.position_in_world_m, swing.velocity_in_world]
-        try:
-            finite = bool(np.isfinite(np.concatenate(values)).all())
-        except ValueError:  # shapes that do not concatenate: check one by one
-            finite = all(bool(np.all(np.isfinite(x))) for x in values)
-        if not finite:
+        if not _all_finite(values):
             raise ControllerError("momentum-controller inputs contain NaN or infinite values")
 
     def _has_soft_rows(self, inputs: MomentumInputs) -> bool:
@@ -326,3 +323,19 @@ class MomentumController:
 #: Whether :meth:`MomentumController.compute` runs stages 1-3 as one compiled call
 #: (``REACTIVE_STEPPING_JIT=0``: stage by stage on the NumPy code).
 _USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+
+
+_FLOAT = np.dtype(float)
+
+
+def _all_finite(values: list[Any]) -> bool:
+    """Whether every value of the arrays is finite (one compiled pass for 1-D float64 arrays,
+    what the input generators build; NumPy otherwise)."""
+    if _USE_KERNELS and all(
+        type(x) is np.ndarray and x.dtype is _FLOAT and x.ndim == 1 for x in values
+    ):
+        return bool(kernels.k_all_finite(tuple(values)))
+    try:
+        return bool(np.isfinite(np.concatenate(values)).all())
+    except ValueError:  # shapes that do not concatenate: check them one by one
+        return all(bool(np.all(np.isfinite(x))) for x in values)
