@@ -54,8 +54,7 @@ RUNS = {
 WARMUP_TICKS = 10
 #: (owner, attribute, label): what the controller calls, wrapped where the caller looks it up.
 PARTS: list[tuple[Any, str, str]] = [
-    (RobotState, "is_finite", "RobotState.is_finite"),
-    (controller_module, "to_pinocchio", "to_pinocchio"),
+    (controller_module, "checked_to_pinocchio", "state check and conversion"),
     (RobotModel, "compute", "RobotModel.compute (Pinocchio + snapshot)"),
     (ContactEstimator, "update", "ContactEstimator.update"),
     (UpperBodyPose, "accelerations", "UpperBodyPose.accelerations"),
