@@ -63,10 +63,14 @@ def _coerce(key: str, current: Any, value: Any) -> Any:
     raise InvalidInputError(f"{key} cannot be overridden (type {type(current).__name__})")
 
 
-def apply_overrides(config: T, overrides: Mapping[str, Any]) -> T:
-    """A copy of ``config`` with dotted-path overrides applied (``{"stepping.alpha": 0.04}``)."""
+def apply_overrides(config: T, overrides: Mapping[str, Any], key_prefix: str = "") -> T:
+    """A copy of ``config`` with dotted-path overrides applied (``{"stepping.alpha": 0.04}``).
+
+    ``key_prefix`` is how the user wrote the keys before they reached ``config`` (e.g.
+    ``"capture_point."``): error messages name the keys with it.
+    """
     for dotted, value in overrides.items():
-        config = _set_path(config, dotted, dotted.split("."), value)
+        config = _set_path(config, key_prefix + dotted, dotted.split("."), value)
     return config
 
 

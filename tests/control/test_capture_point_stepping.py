@@ -129,8 +129,12 @@ def test_overrides_and_validation():
     assert base == {"stepping.alpha_m": 0.05}
     assert cp == {"swing_duration_s": 0.35}
     assert capture_point_config(cp).swing_duration_s == 0.35
-    with pytest.raises(UnknownNameError):
-        capture_point_config({"nope": 1})
+    with pytest.raises(
+        UnknownNameError, match=r"'capture_point\.nope'.*capture_point\.apex_height_m"
+    ):
+        capture_point_config({"nope": 1})  # named as the user wrote it, with its prefix
+    with pytest.raises(InvalidInputError, match=r"capture_point\.apex_height_m must be a number"):
+        capture_point_config({"apex_height_m": "high"})
     with pytest.raises(InvalidInputError, match="respected"):
         capture_point_config({"respected": "both"})
     with pytest.raises(InvalidInputError, match="swing_duration_s"):

@@ -150,7 +150,7 @@ def split_overrides(overrides: Mapping[str, Any]) -> tuple[dict[str, Any], dict[
 
 def capture_point_config(overrides: Mapping[str, Any] | None = None) -> CapturePointConfig:
     """The defaults with (un-prefixed) overrides applied and validated."""
-    cfg = apply_overrides(CapturePointConfig(), dict(overrides or {}))
+    cfg = apply_overrides(CapturePointConfig(), dict(overrides or {}), key_prefix=OVERRIDE_PREFIX)
     if cfg.respected not in ("angular", "linear"):
         raise InvalidInputError(
             f"capture_point.respected must be 'angular' or 'linear', got {cfg.respected!r}"
