@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from reactive_stepping.config import apply_overrides
+from reactive_stepping.control import kernels
 from reactive_stepping.control.config import ControllerConfig
 from reactive_stepping.control.inputs import RespectedMomentum
 from reactive_stepping.control.stepping import Phase, ReactiveStep
@@ -328,7 +329,7 @@ def test_compiled_postural_rates_equal_the_python_form(model):
         polygon = SupportPolygon.from_points(rng.normal(scale=0.1, size=(8, 2)))
         use = polygon if trial % 4 else None
         height = float(rng.uniform(0.6, 0.9))
-        k_rates = module._k_postural_rates(
+        k_rates = kernels.k_postural_rates(
             dynamics.feet[feet[0]].position_in_world_m,
             dynamics.feet[feet[-1]].position_in_world_m,
             len(feet),
@@ -369,7 +370,7 @@ def test_compiled_sole_heights_and_upper_body_match_the_numpy_form(model, corner
             )
             assert controller._lowest_corner_z(dynamics, name) == expected
             if module._USE_KERNELS:
-                lowest = module._k_lowest_corner_z(
+                lowest = kernels.k_lowest_corner_z_blas(
                     kin.position_in_world_m,
                     kin.rotation_in_world,
                     np.ascontiguousarray(corners[name]),

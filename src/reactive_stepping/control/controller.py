@@ -19,6 +19,7 @@ from ..errors import ControllerError, InvalidInputError
 from ..frozen import LazyFields, frozen_from_fields, frozen_with_lazy_fields
 from ..model.dynamics import DynamicsSnapshot, RobotModel
 from ..model.state import RobotState, checked_to_pinocchio
+from . import kernels
 from .config import ControllerConfig, IndicatorsConfig
 from .contact_estimation import ContactEstimator
 from .contact_wrench import ContactWrenchSolution, inset_sole_corners
@@ -309,7 +310,7 @@ class BalanceController:
         """Height of the foot's lowest sole corner: p_z + min_j R₂ · c_j."""
         kin = dynamics.feet[name]
         if _USE_KERNELS:
-            return _k_lowest_corner_z(
+            return kernels.k_lowest_corner_z(
                 kin.position_in_world_m, kin.rotation_in_world, self._corner_arrays[name]
             )
         r20, r21, r22 = kin.rotation_in_world[2].tolist()
@@ -337,24 +338,6 @@ class BalanceController:
         return self.step_in_progress.tick(dynamics, contacts, upper, time_s)
 
 
-# ------------------------------------------------------------------------- compiled kernels
-try:
-    import numba
-except ImportError:  # pragma: no cover - numba is a dependency
-    numba = None  # type: ignore[assignment]
-
-#: Whether the controller uses its compiled kernel (``REACTIVE_STEPPING_JIT=0``: plain Python).
-_USE_KERNELS = numba is not None and os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
-
-if _USE_KERNELS:
-
-    @numba.njit(cache=True, nogil=True, error_model="numpy")
-    def _k_lowest_corner_z(  # pragma: no cover - compiled
-        position: np.ndarray, rotation: np.ndarray, corners: np.ndarray
-    ) -> float:
-        """:meth:`BalanceController._lowest_corner_z`: the same products and sums, in order."""
-        r20, r21, r22 = rotation[2, 0], rotation[2, 1], rotation[2, 2]
-        lowest = np.inf
-        for j in range(corners.shape[0]):
-            lowest = min(lowest, r20 * corners[j, 0] + r21 * corners[j, 1] + r22 * corners[j, 2])
-        return position[2] + lowest
+#: Whether the controller uses its compiled kernels (:mod:`.kernels`; ``REACTIVE_STEPPING_JIT=0``:
+#: plain Python).
+_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"

@@ -1,4 +1,6 @@
-"""The compiled kernels (numba) of the momentum controller's stages 1-3, in one module.
+"""The compiled kernels (numba) of the control layer, in one module: the momentum
+controller's stages 1-3, then the behaviour layer's (support polygon, postural balance, the
+stepping phases, the upper-body PD, the sole heights).
 
 Each kernel is the same computation as the NumPy code of its stage module
 (:mod:`.contact_wrench`, :mod:`.joint_accelerations`, :mod:`.inverse_dynamics`), written as
@@ -8,9 +10,10 @@ system) the NumPy code's time is the fixed cost of its calls, not their arithmet
 BLAS calls, so the same bits. ``tests/control/test_speed_equivalence.py`` checks both paths
 against references written out in the test.
 
-Why one module: :func:`k_momentum_tick` runs the three stages in one call, and numba's
-on-disk cache (``cache=True``: compiled once per machine into ``__pycache__``) notices a change
-of a function's own source file only, not of the functions it calls in other files.
+Why one module: kernels call each other (:func:`k_momentum_tick` runs the three stages,
+postural balance clamps with the polygon's kernel, every corner product uses :func:`_fma`), and
+numba's on-disk cache (``cache=True``: compiled once per machine into ``__pycache__``) notices
+a change of a function's own source file only, not of the functions it calls in other files.
 
 ``dsysv`` and ``clock_gettime`` are called by name through symbols registered with LLVM
 (SciPy's own LAPACK, ``scipy.linalg.cython_lapack``; the C library's clock), so that the
@@ -20,14 +23,21 @@ compiled code stays cacheable.
 from __future__ import annotations
 
 import ctypes
+import math
 import time
-from typing import Any
+from collections.abc import Callable
+from typing import Any, cast
 
 import llvmlite.binding as _llvm
 import numba
 import numpy as np
+from llvmlite import ir as _llvm_ir
 from numba import types as _nb_types
+from numba.core import cgutils as _cgutils
 from numba.extending import get_cython_function_address
+from numba.extending import intrinsic as _intrinsic
+
+from .desired_cop import STANDARD_GRAVITY
 
 
 def _njit(function: Any) -> Any:
@@ -1044,3 +1054,477 @@ def k_all_finite(arrays: Any) -> bool:  # pragma: no cover - compiled
             if not np.isfinite(value):
                 return False
     return True
+
+
+# ==================================================================== the behaviour layer
+# Kernels of the supervisor, postural balance, the stepping phases and the support polygon:
+# the same algorithms as the Python code of those modules (``REACTIVE_STEPPING_JIT=0`` runs
+# that), compiled, because the tick builds a hull, tests points against it and computes the
+# swing geometry every tick, and in Python that is tens of µs of small calls. Where the Python
+# code uses NumPy's small dots, norms or matrix products, the kernels write the chain of fused
+# multiply-adds OpenBLAS computes for them on FMA hardware (:func:`_fma`), so that there the
+# results are the same bit for bit, and within rounding elsewhere; plain float arithmetic is
+# plain in both (numba does not contract a * b + c).
+
+#: Three points count as collinear when |cross| ≤ this × the product of the two edge lengths
+#: (an angle of 1e-12 rad): rounding must not turn a straight edge into a vertex.
+COLLINEAR_TOLERANCE = 1e-12
+
+
+def _fma_typer(typingctx, a, b, c):  # pragma: no cover - compiled
+    """a * b + c rounded once (LLVM's fma: the FMA instruction, or libm's fma)."""
+    signature = _nb_types.float64(_nb_types.float64, _nb_types.float64, _nb_types.float64)
+
+    def codegen(context, builder, sig, args):
+        double = _llvm_ir.DoubleType()
+        function = _cgutils.get_or_insert_function(
+            builder.module,
+            _llvm_ir.FunctionType(double, (double, double, double)),
+            "llvm.fma.f64",
+        )
+        return builder.call(function, args)
+
+    return signature, codegen
+
+
+#: The intrinsic, typed for mypy as what it is inside a kernel.
+#: The intrinsic, typed for mypy as what it is inside a kernel.
+_fma = cast("Callable[[float, float, float], float]", _intrinsic(_fma_typer))
+
+
+@_njit
+def _turns_left(  # pragma: no cover - compiled
+    ox: float, oy: float, ax: float, ay: float, bx: float, by: float, tolerance: float
+) -> bool:
+    ax, ay = ax - ox, ay - oy
+    bx, by = bx - ox, by - oy
+    cross = ax * by - ay * bx
+    return cross > tolerance * math.sqrt((ax * ax + ay * ay) * (bx * bx + by * by))
+
+
+@_njit
+def _monotone_chain(  # pragma: no cover - compiled
+    points: np.ndarray, tolerance: float
+) -> np.ndarray:
+    """``support_polygon._monotone_chain`` of (m, 2) points: the same hull vertices (k, 2)."""
+    m = points.shape[0]
+    order = np.arange(m)
+    for i in range(1, m):  # insertion sort by (x, y), stable like sorted()
+        j = i
+        while j > 0:
+            a, b = order[j - 1], order[j]
+            if points[a, 0] > points[b, 0] or (
+                points[a, 0] == points[b, 0] and points[a, 1] > points[b, 1]
+            ):
+                order[j - 1], order[j] = b, a
+                j -= 1
+            else:
+                break
+    chain = np.empty(2 * m + 1, dtype=np.int64)
+    k = 0
+    for i in range(m):  # lower hull
+        p = order[i]
+        while k >= 2 and not _turns_left(
+            points[chain[k - 2], 0],
+            points[chain[k - 2], 1],
+            points[chain[k - 1], 0],
+            points[chain[k - 1], 1],
+            points[p, 0],
+            points[p, 1],
+            tolerance,
+        ):
+            k -= 1
+        chain[k] = p
+        k += 1
+    lower = k
+    start = k
+    k_upper = 0
+    for i in range(m - 1, -1, -1):  # upper hull
+        p = order[i]
+        while k_upper >= 2 and not _turns_left(
+            points[chain[start + k_upper - 2], 0],
+            points[chain[start + k_upper - 2], 1],
+            points[chain[start + k_upper - 1], 0],
+            points[chain[start + k_upper - 1], 1],
+            points[p, 0],
+            points[p, 1],
+            tolerance,
+        ):
+            k_upper -= 1
+        chain[start + k_upper] = p
+        k_upper += 1
+    n_lower = max(lower - 1, 0)
+    n_upper = max(k_upper - 1, 0)
+    vertices = np.empty((n_lower + n_upper, 2))
+    for i in range(n_lower):
+        vertices[i, 0] = points[chain[i], 0]
+        vertices[i, 1] = points[chain[i], 1]
+    for i in range(n_upper):
+        vertices[n_lower + i, 0] = points[chain[start + i], 0]
+        vertices[n_lower + i, 1] = points[chain[start + i], 1]
+    return vertices
+
+
+@_njit
+def _drop_collinear(vertices: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """``support_polygon._drop_collinear`` of (k, 2) hull vertices: the same vertices kept."""
+    kept = list(range(vertices.shape[0]))
+    changed = True
+    while changed and len(kept) > 3:
+        changed = False
+        n = len(kept)
+        for i in range(n):
+            o, a, b = kept[i - 1], kept[i], kept[(i + 1) % n]
+            if not _turns_left(
+                vertices[o, 0],
+                vertices[o, 1],
+                vertices[a, 0],
+                vertices[a, 1],
+                vertices[b, 0],
+                vertices[b, 1],
+                COLLINEAR_TOLERANCE,
+            ):
+                kept.pop(i)
+                changed = True
+                break
+    out = np.empty((len(kept), 2))
+    for i in range(len(kept)):
+        out[i, 0] = vertices[kept[i], 0]
+        out[i, 1] = vertices[kept[i], 1]
+    return out
+
+
+@_njit
+def k_hull(points: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """The hull vertices of :meth:`SupportPolygon.from_points`' small-set path, (k, 2), from
+    columns 0 and 1 of (m, ≥ 2) points; none (0, 2) if a coordinate is not finite."""
+    for i in range(points.shape[0]):
+        if not (np.isfinite(points[i, 0]) and np.isfinite(points[i, 1])):
+            return np.empty((0, 2))
+    return _drop_collinear(_monotone_chain(points, 0.0))
+
+
+@_njit
+def k_signed_distance(  # pragma: no cover - compiled
+    vertices: np.ndarray, px: float, py: float
+) -> float:
+    """:meth:`SupportPolygon.signed_distance`."""
+    n = vertices.shape[0]
+    outside = False
+    nearest_sq = math.inf
+    x0, y0 = vertices[n - 1, 0], vertices[n - 1, 1]
+    for i in range(n):
+        x1, y1 = vertices[i, 0], vertices[i, 1]
+        ex, ey = x1 - x0, y1 - y0
+        dx, dy = px - x0, py - y0
+        length_sq = ex * ex + ey * ey
+        if ey * dx - ex * dy > 0.0:
+            outside = True
+        t = min(max((dx * ex + dy * ey) / length_sq, 0.0), 1.0)
+        rx, ry = dx - t * ex, dy - t * ey
+        nearest_sq = min(nearest_sq, rx * rx + ry * ry)
+        x0, y0 = x1, y1
+    distance = math.sqrt(nearest_sq)
+    return distance if outside else -distance
+
+
+@_njit
+def k_clamp_xy(  # pragma: no cover - compiled
+    vertices: np.ndarray, px: float, py: float
+) -> tuple[float, float]:
+    """``SupportPolygon.clamp``: the point if inside, else the nearest boundary point (the
+    first edge's on a tie, as ``np.argmin``), as two floats."""
+    if k_signed_distance(vertices, px, py) <= 0.0:
+        return px, py
+    n = vertices.shape[0]
+    best = math.inf
+    ox, oy = px, py
+    for i in range(n):
+        sx, sy = vertices[i, 0], vertices[i, 1]
+        j = (i + 1) % n
+        ex, ey = vertices[j, 0] - sx, vertices[j, 1] - sy
+        t = ((px - sx) * ex + (py - sy) * ey) / (ex * ex + ey * ey)
+        t = min(max(t, 0.0), 1.0)
+        cx, cy = sx + t * ex, sy + t * ey
+        distance = math.sqrt((cx - px) ** 2 + (cy - py) ** 2)
+        if distance < best:
+            best = distance
+            ox, oy = cx, cy
+    return ox, oy
+
+
+@_njit
+def k_clamp(  # pragma: no cover - compiled
+    vertices: np.ndarray, px: float, py: float
+) -> np.ndarray:
+    """:func:`k_clamp_xy` as a (2,) array."""
+    out = np.empty(2)
+    out[0], out[1] = k_clamp_xy(vertices, px, py)
+    return out
+
+
+@_njit
+def _sole_corners_xy(  # pragma: no cover - compiled
+    out: np.ndarray, row: int, p: np.ndarray, r: np.ndarray, c: np.ndarray
+) -> None:
+    """Rows ``row``.. of ``out``: x, y of p + c Rᵀ, each product as OpenBLAS's fma chain."""
+    for j in range(c.shape[0]):
+        for i in range(2):
+            out[row + j, i] = p[i] + _fma(
+                c[j, 2], r[i, 2], _fma(c[j, 1], r[i, 1], c[j, 0] * r[i, 0])
+            )
+
+
+@_njit
+def k_soles_hull1(  # pragma: no cover - compiled
+    p0: np.ndarray, r0: np.ndarray, c0: np.ndarray
+) -> np.ndarray:
+    """``support_polygon.soles_polygon``'s vertices for one sole."""
+    points = np.empty((c0.shape[0], 2))
+    _sole_corners_xy(points, 0, p0, r0, c0)
+    return k_hull(points)
+
+
+@_njit
+def k_soles_hull2(  # pragma: no cover - compiled
+    p0: np.ndarray,
+    r0: np.ndarray,
+    c0: np.ndarray,
+    p1: np.ndarray,
+    r1: np.ndarray,
+    c1: np.ndarray,
+) -> np.ndarray:
+    """``support_polygon.soles_polygon``'s vertices for two soles."""
+    points = np.empty((c0.shape[0] + c1.shape[0], 2))
+    _sole_corners_xy(points, 0, p0, r0, c0)
+    _sole_corners_xy(points, c0.shape[0], p1, r1, c1)
+    return k_hull(points)
+
+
+@_njit
+def k_postural_rates(  # pragma: no cover - compiled
+    p0: np.ndarray,
+    p1: np.ndarray,
+    n_feet: int,
+    com: np.ndarray,
+    momentum: np.ndarray,
+    mass: float,
+    com_height: float,
+    gains: np.ndarray,
+    vertices: np.ndarray,
+    clamp: bool,
+) -> np.ndarray:
+    """:func:`_postural_rates` for one (``p0``) or two (``p0``, ``p1``) support feet:
+    (6,) = l̇_d, k̇_d; the clamp (:func:`clamp_horizontal_rate`) if ``clamp``."""
+    tx, ty = p0[0], p0[1]
+    if n_feet == 2:
+        tx, ty = tx + p1[0], ty + p1[1]
+    tx, ty = tx / n_feet, ty / n_feet
+    rx, ry, rz = com[0], com[1], com[2]
+    out = np.empty(6)
+    out[0] = gains[0] * mass * (tx - rx) - gains[3] * momentum[0]
+    out[1] = gains[1] * mass * (ty - ry) - gains[4] * momentum[1]
+    out[2] = gains[2] * mass * (com_height - rz) - gains[5] * momentum[2]
+    if clamp:
+        fz = max(out[2] + mass * STANDARD_GRAVITY, 1e-6)
+        height = max(rz, 1e-6)
+        cx, cy = k_clamp_xy(vertices, rx - height * out[0] / fz, ry - height * out[1] / fz)
+        out[0] = (rx - cx) * fz / height
+        out[1] = (ry - cy) * fz / height
+    out[3] = -gains[6] * momentum[3]
+    out[4] = -gains[7] * momentum[4]
+    out[5] = -gains[8] * momentum[5]
+    return out
+
+
+@_njit
+def k_lowest_corner_z_blas(  # pragma: no cover - compiled
+    p: np.ndarray, r: np.ndarray, c: np.ndarray
+) -> float:
+    """min_j of z of p + c Rᵀ (sole_corners_xyz), each product as OpenBLAS's fma chain."""
+    lowest = np.inf
+    for j in range(c.shape[0]):
+        z = p[2] + _fma(c[j, 2], r[2, 2], _fma(c[j, 1], r[2, 1], c[j, 0] * r[2, 0]))
+        lowest = min(lowest, z)
+    return lowest
+
+
+@_njit
+def _norm3(x: float, y: float, z: float) -> float:  # pragma: no cover - compiled
+    return math.sqrt(_fma(z, z, _fma(y, y, x * x)))
+
+
+@_njit
+def _nearest_on_segment(  # pragma: no cover - compiled
+    px: float, py: float, ax: float, ay: float, bx: float, by: float
+) -> tuple[float, float]:
+    """collision_avoidance._nearest_on_segment."""
+    ex, ey = bx - ax, by - ay
+    dx, dy = px - ax, py - ay
+    t = _fma(dy, ey, dx * ex) / _fma(ey, ey, ex * ex)
+    t = min(max(t, 0.0), 1.0)
+    return ax + t * ex, ay + t * ey
+
+
+@_njit
+def _swing_target(  # pragma: no cover - compiled
+    com: np.ndarray,
+    tx: float,
+    ty: float,
+    tz: float,
+    support: np.ndarray,
+    swing: np.ndarray,
+    landing: bool,
+    params: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """ReactiveStep.swing_target into out[6:9]."""
+    factor = params[8] if landing else params[7]
+    length = factor * _norm3(com[0] - support[0], com[1] - support[1], com[2] - support[2])
+    rx, ry, rz = tx - com[0], ty - com[1], tz - com[2]
+    distance = max(_norm3(rx, ry, rz), 1e-9)
+    if landing and params[9] != 0.0:
+        length = max(length, distance)
+    sx = com[0] + length * rx / distance
+    sy = com[1] + length * ry / distance
+    sz = min(com[2] + length * rz / distance, params[10])
+    slope = params[11]
+    if landing and slope > 0.0:
+        gx, gy = sx - swing[0], sy - swing[1]
+        remaining = math.sqrt(_fma(gy, gy, gx * gx))
+        sz = max(sz, min(slope * remaining, params[10]))
+    out[6], out[7], out[8] = sx, sy, sz
+
+
+@_njit
+def k_swing_geometry(  # pragma: no cover - compiled
+    com: np.ndarray,
+    momentum: np.ndarray,
+    mass: float,
+    support: np.ndarray,
+    support_rotation: np.ndarray,
+    swing: np.ndarray,
+    apex: np.ndarray,
+    params: np.ndarray,
+    side: int,
+    landing: bool,
+    left_ground: bool,
+) -> np.ndarray:
+    """ReactiveStep._swing_geometry (without the minimum step width): out (27,) = raw s_des,
+    s_des, s_proj, then avoided, side, switched-to-landing (1.0 / 0.0); then the support
+    sole's level heading rotation (9,, row-major: joint_accelerations.level_heading_rotation),
+    l̇_d and k̇_d (ReactiveStep._momentum_rates with r*_Gd: the feet midpoint, two feet)."""
+    out = np.zeros(27)
+    # raw s_des: desired_cop with the target gains
+    rx, ry, rz = com[0], com[1], com[2]
+    fz = mass * STANDARD_GRAVITY
+    px = rx + (params[14] * rz * momentum[0] + params[15] * momentum[4]) / fz
+    py = ry + (params[14] * rz * momentum[1] - params[15] * momentum[3]) / fz
+    out[0], out[1] = px, py
+    # at most max_step_length_m from the support foot
+    sx, sy = support[0], support[1]
+    ex, ey = px - sx, py - sy
+    distance = math.sqrt(_fma(ey, ey, ex * ex))
+    if distance > params[0]:
+        k = params[0] / distance
+        px, py = sx + ex * k, sy + ey * k
+    avoided = False
+    if params[1] != 0.0:
+        # avoid_support_foot: the triangle, apex at ``apex``, axis toward the support foot
+        ax, ay = apex[0], apex[1]
+        ex, ey = sx - ax, sy - ay
+        norm = math.sqrt(_fma(ey, ey, ex * ex))
+        if norm > 1e-9:
+            ux, uy = ex / norm, ey / norm
+        else:
+            ux, uy = 0.0, 1.0
+        nx, ny = -uy, ux
+        height, half_base = params[2], params[3]
+        bx, by = ax + height * ux, ay + height * uy
+        x1, y1 = bx + half_base * nx, by + half_base * ny
+        x2, y2 = bx - half_base * nx, by - half_base * ny
+        c0 = (x1 - ax) * (py - ay) - (y1 - ay) * (px - ax)
+        c1 = (x2 - x1) * (py - y1) - (y2 - y1) * (px - x1)
+        c2 = (ax - x2) * (py - y2) - (ay - y2) * (px - x2)
+        if (c0 >= 0.0 and c1 >= 0.0 and c2 >= 0.0) or (c0 <= 0.0 and c1 <= 0.0 and c2 <= 0.0):
+            if side == 0:
+                qx, qy = _nearest_on_segment(px, py, ax, ay, x1, y1)
+                dx, dy = qx - px, qy - py
+                left = math.sqrt(_fma(dy, dy, dx * dx))
+                qx, qy = _nearest_on_segment(px, py, ax, ay, x2, y2)
+                dx, dy = qx - px, qy - py
+                right = math.sqrt(_fma(dy, dy, dx * dx))
+                side = -1 if right < left else 1
+            if side == 1:
+                px, py = _nearest_on_segment(px, py, ax, ay, x1, y1)
+            else:
+                px, py = _nearest_on_segment(px, py, ax, ay, x2, y2)
+            avoided = True
+        # keep_clear_of_support
+        hx, hy = support_rotation[0, 0], support_rotation[1, 0]
+        norm = max(math.sqrt(_fma(hy, hy, hx * hx)), 1e-9)
+        ux, uy = hx / norm, hy / norm
+        ox, oy = px - sx, py - sy
+        along = _fma(oy, uy, ox * ux)
+        across = _fma(oy, ux, ox * -uy)
+        reach_x = 2.0 * params[4] + params[6]
+        reach_y = 2.0 * params[5] + params[6]
+        if not (abs(along) >= reach_x or abs(across) >= reach_y):
+            along = reach_x if along >= 0.0 else -reach_x
+            px = sx + along * ux + across * -uy
+            py = sy + along * uy + across * ux
+            avoided = True
+    out[3], out[4] = px, py
+    _swing_target(com, px, py, 0.0, support, swing, landing, params, out)
+    switched = False
+    if not landing and left_ground:
+        # ReactiveStep._lifted
+        dx, dy, dz = swing[0] - out[6], swing[1] - out[7], swing[2] - out[8]
+        switched = _norm3(dx, dy, dz) < params[12] or (
+            params[13] != 0.0 and swing[2] >= out[8] - params[12]
+        )
+        if switched:
+            _swing_target(com, px, py, 0.0, support, swing, True, params, out)
+    out[9] = 1.0 if avoided else 0.0
+    out[10] = float(side)
+    out[11] = 1.0 if switched else 0.0
+    # level_heading_rotation([R_support]): yaw of the x axis (0.0 + as its sum from 0.0, so
+    # that a -0.0 becomes 0.0 as there); math's atan2, cos and sin are libm's, as Python's.
+    yaw = math.atan2(0.0 + support_rotation[1, 0], 0.0 + support_rotation[0, 0])
+    c, s = math.cos(yaw), math.sin(yaw)
+    out[12], out[13], out[14] = c, -s, 0.0
+    out[15], out[16], out[17] = s, c, 0.0
+    out[18], out[19], out[20] = 0.0, 0.0, 1.0
+    # _momentum_rates: r*_Gd = (feet midpoint, standing height or r_z); a + b is b + a
+    tx, ty = (support[0] + swing[0]) / 2, (support[1] + swing[1]) / 2
+    tz = params[17] if params[16] != 0.0 else rz
+    out[21] = params[18] * mass * (tx - rx)
+    out[22] = params[19] * mass * (ty - ry)
+    out[23] = params[20] * mass * (tz - rz) - params[21] * momentum[2]
+    out[24] = -params[22] * momentum[3]
+    out[25] = -params[23] * momentum[4]
+    out[26] = -params[24] * momentum[5]
+    return out
+
+
+@_njit
+def k_upper_body_pd(  # pragma: no cover - compiled
+    q: np.ndarray, v: np.ndarray, first: int, default: np.ndarray, kp: float, kd: float
+) -> np.ndarray:
+    """kp (default − q[first + 1 :]) − kd v[first :], over ``default.size`` joints."""
+    out = np.empty(default.shape[0])
+    for i in range(default.shape[0]):
+        out[i] = kp * (default[i] - q[first + 1 + i]) - kd * v[first + i]
+    return out
+
+
+@_njit
+def k_lowest_corner_z(  # pragma: no cover - compiled
+    position: np.ndarray, rotation: np.ndarray, corners: np.ndarray
+) -> float:
+    """:meth:`BalanceController._lowest_corner_z`: the same products and sums, in order."""
+    r20, r21, r22 = rotation[2, 0], rotation[2, 1], rotation[2, 2]
+    lowest = np.inf
+    for j in range(corners.shape[0]):
+        lowest = min(lowest, r20 * corners[j, 0] + r21 * corners[j, 1] + r22 * corners[j, 2])
+    return position[2] + lowest

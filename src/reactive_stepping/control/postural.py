@@ -14,7 +14,6 @@ support foot when it is out of reach), so that it settles back onto the ground.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 
@@ -22,6 +21,7 @@ import numpy as np
 
 from ..frozen import frozen_from_fields
 from ..model.dynamics import DynamicsSnapshot
+from . import kernels
 from .config import PosturalConfig
 from .desired_cop import STANDARD_GRAVITY
 from .inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
@@ -72,7 +72,7 @@ def postural_inputs(
         # One compiled call: the midpoint, eq. 1-2 and the clamp (speed; the same operations).
         feet = dynamics.feet
         clamp = support_polygon is not None and config.clamp_to_support_polygon
-        rates = _k_postural_rates(
+        rates = kernels.k_postural_rates(
             feet[support_feet[0]].position_in_world_m,
             feet[support_feet[-1]].position_in_world_m,
             n_support,
@@ -117,7 +117,7 @@ def _postural_rates(
     config: PosturalConfig,
     support_polygon: SupportPolygon | None,
 ) -> tuple[list[float], list[float]]:
-    """(l̇_d, k̇_d) of :func:`postural_inputs`, in plain floats (:func:`_k_postural_rates`
+    """(l̇_d, k̇_d) of :func:`postural_inputs`, in plain floats (:func:`.kernels.k_postural_rates`
     computes the same)."""
     tx, ty = feet_midpoint_xy(dynamics, support_feet or None)
     mass = dynamics.mass_kg
@@ -204,19 +204,13 @@ def settle_foot(
     )
 
 
-# ------------------------------------------------------------------------- compiled kernels
-# Eq. 1-2 and the support-polygon clamp in one call instead of a dozen small Python and NumPy
-# operations (speed). Element by element the operations of :func:`_postural_rates` (plain
-# float arithmetic, which numba does not contract into fused multiply-adds), so the result is
-# the same bit for bit. ``REACTIVE_STEPPING_JIT=0``: :func:`_postural_rates`.
+# Eq. 1-2 and the support-polygon clamp run as one compiled call (kernels.k_postural_rates)
+# instead of a dozen small Python and NumPy operations (speed): element by element the plain
+# float operations of :func:`_postural_rates`, so the result is the same bit for bit.
 
-try:
-    import numba
-except ImportError:  # pragma: no cover - numba is a dependency
-    numba = None  # type: ignore[assignment]
-
-#: Whether postural balance uses its compiled kernel (``REACTIVE_STEPPING_JIT=0``: Python).
-_USE_KERNELS = numba is not None and os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+#: Whether postural balance uses its compiled kernel (:mod:`.kernels`;
+#: ``REACTIVE_STEPPING_JIT=0``: :func:`_postural_rates`).
+_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
 
 #: An empty vertex array: no clamp.
 _NO_VERTICES = np.zeros((0, 2))
@@ -235,87 +229,3 @@ def _gains(config: PosturalConfig) -> np.ndarray:
         )
         memo = _gains_memo = (config, gains)
     return memo[1]
-
-
-if _USE_KERNELS:
-
-    @numba.njit(cache=True, nogil=True, error_model="numpy")
-    def _k_signed_distance(  # pragma: no cover - compiled
-        vertices: np.ndarray, px: float, py: float
-    ) -> float:
-        """A copy of support_polygon._k_signed_distance (numba's cache sees one file only)."""
-        n = vertices.shape[0]
-        outside = False
-        nearest_sq = math.inf
-        x0, y0 = vertices[n - 1, 0], vertices[n - 1, 1]
-        for i in range(n):
-            x1, y1 = vertices[i, 0], vertices[i, 1]
-            ex, ey = x1 - x0, y1 - y0
-            dx, dy = px - x0, py - y0
-            length_sq = ex * ex + ey * ey
-            if ey * dx - ex * dy > 0.0:
-                outside = True
-            t = min(max((dx * ex + dy * ey) / length_sq, 0.0), 1.0)
-            rx, ry = dx - t * ex, dy - t * ey
-            nearest_sq = min(nearest_sq, rx * rx + ry * ry)
-            x0, y0 = x1, y1
-        distance = math.sqrt(nearest_sq)
-        return distance if outside else -distance
-
-    @numba.njit(cache=True, nogil=True, error_model="numpy")
-    def _k_clamp(  # pragma: no cover - compiled
-        vertices: np.ndarray, px: float, py: float
-    ) -> tuple[float, float]:
-        """A copy of support_polygon._k_clamp (SupportPolygon.clamp), as two floats."""
-        if _k_signed_distance(vertices, px, py) <= 0.0:
-            return px, py
-        n = vertices.shape[0]
-        best = math.inf
-        ox, oy = px, py
-        for i in range(n):
-            sx, sy = vertices[i, 0], vertices[i, 1]
-            j = (i + 1) % n
-            ex, ey = vertices[j, 0] - sx, vertices[j, 1] - sy
-            t = ((px - sx) * ex + (py - sy) * ey) / (ex * ex + ey * ey)
-            t = min(max(t, 0.0), 1.0)
-            cx, cy = sx + t * ex, sy + t * ey
-            distance = math.sqrt((cx - px) ** 2 + (cy - py) ** 2)
-            if distance < best:
-                best = distance
-                ox, oy = cx, cy
-        return ox, oy
-
-    @numba.njit(cache=True, nogil=True, error_model="numpy")
-    def _k_postural_rates(  # pragma: no cover - compiled
-        p0: np.ndarray,
-        p1: np.ndarray,
-        n_feet: int,
-        com: np.ndarray,
-        momentum: np.ndarray,
-        mass: float,
-        com_height: float,
-        gains: np.ndarray,
-        vertices: np.ndarray,
-        clamp: bool,
-    ) -> np.ndarray:
-        """:func:`_postural_rates` for one (``p0``) or two (``p0``, ``p1``) support feet:
-        (6,) = l̇_d, k̇_d; the clamp (:func:`clamp_horizontal_rate`) if ``clamp``."""
-        tx, ty = p0[0], p0[1]
-        if n_feet == 2:
-            tx, ty = tx + p1[0], ty + p1[1]
-        tx, ty = tx / n_feet, ty / n_feet
-        rx, ry, rz = com[0], com[1], com[2]
-        out = np.empty(6)
-        out[0] = gains[0] * mass * (tx - rx) - gains[3] * momentum[0]
-        out[1] = gains[1] * mass * (ty - ry) - gains[4] * momentum[1]
-        out[2] = gains[2] * mass * (com_height - rz) - gains[5] * momentum[2]
-        if clamp:
-            fz = max(out[2] + mass * STANDARD_GRAVITY, 1e-6)
-            height = max(rz, 1e-6)
-            cx, cy = _k_clamp(vertices, rx - height * out[0] / fz, ry - height * out[1] / fz)
-            out[0] = (rx - cx) * fz / height
-            out[1] = (ry - cy) * fz / height
-        out[3] = -gains[6] * momentum[3]
-        out[4] = -gains[7] * momentum[4]
-        out[5] = -gains[8] * momentum[5]
-        return out

@@ -27,18 +27,18 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
-from typing import cast
 
 import numpy as np
 
 from ..frozen import frozen_from_fields
 from ..model.dynamics import DynamicsSnapshot
+from . import kernels
 from .collision_avoidance import avoid_support_foot, keep_clear_of_support
 from .config import ControllerConfig
-from .desired_cop import STANDARD_GRAVITY, desired_cop
+from .desired_cop import desired_cop
 from .inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
 from .joint_accelerations import level_heading_rotation
 from .postural import feet_midpoint_xy
@@ -217,7 +217,7 @@ class ReactiveStep:
         self._corners = {
             f: np.ascontiguousarray(c, dtype=float) for f, c in corners_in_sole.items()
         }
-        #: (support foot, parameters of _k_swing_geometry), built on the first swing tick.
+        #: (support foot, parameters of kernels.k_swing_geometry), built on the first swing tick.
         self._kernel_params: tuple[str, np.ndarray] | None = None
 
     def _swing_target_velocity(self, time_s: float, s_proj: np.ndarray) -> np.ndarray:
@@ -408,7 +408,7 @@ class ReactiveStep:
         swing_loaded = contacts.get(self.swing_foot, False)
         if _USE_KERNELS:
             kin = dynamics.feet[self.swing_foot]
-            lowest = _k_lowest_corner_z(
+            lowest = kernels.k_lowest_corner_z_blas(
                 kin.position_in_world_m, kin.rotation_in_world, self._corners[self.swing_foot]
             )
         else:
@@ -468,7 +468,7 @@ class ReactiveStep:
         self, dynamics: DynamicsSnapshot
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
         """(raw s_des, s_des, s_proj, avoided) of a lifting or landing tick; switches to landing
-        when the lifting phase is over. :func:`_k_swing_geometry` computes the same."""
+        when the lifting phase is over. :func:`.kernels.k_swing_geometry` computes the same."""
         cfg = self.config.stepping
         com = dynamics.com_position_in_world_m
         raw_target = desired_cop(
@@ -564,7 +564,7 @@ class ReactiveStep:
             )
             self._kernel_params = (self.support_foot, params)
         apex = self._liftoff_xy if cfg.collision_apex_at_liftoff else swing_pos
-        out = _k_swing_geometry(
+        out = kernels.k_swing_geometry(
             dynamics.com_position_in_world_m,
             dynamics.centroidal_momentum,
             float(dynamics.mass_kg),
@@ -631,208 +631,6 @@ class ReactiveStep:
         return _step_tick(inputs, phase, None, None, None, False, touchdown)
 
 
-# ------------------------------------------------------------------------- compiled kernels
-# The swing geometry of a lifting or landing tick (s_des, collision avoidance, s_proj, the
-# phase switch) in one call instead of some sixty small NumPy operations (speed). The dot
-# products are written as the chain of fused multiply-adds that OpenBLAS computes for 2- and
-# 3-vectors on FMA hardware, the element-wise steps as NumPy does them, so that there the
-# results are those of the NumPy form bit for bit, and within rounding elsewhere.
-# ``REACTIVE_STEPPING_JIT=0``: the NumPy form (:meth:`ReactiveStep._swing_geometry`).
-
-try:
-    import numba
-except ImportError:  # pragma: no cover - numba is a dependency
-    numba = None  # type: ignore[assignment]
-else:
-    from llvmlite import ir as _llvm_ir
-    from numba.core import cgutils as _cgutils
-    from numba.core import types as _nb_types
-    from numba.extending import intrinsic as _intrinsic
-
-#: Whether stepping uses its compiled kernels (``REACTIVE_STEPPING_JIT=0``: NumPy).
-_USE_KERNELS = numba is not None and os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
-
-if _USE_KERNELS:
-
-    def _fma_typer(typingctx, a, b, c):  # pragma: no cover - compiled
-        """a * b + c rounded once (LLVM's fma: the FMA instruction, or libm's fma)."""
-        signature = _nb_types.float64(_nb_types.float64, _nb_types.float64, _nb_types.float64)
-
-        def codegen(context, builder, sig, args):
-            double = _llvm_ir.DoubleType()
-            function = _cgutils.get_or_insert_function(
-                builder.module,
-                _llvm_ir.FunctionType(double, (double, double, double)),
-                "llvm.fma.f64",
-            )
-            return builder.call(function, args)
-
-        return signature, codegen
-
-    #: The intrinsic, typed for mypy as what it is inside a kernel.
-    _fma = cast("Callable[[float, float, float], float]", _intrinsic(_fma_typer))
-
-    @numba.njit(cache=True, nogil=True, error_model="numpy")
-    def _k_lowest_corner_z(  # pragma: no cover - compiled
-        p: np.ndarray, r: np.ndarray, c: np.ndarray
-    ) -> float:
-        """min_j of z of p + c Rᵀ (sole_corners_xyz), each product as OpenBLAS's fma chain."""
-        lowest = np.inf
-        for j in range(c.shape[0]):
-            z = p[2] + _fma(c[j, 2], r[2, 2], _fma(c[j, 1], r[2, 1], c[j, 0] * r[2, 0]))
-            lowest = min(lowest, z)
-        return lowest
-
-    @numba.njit(cache=True, nogil=True, error_model="numpy")
-    def _k_norm3(x: float, y: float, z: float) -> float:  # pragma: no cover - compiled
-        return math.sqrt(_fma(z, z, _fma(y, y, x * x)))
-
-    @numba.njit(cache=True, nogil=True, error_model="numpy")
-    def _k_nearest_on_segment(  # pragma: no cover - compiled
-        px: float, py: float, ax: float, ay: float, bx: float, by: float
-    ) -> tuple[float, float]:
-        """collision_avoidance._nearest_on_segment."""
-        ex, ey = bx - ax, by - ay
-        dx, dy = px - ax, py - ay
-        t = _fma(dy, ey, dx * ex) / _fma(ey, ey, ex * ex)
-        t = min(max(t, 0.0), 1.0)
-        return ax + t * ex, ay + t * ey
-
-    @numba.njit(cache=True, nogil=True, error_model="numpy")
-    def _k_swing_target(  # pragma: no cover - compiled
-        com: np.ndarray,
-        tx: float,
-        ty: float,
-        tz: float,
-        support: np.ndarray,
-        swing: np.ndarray,
-        landing: bool,
-        params: np.ndarray,
-        out: np.ndarray,
-    ) -> None:
-        """ReactiveStep.swing_target into out[6:9]."""
-        factor = params[8] if landing else params[7]
-        length = factor * _k_norm3(com[0] - support[0], com[1] - support[1], com[2] - support[2])
-        rx, ry, rz = tx - com[0], ty - com[1], tz - com[2]
-        distance = max(_k_norm3(rx, ry, rz), 1e-9)
-        if landing and params[9] != 0.0:
-            length = max(length, distance)
-        sx = com[0] + length * rx / distance
-        sy = com[1] + length * ry / distance
-        sz = min(com[2] + length * rz / distance, params[10])
-        slope = params[11]
-        if landing and slope > 0.0:
-            gx, gy = sx - swing[0], sy - swing[1]
-            remaining = math.sqrt(_fma(gy, gy, gx * gx))
-            sz = max(sz, min(slope * remaining, params[10]))
-        out[6], out[7], out[8] = sx, sy, sz
-
-    @numba.njit(cache=True, nogil=True, error_model="numpy")
-    def _k_swing_geometry(  # pragma: no cover - compiled
-        com: np.ndarray,
-        momentum: np.ndarray,
-        mass: float,
-        support: np.ndarray,
-        support_rotation: np.ndarray,
-        swing: np.ndarray,
-        apex: np.ndarray,
-        params: np.ndarray,
-        side: int,
-        landing: bool,
-        left_ground: bool,
-    ) -> np.ndarray:
-        """ReactiveStep._swing_geometry (without the minimum step width): out (27,) = raw s_des,
-        s_des, s_proj, then avoided, side, switched-to-landing (1.0 / 0.0); then the support
-        sole's level heading rotation (9,, row-major: joint_accelerations.level_heading_rotation),
-        l̇_d and k̇_d (ReactiveStep._momentum_rates with r*_Gd: the feet midpoint, two feet)."""
-        out = np.zeros(27)
-        # raw s_des: desired_cop with the target gains
-        rx, ry, rz = com[0], com[1], com[2]
-        fz = mass * STANDARD_GRAVITY
-        px = rx + (params[14] * rz * momentum[0] + params[15] * momentum[4]) / fz
-        py = ry + (params[14] * rz * momentum[1] - params[15] * momentum[3]) / fz
-        out[0], out[1] = px, py
-        # at most max_step_length_m from the support foot
-        sx, sy = support[0], support[1]
-        ex, ey = px - sx, py - sy
-        distance = math.sqrt(_fma(ey, ey, ex * ex))
-        if distance > params[0]:
-            k = params[0] / distance
-            px, py = sx + ex * k, sy + ey * k
-        avoided = False
-        if params[1] != 0.0:
-            # avoid_support_foot: the triangle, apex at ``apex``, axis toward the support foot
-            ax, ay = apex[0], apex[1]
-            ex, ey = sx - ax, sy - ay
-            norm = math.sqrt(_fma(ey, ey, ex * ex))
-            if norm > 1e-9:
-                ux, uy = ex / norm, ey / norm
-            else:
-                ux, uy = 0.0, 1.0
-            nx, ny = -uy, ux
-            height, half_base = params[2], params[3]
-            bx, by = ax + height * ux, ay + height * uy
-            x1, y1 = bx + half_base * nx, by + half_base * ny
-            x2, y2 = bx - half_base * nx, by - half_base * ny
-            c0 = (x1 - ax) * (py - ay) - (y1 - ay) * (px - ax)
-            c1 = (x2 - x1) * (py - y1) - (y2 - y1) * (px - x1)
-            c2 = (ax - x2) * (py - y2) - (ay - y2) * (px - x2)
-            if (c0 >= 0.0 and c1 >= 0.0 and c2 >= 0.0) or (c0 <= 0.0 and c1 <= 0.0 and c2 <= 0.0):
-                if side == 0:
-                    qx, qy = _k_nearest_on_segment(px, py, ax, ay, x1, y1)
-                    dx, dy = qx - px, qy - py
-                    left = math.sqrt(_fma(dy, dy, dx * dx))
-                    qx, qy = _k_nearest_on_segment(px, py, ax, ay, x2, y2)
-                    dx, dy = qx - px, qy - py
-                    right = math.sqrt(_fma(dy, dy, dx * dx))
-                    side = -1 if right < left else 1
-                if side == 1:
-                    px, py = _k_nearest_on_segment(px, py, ax, ay, x1, y1)
-                else:
-                    px, py = _k_nearest_on_segment(px, py, ax, ay, x2, y2)
-                avoided = True
-            # keep_clear_of_support
-            hx, hy = support_rotation[0, 0], support_rotation[1, 0]
-            norm = max(math.sqrt(_fma(hy, hy, hx * hx)), 1e-9)
-            ux, uy = hx / norm, hy / norm
-            ox, oy = px - sx, py - sy
-            along = _fma(oy, uy, ox * ux)
-            across = _fma(oy, ux, ox * -uy)
-            reach_x = 2.0 * params[4] + params[6]
-            reach_y = 2.0 * params[5] + params[6]
-            if not (abs(along) >= reach_x or abs(across) >= reach_y):
-                along = reach_x if along >= 0.0 else -reach_x
-                px = sx + along * ux + across * -uy
-                py = sy + along * uy + across * ux
-                avoided = True
-        out[3], out[4] = px, py
-        _k_swing_target(com, px, py, 0.0, support, swing, landing, params, out)
-        switched = False
-        if not landing and left_ground:
-            # ReactiveStep._lifted
-            dx, dy, dz = swing[0] - out[6], swing[1] - out[7], swing[2] - out[8]
-            switched = _k_norm3(dx, dy, dz) < params[12] or (
-                params[13] != 0.0 and swing[2] >= out[8] - params[12]
-            )
-            if switched:
-                _k_swing_target(com, px, py, 0.0, support, swing, True, params, out)
-        out[9] = 1.0 if avoided else 0.0
-        out[10] = float(side)
-        out[11] = 1.0 if switched else 0.0
-        # level_heading_rotation([R_support]): yaw of the x axis (0.0 + as its sum from 0.0, so
-        # that a -0.0 becomes 0.0 as there); math's atan2, cos and sin are libm's, as Python's.
-        yaw = math.atan2(0.0 + support_rotation[1, 0], 0.0 + support_rotation[0, 0])
-        c, s = math.cos(yaw), math.sin(yaw)
-        out[12], out[13], out[14] = c, -s, 0.0
-        out[15], out[16], out[17] = s, c, 0.0
-        out[18], out[19], out[20] = 0.0, 0.0, 1.0
-        # _momentum_rates: r*_Gd = (feet midpoint, standing height or r_z); a + b is b + a
-        tx, ty = (support[0] + swing[0]) / 2, (support[1] + swing[1]) / 2
-        tz = params[17] if params[16] != 0.0 else rz
-        out[21] = params[18] * mass * (tx - rx)
-        out[22] = params[19] * mass * (ty - ry)
-        out[23] = params[20] * mass * (tz - rz) - params[21] * momentum[2]
-        out[24] = -params[22] * momentum[3]
-        out[25] = -params[23] * momentum[4]
-        out[26] = -params[24] * momentum[5]
-        return out
+#: Whether stepping uses its compiled kernels (:mod:`.kernels`; ``REACTIVE_STEPPING_JIT=0``:
+#: NumPy).
+_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"

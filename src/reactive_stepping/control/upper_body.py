@@ -10,6 +10,7 @@ import os
 import numpy as np
 
 from ..model.dynamics import DynamicsSnapshot, RobotModel
+from . import kernels
 from .config import MomentumControllerConfig
 
 
@@ -33,7 +34,7 @@ class UpperBodyPose:
 
     def accelerations(self, dynamics: DynamicsSnapshot) -> np.ndarray:
         if self._v_slice is not None and _USE_KERNELS:
-            return _k_pd(
+            return kernels.k_upper_body_pd(
                 dynamics.q,
                 dynamics.v,
                 self._v_slice.start,
@@ -51,23 +52,6 @@ class UpperBodyPose:
         return self.config.upper_body_kp * (self._default - q) - self.config.upper_body_kd * v
 
 
-# One compiled call instead of four small NumPy operations (speed; the same operations, so the
-# same result bit for bit). ``REACTIVE_STEPPING_JIT=0``: the NumPy form above.
-try:
-    import numba
-except ImportError:  # pragma: no cover - numba is a dependency
-    numba = None  # type: ignore[assignment]
-
-_USE_KERNELS = numba is not None and os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
-
-if _USE_KERNELS:
-
-    @numba.njit(cache=True, nogil=True, error_model="numpy")
-    def _k_pd(  # pragma: no cover - compiled
-        q: np.ndarray, v: np.ndarray, first: int, default: np.ndarray, kp: float, kd: float
-    ) -> np.ndarray:
-        """kp (default − q[first + 1 :]) − kd v[first :], over ``default.size`` joints."""
-        out = np.empty(default.shape[0])
-        for i in range(default.shape[0]):
-            out[i] = kp * (default[i] - q[first + 1 + i]) - kd * v[first + i]
-        return out
+#: Whether the upper-body PD uses its compiled kernel (:mod:`.kernels`;
+#: ``REACTIVE_STEPPING_JIT=0``: NumPy).
+_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
