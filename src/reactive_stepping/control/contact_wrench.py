@@ -34,7 +34,6 @@ The second (spreading) least squares is solved from a warm start through its 6-d
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -43,6 +42,7 @@ import numpy as np
 from scipy.linalg import lapack
 from scipy.optimize import nnls
 
+from .. import jit
 from ..frozen import LazyFields, frozen_from_fields, frozen_with_lazy_fields
 from ..model.description import FootDescription, RobotDescription
 from ..model.dynamics import DynamicsSnapshot
@@ -55,7 +55,7 @@ LEXICOGRAPHIC_WEIGHT = 1.0e4
 #: Whether stage 1 runs its compiled kernels (:mod:`.kernels`); ``REACTIVE_STEPPING_JIT=0``
 #: turns them off (the NumPy implementation of the same computation then runs, e.g. to compare
 #: the two).
-_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+_USE_KERNELS = jit.ENABLED
 
 
 def _nnls_core_or_none() -> Callable[[np.ndarray, np.ndarray, int], tuple] | None:

@@ -8,13 +8,13 @@ Imports no simulator; hand it a :class:`RobotState` and it answers.
 from __future__ import annotations
 
 import dataclasses
-import os
 import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from .. import jit
 from ..errors import ControllerError, InvalidInputError
 from ..frozen import LazyFields, frozen_from_fields, frozen_with_lazy_fields
 from ..model.dynamics import DynamicsSnapshot, RobotModel
@@ -340,4 +340,4 @@ class BalanceController:
 
 #: Whether the controller uses its compiled kernels (:mod:`.kernels`; ``REACTIVE_STEPPING_JIT=0``:
 #: plain Python).
-_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+_USE_KERNELS = jit.ENABLED

@@ -11,11 +11,11 @@ consistent; their norm is returned as a diagnostic. Torques are clipped to the m
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
+from .. import jit
 from ..model.dynamics import DynamicsSnapshot
 from . import kernels
 from .contact_wrench import FootReaction
@@ -87,4 +87,4 @@ def inverse_dynamics_from_contact_force(
 
 #: Whether stage 3 runs its compiled kernels (:mod:`.kernels`; ``REACTIVE_STEPPING_JIT=0``: the
 #: NumPy code).
-_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+_USE_KERNELS = jit.ENABLED

@@ -31,7 +31,6 @@ whose small −δI block keeps it solvable when C loses rank (a stretched knee).
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from typing import Any
 
@@ -40,6 +39,7 @@ import pinocchio as pin
 import scipy.linalg
 from scipy.linalg import lapack
 
+from .. import jit
 from ..model.dynamics import DynamicsSnapshot, FootKinematics, RobotModel
 from . import kernels
 from .config import MomentumControllerConfig
@@ -540,4 +540,4 @@ def solve_joint_accelerations(problem: JointAccelerationProblem) -> np.ndarray:
 
 #: Whether stage 2 runs its compiled kernels (:mod:`.kernels`; ``REACTIVE_STEPPING_JIT=0``: the
 #: NumPy code).
-_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+_USE_KERNELS = jit.ENABLED

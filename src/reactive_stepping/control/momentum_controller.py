@@ -12,13 +12,13 @@ compensation with zero acceleration, and the result says so.
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from .. import jit
 from ..errors import ControllerError
 from ..frozen import frozen_from_fields
 from ..model.dynamics import DynamicsSnapshot, RobotModel
@@ -322,7 +322,7 @@ class MomentumController:
 
 #: Whether :meth:`MomentumController.compute` runs stages 1-3 as one compiled call
 #: (``REACTIVE_STEPPING_JIT=0``: stage by stage on the NumPy code).
-_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+_USE_KERNELS = jit.ENABLED
 
 
 _FLOAT = np.dtype(float)

@@ -14,11 +14,11 @@ support foot when it is out of reach), so that it settles back onto the ground.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 
 import numpy as np
 
+from .. import jit
 from ..frozen import frozen_from_fields
 from ..model.dynamics import DynamicsSnapshot
 from . import kernels
@@ -210,7 +210,7 @@ def settle_foot(
 
 #: Whether postural balance uses its compiled kernel (:mod:`.kernels`;
 #: ``REACTIVE_STEPPING_JIT=0``: :func:`_postural_rates`).
-_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+_USE_KERNELS = jit.ENABLED
 
 #: An empty vertex array: no clamp.
 _NO_VERTICES = np.zeros((0, 2))

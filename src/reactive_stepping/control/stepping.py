@@ -26,13 +26,13 @@ swing foot's force sensing (loaded again after having been unloaded, and nearly 
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
 
+from .. import jit
 from ..frozen import frozen_from_fields
 from ..model.dynamics import DynamicsSnapshot
 from . import kernels
@@ -633,4 +633,4 @@ class ReactiveStep:
 
 #: Whether stepping uses its compiled kernels (:mod:`.kernels`; ``REACTIVE_STEPPING_JIT=0``:
 #: NumPy).
-_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+_USE_KERNELS = jit.ENABLED

@@ -15,13 +15,13 @@ counter-clockwise without collinear points (the starting vertex may differ).
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import ConvexHull
 
+from .. import jit
 from . import kernels
 
 #: A ground point: (x, y, ...) as an array or a sequence of floats (later entries ignored).
@@ -214,4 +214,4 @@ def soles_polygon(
 
 #: Whether the polygon uses its compiled kernels (:mod:`.kernels`; ``REACTIVE_STEPPING_JIT=0``:
 #: plain Python).
-_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+_USE_KERNELS = jit.ENABLED

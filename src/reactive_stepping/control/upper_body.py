@@ -5,10 +5,9 @@
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
+from .. import jit
 from ..model.dynamics import DynamicsSnapshot, RobotModel
 from . import kernels
 from .config import MomentumControllerConfig
@@ -54,4 +53,4 @@ class UpperBodyPose:
 
 #: Whether the upper-body PD uses its compiled kernel (:mod:`.kernels`;
 #: ``REACTIVE_STEPPING_JIT=0``: NumPy).
-_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+_USE_KERNELS = jit.ENABLED

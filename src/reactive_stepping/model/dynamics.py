@@ -26,7 +26,6 @@ the joint layout against the MJCF body by body, so ``v[6 + k]`` is ``joint_names
 
 from __future__ import annotations
 
-import os
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -35,6 +34,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .. import jit
 from ..errors import InvalidInputError, RobotDescriptionError, UnknownNameError
 from ..frozen import frozen_from_fields
 from .description import RobotDescription
@@ -352,7 +352,7 @@ except ImportError:  # pragma: no cover - numba is a dependency
     numba = None  # type: ignore[assignment]
 
 #: Whether :meth:`RobotModel.compute` uses its compiled kernel (``REACTIVE_STEPPING_JIT=0``: not).
-_USE_KERNELS = numba is not None and os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+_USE_KERNELS = numba is not None and jit.ENABLED
 
 if _USE_KERNELS:
 

@@ -13,13 +13,13 @@ whose linear and angular parts are both in the base (local) frame: ``v_lin_local
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 import pinocchio as pin
 
+from .. import jit
 from ..errors import InvalidInputError
 
 
@@ -153,7 +153,7 @@ def checked_to_pinocchio(state: RobotState) -> tuple[np.ndarray, np.ndarray] | N
 
 _FLOAT = np.dtype(float)
 #: Whether :func:`checked_to_pinocchio` runs its kernel (``REACTIVE_STEPPING_JIT=0``: not).
-_USE_KERNELS = os.environ.get("REACTIVE_STEPPING_JIT", "1") != "0"
+_USE_KERNELS = jit.ENABLED
 #: :func:`_k_checked_to_pinocchio`'s status.
 _CONVERTED, _NOT_FINITE, _ZERO_QUATERNION = 0, 1, 2
 
