@@ -274,13 +274,13 @@ def _foot_outputs(
 
 
 def _support_constants(
-    description: RobotDescription,
-    feet: tuple[str, ...],
-    mu: float,
-    count: int,
-    margin_m: float,
+    description: RobotDescription, feet: tuple[str, ...], config: MomentumControllerConfig
 ) -> _SupportConstants:
-    """The cached :class:`_SupportConstants` of ``feet`` (built on first use)."""
+    """The cached :class:`_SupportConstants` of ``feet`` (built on first use): the friction
+    pyramid of μ × ``friction_margin`` with ``friction_basis_per_corner`` edges at the sole
+    corners inset by ``cop_margin_m``."""
+    mu = description.friction_coefficient * config.friction_margin
+    count, margin_m = config.friction_basis_per_corner, config.cop_margin_m
     key = (id(description), feet, mu, count, margin_m)
     cached = _SUPPORT_CONSTANTS.get(key)
     if cached is not None and cached.description is description:
@@ -368,13 +368,7 @@ def build_contact_wrench_problem(
             gravity_wrench=gravity_wrench,
             minimum_weights=np.zeros(0),
         )
-    constants = _support_constants(
-        description,
-        feet,
-        description.friction_coefficient * config.friction_margin,
-        config.friction_basis_per_corner,
-        config.cop_margin_m,
-    )
+    constants = _support_constants(description, feet, config)
     n_c, n_e = constants.n_corners, constants.n_edges
     m = n_c * n_e
     kins = [dynamics.feet[name] for name in feet]
@@ -820,13 +814,7 @@ def _stage1_static(
     cached = _STAGE1_STATIC.get(key)
     if cached is not None and cached[-2] is description and cached[-1] is config:
         return cached[:-2]
-    constants = _support_constants(
-        description,
-        feet,
-        description.friction_coefficient * config.friction_margin,
-        config.friction_basis_per_corner,
-        config.cop_margin_m,
-    )
+    constants = _support_constants(description, feet, config)
     m = constants.n_corners * constants.n_edges
     n_rho = len(feet) * m
     gravity_wrench, weights = _gravity_and_weights(mass_kg, respected, config)
