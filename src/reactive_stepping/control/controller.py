@@ -201,7 +201,7 @@ class BalanceController:
         converted = checked_to_pinocchio(state)  # to_pinocchio if state.is_finite(), else None
         if converted is None:
             raise ControllerError(f"state at t={state.time_s} contains NaN or infinite values")
-        dynamics = self.model.compute(*converted)
+        dynamics = self.model.compute(*converted, hand_over=True)  # fresh arrays: no copy
         t1 = time.perf_counter()
         contacts = self.contacts.update(state)
         if all(contacts.values()):  # every foot loaded: on the ground, no sole height needed

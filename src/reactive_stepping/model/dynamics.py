@@ -284,14 +284,17 @@ class RobotModel:
         return q
 
     # ---------------------------------------------------------------------------------- compute
-    def compute(self, q: np.ndarray, v: np.ndarray) -> DynamicsSnapshot:
+    def compute(self, q: np.ndarray, v: np.ndarray, *, hand_over: bool = False) -> DynamicsSnapshot:
         """All dynamics quantities at ``(q, v)`` (Pinocchio layout, see the module docstring).
 
         The snapshot owns its arrays (none aliases Pinocchio's buffers, which the next call
-        overwrites), so snapshots can be kept.
+        overwrites), so snapshots can be kept. ``q`` and ``v`` are copied into it, unless
+        ``hand_over`` says they are fresh float arrays the caller gives up (the control tick's,
+        from :func:`.state.checked_to_pinocchio`).
         """
-        q = np.array(q, dtype=float)  # copies: the snapshot owns q and v
-        v = np.array(v, dtype=float)
+        if not hand_over:
+            q = np.array(q, dtype=float)
+            v = np.array(v, dtype=float)
         if q.shape != (self.nq,) or v.shape != (self.nv,):
             raise InvalidInputError(
                 f"q and v must have shapes ({self.nq},) and ({self.nv},), "
