@@ -1046,16 +1046,6 @@ def _tick_failure(  # pragma: no cover - compiled
     )  # fmt: skip
 
 
-@_njit
-def k_all_finite(arrays: Any) -> bool:  # pragma: no cover - compiled
-    """Whether every value of every array of the tuple (1-D float64 arrays) is finite."""
-    for array in numba.literal_unroll(arrays):
-        for value in array:
-            if not np.isfinite(value):
-                return False
-    return True
-
-
 # ==================================================================== the behaviour layer
 # Kernels of the supervisor, postural balance, the stepping phases and the support polygon:
 # the same algorithms as the Python code of those modules (``REACTIVE_STEPPING_JIT=0`` runs

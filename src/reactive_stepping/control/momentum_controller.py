@@ -22,6 +22,7 @@ from .. import jit
 from ..errors import ControllerError
 from ..frozen import frozen_from_fields
 from ..model.dynamics import DynamicsSnapshot, RobotModel
+from ..model.state import k_all_finite
 from . import kernels
 from .config import MomentumControllerConfig
 from .contact_wrench import (
@@ -334,7 +335,7 @@ def _all_finite(values: list[Any]) -> bool:
     if _USE_KERNELS and all(
         type(x) is np.ndarray and x.dtype is _FLOAT and x.ndim == 1 for x in values
     ):
-        return bool(kernels.k_all_finite(tuple(values)))
+        return bool(k_all_finite(tuple(values)))
     try:
         return bool(np.isfinite(np.concatenate(values)).all())
     except ValueError:  # shapes that do not concatenate: check them one by one

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numba
 import numpy as np
@@ -159,11 +160,12 @@ _CONVERTED, _NOT_FINITE, _ZERO_QUATERNION = 0, 1, 2
 
 
 @numba.njit(cache=True, nogil=True)
-def _k_all_finite(values: np.ndarray) -> bool:  # pragma: no cover - compiled
-    """Whether every value of the 1-D array is finite."""
-    for value in values:  # noqa: SIM110 (a loop: numba compiles no generator into all())
-        if not np.isfinite(value):
-            return False
+def k_all_finite(arrays: Any) -> bool:  # pragma: no cover - compiled
+    """Whether every value of every 1-D array of the tuple ``arrays`` is finite."""
+    for array in numba.literal_unroll(arrays):
+        for value in array:
+            if not np.isfinite(value):
+                return False
     return True
 
 
@@ -178,13 +180,15 @@ def _k_checked_to_pinocchio(  # pragma: no cover - compiled
 ) -> tuple[int, np.ndarray, np.ndarray]:
     """(status, q, v): :meth:`RobotState.is_finite` of the arrays, then :func:`to_pinocchio`."""
     empty = np.empty(0)
-    if not (
-        _k_all_finite(position)
-        and _k_all_finite(quaternion_xyzw)
-        and _k_all_finite(linear_velocity_in_world)
-        and _k_all_finite(angular_velocity_in_base)
-        and _k_all_finite(joint_positions)
-        and _k_all_finite(joint_velocities)
+    if not k_all_finite(
+        (
+            position,
+            quaternion_xyzw,
+            linear_velocity_in_world,
+            angular_velocity_in_base,
+            joint_positions,
+            joint_velocities,
+        )
     ):
         return _NOT_FINITE, empty, empty
     x, y, z, w = quaternion_xyzw[0], quaternion_xyzw[1], quaternion_xyzw[2], quaternion_xyzw[3]
