@@ -49,5 +49,7 @@ class ContactEstimator:
         """The feet on the ground, in foot order: loaded, or flat on the ground within
         ``ground_height_m`` (``sole_height_m(foot)``, the height of its lowest sole corner, is
         asked for the unloaded feet only)."""
+        if all(loaded.values()):  # the usual tick: every foot loaded, no height needed
+            return self.foot_names
         ground_m = self.config.ground_height_m
         return tuple(f for f in self.foot_names if loaded[f] or sole_height_m(f) <= ground_m)

@@ -204,12 +204,9 @@ class BalanceController:
         dynamics = self.model.compute(*converted, hand_over=True)  # fresh arrays: no copy
         t1 = time.perf_counter()
         contacts = self.contacts.update(state)
-        if all(contacts.values()):  # every foot loaded: on the ground, no sole height needed
-            in_contact = self._foot_names
-        else:
-            in_contact = self.contacts.feet_on_ground(
-                contacts, lambda name: self._lowest_corner_z(dynamics, name)
-            )
+        in_contact = self.contacts.feet_on_ground(
+            contacts, lambda name: self._lowest_corner_z(dynamics, name)
+        )
         upper = self.upper_body.accelerations(dynamics)
 
         tick: StepTick | None = None
