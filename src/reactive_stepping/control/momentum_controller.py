@@ -221,7 +221,7 @@ class MomentumController:
             if refit_status == kernels.FIRST_STEP_SOLVED:
                 refit_start.first_free = new_refit_first_free
         fallback = bool(not_finite)
-        if np.isfinite(torques).all():
+        if k_all_finite((torques,)):
             id_result = frozen_from_fields(
                 InverseDynamicsResult,
                 {
@@ -332,10 +332,12 @@ _FLOAT = np.dtype(float)
 def _all_finite(values: list[Any]) -> bool:
     """Whether every value of the arrays is finite (one compiled pass for 1-D float64 arrays,
     what the input generators build; NumPy otherwise)."""
-    if _USE_KERNELS and all(
-        type(x) is np.ndarray and x.dtype is _FLOAT and x.ndim == 1 for x in values
-    ):
-        return bool(k_all_finite(tuple(values)))
+    if _USE_KERNELS:
+        for x in values:  # a plain loop: a generator in all() costs more than the kernel
+            if type(x) is not np.ndarray or x.dtype is not _FLOAT or x.ndim != 1:
+                break
+        else:
+            return bool(k_all_finite(tuple(values)))
     try:
         return bool(np.isfinite(np.concatenate(values)).all())
     except ValueError:  # shapes that do not concatenate: check them one by one

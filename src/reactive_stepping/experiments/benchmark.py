@@ -33,7 +33,9 @@ warmed up (imports, one model load) before the clock starts, so the figure is th
 of a long sweep.
 
 The closed loop's real-time factor is simulated time over wall time, everything included
-(controller, physics, state reading, loop bookkeeping); above 1 is faster than real time. The first
+(controller, physics, state reading, the fall check, the clock reads); above 1 is faster than real
+time. The statistics are computed after the loop, which only keeps each tick's clock readings,
+stage times and phase. The first
 :data:`WARMUP_TICKS` ticks of each run (first-call allocations) are left out of the statistics,
 and an untimed 0.5 s run with a push first compiles (or loads) the numba kernels
 (:func:`_warm_up`).
@@ -53,6 +55,7 @@ from typing import Any
 
 import numpy as np
 
+from ..control.stepping import Phase
 from ..errors import UnknownNameError
 from ..model.description import available_robots, load_robot
 from ..sim.disturbances import Push
@@ -195,13 +198,14 @@ def _run(name: str, scenario: Scenario) -> dict[str, Any]:
     state = sim.reset()
     controller.reset()
     n_ticks = round(scenario.sim_time_s / sim.timestep_s)
-    timings = _Timings()
-    phases: dict[str, int] = {}
     fell = False
-    ticks = 0
     clock = time.perf_counter
+    # The loop only reads the clocks and keeps what the statistics need; the bookkeeping runs
+    # after it, so that the real-time factor is the closed loop's, not the benchmark's.
+    samples: list[tuple[float, float, float, float, dict[str, float], Phase]] = []
+    append = samples.append
     wall0 = clock()
-    for tick in range(n_ticks):
+    for _ in range(n_ticks):
         t0 = clock()
         out = controller.step(state)
         t1 = clock()
@@ -209,25 +213,30 @@ def _run(name: str, scenario: Scenario) -> dict[str, Any]:
         t2 = clock()
         state = sim.read_state()
         t3 = clock()
-        ticks += 1
         record = out.record
-        phases[record.phase.value] = phases.get(record.phase.value, 0) + 1
-        if tick >= WARMUP_TICKS:
-            controller_us = (t1 - t0) * 1e6
-            timings.controller.append(controller_us)
-            timings.physics.append((t2 - t1) * 1e6)
-            timings.read_state.append((t3 - t2) * 1e6)
-            staged = 0.0
-            for stage in STAGES:
-                value = float(record.stage_times_us.get(stage, 0.0))
-                timings.stages[stage].append(value)
-                staged += value
-            timings.other.append(max(controller_us - staged, 0.0))
-            timings.stepping_phase.append(record.phase.value != "postural")
+        append((t0, t1, t2, t3, record.stage_times_us, record.phase))
         if sim.fallen():
             fell = True
             break
     wall = clock() - wall0
+    ticks = len(samples)
+    timings = _Timings()
+    phases: dict[str, int] = {}
+    for tick, (t0, t1, t2, t3, stage_times, phase) in enumerate(samples):
+        phases[phase.value] = phases.get(phase.value, 0) + 1
+        if tick < WARMUP_TICKS:
+            continue
+        controller_us = (t1 - t0) * 1e6
+        timings.controller.append(controller_us)
+        timings.physics.append((t2 - t1) * 1e6)
+        timings.read_state.append((t3 - t2) * 1e6)
+        staged = 0.0
+        for stage in STAGES:
+            value = float(stage_times.get(stage, 0.0))
+            timings.stages[stage].append(value)
+            staged += value
+        timings.other.append(max(controller_us - staged, 0.0))
+        timings.stepping_phase.append(phase is not Phase.POSTURAL)
     sim_time = float(state.time_s)
     stages = {stage: _stats(values) for stage, values in timings.stages.items()}
     stages["other"] = _stats(timings.other)

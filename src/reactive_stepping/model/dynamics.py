@@ -309,11 +309,15 @@ class RobotModel:
         centroidal_bias = pin.computeCentroidalMomentumTimeVariation(model, data).vector.copy()
         # Pinocchio fills only the upper triangle of M; mirror it (the mask is precomputed).
         if _USE_KERNELS:
-            mass_matrix, centroidal_matrix, momentum = _k_snapshot_arrays(data.M, data.Ag, v)
+            mass_matrix, centroidal_matrix, momentum, nonlinear_effects, base_rotation = (
+                _k_snapshot_arrays(data.M, data.Ag, data.nle, q, v)
+            )
         else:
             mass_matrix = np.where(self._strictly_lower, data.M.T, data.M)
             centroidal_matrix = data.Ag.copy()
             momentum = centroidal_matrix @ v
+            nonlinear_effects = data.nle.copy()
+            base_rotation = data.oMi[1].rotation.copy()
         feet = {}
         for name, fid in self._sole_frames:
             placement = pin.updateFramePlacement(model, data, fid)
@@ -342,8 +346,8 @@ class RobotModel:
                 "centroidal_matrix": centroidal_matrix,
                 "centroidal_bias": centroidal_bias,
                 "mass_matrix": mass_matrix,
-                "nonlinear_effects": data.nle.copy(),
-                "base_rotation_in_world": data.oMi[1].rotation.copy(),
+                "nonlinear_effects": nonlinear_effects,
+                "base_rotation_in_world": base_rotation,
                 "feet": feet,
             },
         )
@@ -361,9 +365,19 @@ if _USE_KERNELS:
 
     @numba.njit(cache=True, nogil=True, error_model="numpy")
     def _k_snapshot_arrays(  # pragma: no cover - compiled
-        upper_mass_matrix: np.ndarray, centroidal_matrix: np.ndarray, v: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(M from its upper triangle, a copy of A_G, h = A_G v), new arrays."""
+        upper_mass_matrix: np.ndarray,
+        centroidal_matrix: np.ndarray,
+        nonlinear_effects: np.ndarray,
+        q: np.ndarray,
+        v: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(M from its upper triangle, a copy of A_G, h = A_G v, a copy of b, R_base), new arrays.
+
+        R_base is the free flyer's rotation from its unit quaternion q[3:7] = (x, y, z, w), by
+        Eigen's ``Quaternion::toRotationMatrix`` (what Pinocchio's free-flyer joint evaluates;
+        its joint placement is the identity, so ``data.oMi[1].rotation`` holds the same values):
+        with t = 2 (x, y, z), R = I + [[-(t_y y + t_z z), t_y x - t_z w, t_z x + t_y w], ...].
+        """
         nv = upper_mass_matrix.shape[0]
         mass_matrix = np.empty((nv, nv))
         for i in range(nv):
@@ -378,4 +392,19 @@ if _USE_KERNELS:
                 ag[r, c] = centroidal_matrix[r, c]
                 acc += centroidal_matrix[r, c] * v[c]
             momentum[r] = acc
-        return mass_matrix, ag, momentum
+        x, y, z, w = q[3], q[4], q[5], q[6]
+        tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
+        twx, twy, twz = tx * w, ty * w, tz * w
+        txx, txy, txz = tx * x, ty * x, tz * x
+        tyy, tyz, tzz = ty * y, tz * y, tz * z
+        rotation = np.empty((3, 3))
+        rotation[0, 0] = 1.0 - (tyy + tzz)
+        rotation[0, 1] = txy - twz
+        rotation[0, 2] = txz + twy
+        rotation[1, 0] = txy + twz
+        rotation[1, 1] = 1.0 - (txx + tzz)
+        rotation[1, 2] = tyz - twx
+        rotation[2, 0] = txz - twy
+        rotation[2, 1] = tyz + twx
+        rotation[2, 2] = 1.0 - (txx + tyy)
+        return mass_matrix, ag, momentum, nonlinear_effects.copy(), rotation
