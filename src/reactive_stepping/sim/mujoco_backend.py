@@ -26,6 +26,13 @@ force the *parent exerts on the plate*. The ground reaction on the sole therefor
 ``F_grf = -R·f_sensor - m_plate·g`` and its moment about the sole site
 ``τ_grf = -R·τ_sensor - (c_plate - p_site) × m_plate·g`` (static compensation of the plate's
 weight; the plate's inertial forces are neglected, as a real F/T sensor's would be).
+
+Per-tick cost: the bookkeeping around ``mj_step`` (torque check and clip, foot sensing, the
+contact facts) is one compiled call each (:mod:`.kernels`), the same arithmetic as this module's
+NumPy / Python code, which runs instead with ``REACTIVE_STEPPING_JIT=0`` (and is what the
+kernels are tested against, bit for bit). The foot sensing is then computed right after
+``mj_step2``, not when first read; a state's arrays are slices of fresh gathers, never views of
+MuJoCo's buffers.
 """
 
 from __future__ import annotations
@@ -36,11 +43,13 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from .. import jit
 from ..errors import ControllerError, InvalidInputError, RobotDescriptionError, UnknownNameError
 from ..frozen import frozen_from_fields
 from ..model.description import RobotDescription
 from ..model.state import FootSensing, RobotState
-from .disturbances import BoxThrow, Push
+from . import kernels
+from .disturbances import TIME_TOLERANCE_S, BoxThrow, Push
 
 #: Standing-height fraction below which the pelvis counts as fallen (DESIGN §1).
 FALL_HEIGHT_FRACTION = 0.5
@@ -56,6 +65,16 @@ BOX_PARKING_SPACING_M = 2.0
 BOX_CONTYPE = 1
 BOX_CONAFFINITY = 15
 BOX_RGBA = (0.85, 0.55, 0.2, 1.0)
+
+#: Whether the per-tick bookkeeping runs the kernels of :mod:`.kernels`
+#: (``REACTIVE_STEPPING_JIT=0``: the NumPy / Python code of this module, their reference).
+_USE_KERNELS = jit.ENABLED
+_FLOAT = np.dtype(float)
+
+#: Most floor-geom sets :meth:`MujocoSimulation.contact_facts` keeps for reuse.
+_MAX_FLOOR_SETS = 4096
+#: Leg-collision pairs the contact kernel's scratch holds at first (it grows when needed).
+_LEG_PAIRS_ROOM = 64
 
 _STEP_INTEGRATORS = (
     mujoco.mjtIntegrator.mjINT_EULER,
@@ -290,12 +309,48 @@ class MujocoSimulation:
         # --- per-tick fast paths (see step, read_state, contact_facts) ---------------
         self._timestep = float(model.opt.timestep)  # = timestep_s, read once
         self._unit_gear = bool(np.all(self._gear == 1.0))
-        r = self._root_qpos
+        r, d = self._root_qpos, self._root_dof
         self._quat_xyzw_adr = np.array([r + 4, r + 5, r + 6, r + 3])
+        # one gather each reads the state: [position, quaternion (x, y, z, w), joints] and
+        # [linear velocity, angular velocity, joints]
+        self._state_qpos_adr = np.concatenate(
+            [np.arange(r, r + 3), self._quat_xyzw_adr, self._joint_qpos]
+        )
+        self._state_qvel_adr = np.concatenate([np.arange(d, d + 6), self._joint_dof])
+        self._n_joints = int(self._joint_ids.size)
+        # a push can only act over a step that meets [start - tol, end + tol] (the early exit
+        # of Push.fraction_active_over); ten times the tolerance is a margin, not a need
+        margin = 10.0 * TIME_TOLERANCE_S
         self._push_terms = tuple(
-            (push, body_id, push.force_in_world_n)
+            (push, body_id, push.force_in_world_n, push.start_s - margin, push.end_s + margin)
             for push, body_id in zip(self._pushes, self._push_body_ids, strict=True)
         )
+        self._push_row_list: list[int] = self._push_rows.tolist()
+        # MjData hands out the same array objects for its buffers every time: kept, they save
+        # an attribute lookup each (their memory never moves during the simulation's life)
+        data = self._data
+        self._ctrl = data.ctrl
+        self._xfrc_applied = data.xfrc_applied
+        self._qpos, self._qvel = data.qpos, data.qvel
+        self._xpos = data.xpos
+        self._sensordata, self._site_xmat = data.sensordata, data.site_xmat
+        self._site_xpos, self._subtree_com = data.site_xpos, data.subtree_com
+        # the kernels' constants (sim/kernels.py)
+        self._gear_low_high = np.array([self._gear, self._ctrl_low, self._ctrl_high])
+        self._foot_addresses = np.array(
+            [[f.site_id, f.plate_body_id, f.force_adr, f.torque_adr] for f in self._feet],
+            dtype=np.int64,
+        ).reshape(-1, 4)
+        self._plate_weights_n = np.array(self._plate_weights, dtype=float).reshape(-1, 3)
+        # R·f by the kernel only where it gives np.matmul's bits (see sim/kernels.py)
+        self._kernel_rotation = _USE_KERNELS and kernels.rotation_matches_numpy()
+        self._geom_flags = self._contact_geom_flags()
+        self._contact_scratch = np.zeros(model.ngeom + 2 * _LEG_PAIRS_ROOM, dtype=np.int64)
+        self._floor_sets: dict[int, frozenset[int]] = {}
+        self._facts_of_code: dict[int, tuple[tuple[bool, ...], tuple[bool, ...], bool]] = {}
+        self._foot_names = tuple(f.name for f in self._feet)
+        self._ground_reactions = np.zeros((len(self._feet), 2, 3))
+        self._fall_height_m = float("nan")
         # geom id -> flag lists: indexing a Python list is far cheaper than a numpy scalar
         self._is_floor: list[bool] = self._floor_geom_mask.tolist()
         self._is_robot: list[bool] = self._robot_geom_mask.tolist()
@@ -306,6 +361,11 @@ class MujocoSimulation:
 
         self._standing_pelvis_height_m = float("nan")
         self.reset()
+        if _USE_KERNELS:  # load the compiled kernels now rather than in the first control tick
+            kernels.k_torques_to_ctrl(
+                np.empty(0), self._ctrl, self._actuator_ids, self._gear_low_high
+            )
+            self._kernel_contact_facts()
 
     # ------------------------------------------------------------------ properties
     @property
@@ -377,27 +437,27 @@ class MujocoSimulation:
         self._box_launched = [False] * len(self._boxes)
         mujoco.mj_forward(model, data)
         self._standing_pelvis_height_m = float(data.xpos[self._pelvis_id, 2])
+        self._fall_height_m = FALL_HEIGHT_FRACTION * self._standing_pelvis_height_m
         self._read_foot_sensors()
         self._contact_cache = None
         return self.read_state()
 
     def read_state(self) -> RobotState:
         """What the robot measures now (see the module docstring for the foot sensing)."""
-        data = self._data
-        r, d = self._root_qpos, self._root_dof
-        qpos, qvel = data.qpos, data.qvel
-        # gathers with index arrays return fresh copies: the state never aliases MuJoCo's buffers
+        # One gather per buffer makes fresh arrays (the state never aliases MuJoCo's buffers);
+        # the fields are disjoint slices of them.
+        q = self._qpos[self._state_qpos_adr]  # position, quaternion (x, y, z, w), joints
+        v = self._qvel[self._state_qvel_adr]  # linear, angular velocity, joints
         return frozen_from_fields(  # RobotState(...) without its per-field __init__ (speed)
             RobotState,
             {
-                "time_s": float(data.time),
-                "base_position_in_world_m": qpos[r : r + 3].copy(),
-                # (w, x, y, z) -> (x, y, z, w)
-                "base_orientation_xyzw": qpos[self._quat_xyzw_adr],
-                "base_linear_velocity_in_world_mps": qvel[d : d + 3].copy(),
-                "base_angular_velocity_in_base_radps": qvel[d + 3 : d + 6].copy(),
-                "joint_positions_rad": qpos[self._joint_qpos],
-                "joint_velocities_radps": qvel[self._joint_dof],
+                "time_s": float(self._data.time),
+                "base_position_in_world_m": q[:3],
+                "base_orientation_xyzw": q[3:7],
+                "base_linear_velocity_in_world_mps": v[:3],
+                "base_angular_velocity_in_base_radps": v[3:6],
+                "joint_positions_rad": q[7:],
+                "joint_velocities_radps": v[6:],
                 "feet": dict(self._foot_sensing()),
             },
         )
@@ -437,36 +497,57 @@ class MujocoSimulation:
             InvalidInputError: the torques do not have one value per joint.
             ControllerError: a torque is NaN or infinite.
         """
+        tau = joint_torques_nm
+        if (
+            _USE_KERNELS
+            and type(tau) is np.ndarray
+            and tau.dtype is _FLOAT
+            and tau.ndim == 1
+            # check, gear division, clip and scatter into data.ctrl in one call
+            and kernels.k_torques_to_ctrl(tau, self._ctrl, self._actuator_ids, self._gear_low_high)
+            == kernels.TORQUES_SET
+        ):
+            pass
+        else:  # the NumPy path; it also raises the errors the kernel only detects
+            self._torques_to_ctrl(tau)
+        model, data = self._model, self._data
+        t0 = data.time
+        if self._boxes and self._launch_due_boxes(t0):
+            mujoco.mj_step1(model, data)  # the boxes moved: redo the position/velocity stages
+        if self._pushes:
+            xfrc = self._xfrc_applied
+            for row in self._push_row_list:
+                xfrc[row] = 0.0
+            t1 = t0 + self._timestep
+            for push, body_id, force, earliest, latest in self._push_terms:
+                # = push.mean_force_over(t0, t1); a push not acting would add zeros: skipped
+                if t1 >= earliest and t0 <= latest:
+                    fraction = push.fraction_active_over(t0, t1)
+                    if fraction > 0.0:
+                        xfrc[body_id, :3] += fraction * force
+        mujoco.mj_step2(model, data)
+        self._read_foot_sensors()
+        mujoco.mj_step1(model, data)
+        self._contact_cache = None
+
+    def _torques_to_ctrl(self, joint_torques_nm: np.ndarray) -> None:
+        """Check the torques and write them as controls: ``clip(τ / gear, ctrl range)``."""
         tau = np.asarray(joint_torques_nm, dtype=float)
-        n = self._joint_ids.size
+        n = self._n_joints
         if tau.shape != (n,):
             raise InvalidInputError(
                 f"joint_torques_nm must have shape ({n},) in description.joint_names order, "
                 f"got shape {tau.shape}"
             )
         if not np.isfinite(tau).all():  # the method: half the cost of np.all(...)
-            bad = [self._description.joint_names[i] for i in np.flatnonzero(~np.isfinite(tau))]
-            raise ControllerError(f"non-finite joint torques for {bad}")
-        model, data = self._model, self._data
+            bad = np.flatnonzero(~np.isfinite(tau))
+            named = {self._description.joint_names[i]: float(tau[i]) for i in bad}
+            raise ControllerError(
+                f"non-finite joint torques for {list(named)}: got {named} (N·m); every torque "
+                "must be a finite number"
+            )
         ctrl = tau if self._unit_gear else tau / self._gear  # x / 1.0 is x exactly
-        data.ctrl[self._actuator_ids] = ctrl.clip(self._ctrl_low, self._ctrl_high)
-
-        t0 = float(data.time)
-        if self._boxes and self._launch_due_boxes(t0):
-            mujoco.mj_step1(model, data)  # the boxes moved: redo the position/velocity stages
-        if self._pushes:
-            xfrc = data.xfrc_applied
-            xfrc[self._push_rows] = 0.0
-            t1 = t0 + self._timestep
-            for push, body_id, force in self._push_terms:
-                # = push.mean_force_over(t0, t1); a push not acting would add zeros: skipped
-                fraction = push.fraction_active_over(t0, t1)
-                if fraction > 0.0:
-                    xfrc[body_id, :3] += fraction * force
-        mujoco.mj_step2(model, data)
-        self._read_foot_sensors()
-        mujoco.mj_step1(model, data)
-        self._contact_cache = None
+        self._ctrl[self._actuator_ids] = ctrl.clip(self._ctrl_low, self._ctrl_high)
 
     def _launch_due_boxes(self, t_s: float) -> bool:
         launched_any = False
@@ -486,25 +567,58 @@ class MujocoSimulation:
         return launched_any
 
     def _read_foot_sensors(self) -> None:
-        """Snapshot what the foot sensing needs; it is evaluated lazily by :meth:`read_state`.
+        """Keep what the foot sensing needs from the instant just computed (after ``mj_step2``,
+        reset or set_state); :meth:`read_state` turns it into :class:`FootSensing` values.
 
-        Gathers return copies, so the snapshot survives the next ``mj_step1`` (``take`` is the
-        cheaper gather of whole rows).
+        Kernel path: the ground reactions themselves, (n_feet, 2, 3) [force, moment], one
+        :func:`~.kernels.k_ground_reactions` call. NumPy path: a snapshot of the readings and
+        poses (gathers return copies, so it survives the next ``mj_step1``; ``take`` is the
+        cheaper gather of whole rows), evaluated lazily by :meth:`_foot_sensing`.
         """
-        data = self._data
-        sites = self._foot_site_ids
-        self._sensor_snapshot = (
-            data.sensordata[self._foot_wrench_adr],  # (2, n_feet, 3) forces, torques; site frame
-            data.site_xmat.take(sites, axis=0),
-            data.site_xpos.take(sites, axis=0),
-            data.subtree_com.take(self._foot_plate_ids, axis=0),
-        )
+        if _USE_KERNELS and self._kernel_rotation:
+            self._ground_reactions = kernels.k_ground_reactions(
+                self._sensordata,
+                self._site_xmat,
+                self._site_xpos,
+                self._subtree_com,
+                self._foot_addresses,
+                self._plate_weights_n,
+            )
+            self._sensor_snapshot = ()
+        else:
+            sites = self._foot_site_ids
+            self._sensor_snapshot = (
+                self._sensordata[self._foot_wrench_adr],  # (2, n_feet, 3) forces, torques
+                self._site_xmat.take(sites, axis=0),
+                self._site_xpos.take(sites, axis=0),
+                self._subtree_com.take(self._foot_plate_ids, axis=0),
+            )
         self._foot_sensing_valid = False
 
     def _foot_sensing(self) -> dict[str, FootSensing]:
         """Ground reaction on each sole, from its F/T sensor, in world axes (see module doc)."""
         if self._foot_sensing_valid:
             return self._foot_sensing_cache
+        if not self._sensor_snapshot:  # the kernel's ground reactions (a fresh array)
+            reactions = self._ground_reactions
+            sensing = {
+                name: frozen_from_fields(  # FootSensing(...) without its __init__ (speed)
+                    FootSensing,
+                    {
+                        "force_in_world_n": reactions[i, 0],
+                        "torque_at_sole_in_world_nm": reactions[i, 1],
+                    },
+                )
+                for i, name in enumerate(self._foot_names)
+            }
+        else:
+            sensing = self._snapshot_foot_sensing()
+        self._foot_sensing_cache = sensing
+        self._foot_sensing_valid = True
+        return sensing
+
+    def _snapshot_foot_sensing(self) -> dict[str, FootSensing]:
+        """:meth:`_foot_sensing` from the NumPy path's snapshot of the readings."""
         wrench_site, xmat, site_pos, plate_com = self._sensor_snapshot
         # R·f and R·τ of every foot in one broadcast matmul: each product is the same BLAS
         # matrix-vector call as a foot-by-foot matmul, so the bits are the same
@@ -516,18 +630,19 @@ class MujocoSimulation:
         for foot, ((fx,), (fy,), (fz,)), ((tx,), (ty,), (tz,)), (lx, ly, lz), (wx, wy, wz) in zip(
             self._feet, forces, torques, levers, self._plate_weights, strict=True
         ):
-            sensing[foot.name] = FootSensing(
-                force_in_world_n=np.array((-fx - wx, -fy - wy, -fz - wz)),
-                torque_at_sole_in_world_nm=np.array(
-                    (
-                        -tx - (ly * wz - lz * wy),
-                        -ty - (lz * wx - lx * wz),
-                        -tz - (lx * wy - ly * wx),
-                    )
-                ),
+            sensing[foot.name] = frozen_from_fields(
+                FootSensing,
+                {
+                    "force_in_world_n": np.array((-fx - wx, -fy - wy, -fz - wz)),
+                    "torque_at_sole_in_world_nm": np.array(
+                        (
+                            -tx - (ly * wz - lz * wy),
+                            -ty - (lz * wx - lx * wz),
+                            -tz - (lx * wy - ly * wx),
+                        )
+                    ),
+                },
             )
-        self._foot_sensing_cache = sensing
-        self._foot_sensing_valid = True
         return sensing
 
     # ------------------------------------------------------------------ queries
@@ -536,11 +651,72 @@ class MujocoSimulation:
 
         Computed on first use after a step, reset or set_state and kept until the next one, so
         the per-tick questions (feet in contact, soles touching objects, leg collisions, fallen)
-        share one pass.
+        share one pass (:func:`~.kernels.k_contact_facts`, or :meth:`_scan_contacts` on the
+        NumPy path).
         """
-        if self._contact_cache is None:
-            self._contact_cache = self._scan_contacts()
-        return self._contact_cache
+        facts = self._contact_cache
+        if facts is None:
+            facts = self._kernel_contact_facts() if _USE_KERNELS else self._scan_contacts()
+            self._contact_cache = facts
+        return facts
+
+    def _kernel_contact_facts(self) -> ContactFacts:
+        """:meth:`_scan_contacts` by :func:`~.kernels.k_contact_facts`: one compiled pass; the
+        per-code tuples and the floor-geom sets are built once and looked up after."""
+        contact = self._data.contact
+        geoms, dist = contact.geom, contact.dist
+        n_feet = len(self._feet)
+        scratch = self._contact_scratch
+        code, floor_key, n_floor, n_legs = kernels.k_contact_facts(
+            geoms, dist, self._geom_flags, n_feet, scratch
+        )
+        n_geom = self._geom_flags.shape[0]
+        if n_geom + 2 * n_legs > scratch.shape[0]:  # more leg collisions than room: again
+            scratch = self._contact_scratch = np.zeros(n_geom + 4 * n_legs, dtype=np.int64)
+            code, floor_key, n_floor, n_legs = kernels.k_contact_facts(
+                geoms, dist, self._geom_flags, n_feet, scratch
+            )
+        robot_floor_geoms = self._floor_sets.get(floor_key) if floor_key >= 0 else None
+        if robot_floor_geoms is None:
+            robot_floor_geoms = frozenset(scratch[:n_floor].tolist())
+            if floor_key >= 0 and len(self._floor_sets) < _MAX_FLOOR_SETS:
+                self._floor_sets[floor_key] = robot_floor_geoms
+        per_code = self._facts_of_code.get(code)
+        if per_code is None:
+            per_code = self._facts_of_code[code] = (
+                tuple([bool(code >> i & 1) for i in range(n_feet)]),
+                tuple([bool(code >> (n_feet + i) & 1) for i in range(n_feet)]),
+                bool(code >> (2 * n_feet) & 1),
+            )
+        if n_legs:
+            names = self._geom_names
+            pairs = scratch[n_geom : n_geom + 2 * n_legs].tolist()
+            legs = tuple(
+                [(names[a], names[b]) for a, b in zip(pairs[::2], pairs[1::2], strict=True)]
+            )
+        else:
+            legs = ()
+        return frozen_from_fields(  # ContactFacts(...) without its per-field __init__ (speed)
+            ContactFacts,
+            {
+                "feet_in_contact": per_code[0],
+                "soles_touching_other_than_floor": per_code[1],
+                "leg_collisions": legs,
+                "robot_floor_geoms": robot_floor_geoms,
+                "non_sole_on_floor": per_code[2],
+            },
+        )
+
+    def _contact_geom_flags(self) -> np.ndarray:
+        """Per geom, the ``GEOM_*`` bits of :func:`~.kernels.k_contact_facts`."""
+        flags = np.where(self._floor_geom_mask, kernels.GEOM_FLOOR, 0)
+        flags |= np.where(self._robot_geom_mask, kernels.GEOM_ROBOT, 0)
+        if len(self._leg_geom_masks) >= 2:
+            flags |= np.where(self._leg_geom_masks[0], kernels.GEOM_LEG_0, 0)
+            flags |= np.where(self._leg_geom_masks[1], kernels.GEOM_LEG_1, 0)
+        for i, foot in enumerate(self._feet):
+            flags[list(foot.sole_geom_ids)] |= 1 << (kernels.GEOM_SOLE_SHIFT + i)
+        return flags.astype(np.int64)
 
     def _touching_pairs(self) -> list[list[int]]:
         """Geom pairs [g1, g2] of the current contacts that touch (distance <= 0), in order."""
@@ -625,11 +801,11 @@ class MujocoSimulation:
         return [self._geom_names[g] for g in sorted(geoms)]
 
     def pelvis_height_m(self) -> float:
-        return float(self._data.xpos[self._pelvis_id, 2])
+        return float(self._xpos[self._pelvis_id, 2])
 
     def fallen(self) -> bool:
         """Pelvis below 50 % of its standing height, or a non-sole robot geom on the floor."""
-        if self.pelvis_height_m() < FALL_HEIGHT_FRACTION * self._standing_pelvis_height_m:
+        if self._xpos[self._pelvis_id, 2] < self._fall_height_m:  # FALL_HEIGHT_FRACTION of it
             return True
         return self.contact_facts().non_sole_on_floor
 
@@ -643,7 +819,10 @@ class MujocoSimulation:
 
     def sole_positions_in_world_m(self) -> dict[str, np.ndarray]:
         """Per foot name: the sole site (centre of the sole's bottom face), world frame."""
-        return {f.name: self._data.site_xpos[f.site_id].copy() for f in self._feet}
+        # one gather (a fresh array, not a view of MuJoCo's); its rows go out (zip stops at the
+        # names: a strict zip would pay for asking the array for one more row)
+        rows = self._site_xpos.take(self._foot_site_ids, axis=0)
+        return dict(zip(self._foot_names, rows, strict=False))
 
     def sole_rotations_in_world(self) -> dict[str, np.ndarray]:
         """Per foot name: the sole frame's rotation (3, 3), sole -> world."""
