@@ -318,10 +318,12 @@ class JointAccelerationTasks:
             kin = dynamics.feet[swing.foot]
             swing_jacobian = kin.jacobian
             swing_rhs = (
-                kernels.k_swing_rhs(
+                kernels.k_swing_rhs_rotations(  # e_R = log3(R_d Rᵀ) inside, NumPy's/pin's bits
                     swing.position_in_world_m,
                     kin.position_in_world_m,
-                    rotation_error(swing.rotation_in_world, kin.rotation_in_world),
+                    swing.rotation_in_world,
+                    kin.rotation_in_world,
+                    _fma_product(),
                     swing.velocity_in_world,
                     kin.velocity_in_world,
                     kin.bias_acceleration,
@@ -443,10 +445,17 @@ def _empty_rows(nv: int) -> np.ndarray:
 def _selection_task_values(dynamics: DynamicsSnapshot, inputs: MomentumInputs) -> np.ndarray:
     """[log3(Rᵀ R_d); θ̈_d^u; θ; v], the selection tasks' inputs (R_d: the feet's level heading)."""
     rotations = [f.rotation_in_world for f in dynamics.feet.values()]
-    if _USE_KERNELS:  # Rᵀ R_d in one compiled call (the same operations, the same bits)
-        relative = kernels.k_heading_error_matrix(dynamics.base_rotation_in_world, tuple(rotations))
-    else:
-        relative = dynamics.base_rotation_in_world.T @ level_heading_rotation(rotations)
+    if _USE_KERNELS:  # all of it in one compiled call (the same operations, the same bits)
+        return np.asarray(
+            kernels.k_selection_task_values(
+                dynamics.base_rotation_in_world,
+                tuple(rotations),
+                inputs.upper_body_accelerations_radps2,
+                dynamics.q,
+                dynamics.v,
+            )
+        )
+    relative = dynamics.base_rotation_in_world.T @ level_heading_rotation(rotations)
     return np.concatenate(
         [
             pin.log3(relative),  # log3(Rᵀ R_d)
@@ -476,6 +485,12 @@ def _swing_acceleration(
         config.swing_max_angular_acceleration_radps2,
     )
     return linear + angular
+
+
+def _fma_product() -> bool:
+    """Whether the swing kernel may form R_d Rᵀ as its fma chain (NumPy's bits here), else
+    through BLAS (:func:`.kernels.transposed_product_matches_numpy`, checked once)."""
+    return kernels.transposed_product_matches_numpy()
 
 
 def _swing_gains(config: MomentumControllerConfig) -> tuple[float, ...]:

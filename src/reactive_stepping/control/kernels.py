@@ -677,6 +677,219 @@ def k_heading_error_matrix(  # pragma: no cover - compiled
     return np.dot(base_rotation.T, desired)
 
 
+# --------------------------------------------------------------- SO(3) logarithm (pin.log3)
+# The same float operations as Pinocchio's ``log3_impl<double>::run`` (src/spatial/log.hxx)
+# in the order its Eigen expressions evaluate them, so that the bits are ``pin.log3``'s: a
+# 3-vector's squared norm is (x₀² + x₁²) + x₂² (a two-lane packet, then the last), a trace is
+# d₀ + (d₁ + d₂) (Eigen's unrolled halving), cross products are plain a_i b_j − a_j b_i, and
+# the binary has no fused multiply-adds. Of ``if_then_else``'s branches (all evaluated there)
+# only the one selected is computed here: they are pure. NaN in, NaN out (the sign bit of a
+# NaN may differ from Pinocchio's; nothing reads it).
+
+_LOG3_EPS = float(np.finfo(np.float64).eps)
+_LOG3_EPS2 = _LOG3_EPS * _LOG3_EPS
+#: ``TaylorSeriesExpansion<double>::precision<2>()`` = ε^(1/3).
+_LOG3_PREC = math.pow(_LOG3_EPS, 1.0 / 3.0)
+
+
+@_njit
+def _log3_singular(  # pragma: no cover - compiled
+    i0: int, val: float, r: np.ndarray
+) -> tuple[float, float, float]:
+    """θ a of ``internal::compute_theta_axis<i0>`` (θ near π; ``val`` = 2 R_ii − tr + 1 of the
+    largest diagonal entry i = i0): s = ±√(val + ε + ε²) (sign of R_{i2 i1} − R_{i1 i2}),
+    a_i0 = s/2, a_ik = (R_{ik i0} + R_{i0 ik}) / (2s), w = (R_{i2 i1} − R_{i1 i2}) / (2s),
+    θ = 2 atan2(|a|, w), a ← a / |a|."""
+    i1 = (i0 + 1) % 3
+    i2 = (i0 + 2) % 3
+    s = math.sqrt(val + _LOG3_EPS + _LOG3_EPS2) * (1.0 if r[i2, i1] >= r[i1, i2] else -1.0)
+    axis = np.empty(3)
+    axis[i0] = s / 2.0
+    half_inverse = 1.0 / (2.0 * s)
+    axis[i1] = half_inverse * (r[i1, i0] + r[i0, i1])
+    axis[i2] = half_inverse * (r[i2, i0] + r[i0, i2])
+    w = half_inverse * (r[i2, i1] - r[i1, i2])
+    norm = math.sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2])
+    theta = 2.0 * math.atan2(norm, w)
+    return theta * (axis[0] / norm), theta * (axis[1] / norm), theta * (axis[2] / norm)
+
+
+@_njit
+def _log3_xyz(m: np.ndarray) -> tuple[float, float, float]:  # pragma: no cover - compiled
+    """:func:`k_log3` as three floats."""
+    # R renormalised (``renormalize_rotation_matrix``): x = c₀/|c₀|, y = c₁/|c₁|, z = x × y,
+    # then x = y × z.
+    n0 = math.sqrt(m[0, 0] * m[0, 0] + m[1, 0] * m[1, 0] + m[2, 0] * m[2, 0])
+    n1 = math.sqrt(m[0, 1] * m[0, 1] + m[1, 1] * m[1, 1] + m[2, 1] * m[2, 1])
+    x0, x1, x2 = m[0, 0] / n0, m[1, 0] / n0, m[2, 0] / n0
+    y0, y1, y2 = m[0, 1] / n1, m[1, 1] / n1, m[2, 1] / n1
+    z0 = x1 * y2 - x2 * y1
+    z1 = x2 * y0 - x0 * y2
+    z2 = x0 * y1 - x1 * y0
+    x0 = y1 * z2 - y2 * z1
+    x1 = y2 * z0 - y0 * z2
+    x2 = y0 * z1 - y1 * z0
+    trace = x0 + (y1 + z2)
+    cos_value = (trace - 1.0) / 2.0
+    if cos_value >= -1.0 + _LOG3_PREC:
+        # θ = acos((tr − 1)/2), or its expansion √(2 (1 − cos θ) + ε²) near 0 (and π − that
+        # near π); log = t · unskew(R) with t = θ / sin θ, or 1 + n/6 + 3n²/40 (n = |unskew|²)
+        # for θ < prec.
+        if trace <= 3.0 - _LOG3_PREC:
+            if trace >= -1.0 + _LOG3_PREC:
+                theta = math.acos(cos_value)
+            else:
+                theta = math.pi - math.sqrt(2.0 * (1.0 - cos_value) + _LOG3_EPS2)
+        else:
+            theta = math.sqrt(2.0 * (1.0 - cos_value) + _LOG3_EPS2)
+        w0 = 0.5 * (y2 - z1)
+        w1 = 0.5 * (z0 - x2)
+        w2 = 0.5 * (x1 - y0)
+        if theta >= _LOG3_PREC:
+            t = theta / math.sin(theta)
+        else:
+            n = w0 * w0 + w1 * w1 + w2 * w2
+            t = 1.0 + n / 6.0 + n * n * 3.0 / 40.0
+        return t * w0, t * w1, t * w2
+    # θ near π: the axis from the largest of val_i = 2 R_ii − tr + 1 (the first on ties).
+    v0 = 2.0 * x0 - trace + 1.0
+    v1 = 2.0 * y1 - trace + 1.0
+    v2 = 2.0 * z2 - trace + 1.0
+    if v0 >= v1:
+        i0, val = (0, v0) if v0 >= v2 else (2, v2)
+    else:
+        i0, val = (1, v1) if v1 >= v2 else (2, v2)
+    r = np.empty((3, 3))
+    r[0, 0], r[0, 1], r[0, 2] = x0, y0, z0
+    r[1, 0], r[1, 1], r[1, 2] = x1, y1, z1
+    r[2, 0], r[2, 1], r[2, 2] = x2, y2, z2
+    return _log3_singular(i0, val, r)
+
+
+@_njit
+def k_log3(m: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """``pin.log3(m)`` bit for bit: the rotation vector θ u of the rotation matrix ``m``
+    (renormalised first), θ ∈ [0, π]."""
+    out = np.empty(3)
+    out[0], out[1], out[2] = _log3_xyz(m)
+    return out
+
+
+@_njit
+def _transposed_product(  # pragma: no cover - compiled
+    a: np.ndarray, b: np.ndarray, fma: bool
+) -> np.ndarray:
+    """a bᵀ of two 3 × 3 matrices as NumPy's ``a @ b.T``: with ``fma``, each entry as the
+    fused multiply-add chain from +0 that OpenBLAS's dgemm computes on FMA hardware (see
+    :func:`transposed_product_matches_numpy`), else BLAS through ``np.dot``."""
+    if not fma:
+        return np.dot(a, b.T)
+    out = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = _fma(a[i, 2], b[j, 2], _fma(a[i, 1], b[j, 1], _fma(a[i, 0], b[j, 0], 0.0)))
+    return out
+
+
+_TRANSPOSED_PRODUCT_MATCHES: list[bool] = []
+
+
+def transposed_product_matches_numpy() -> bool:
+    """Whether :func:`_transposed_product`'s fma chain gives the bits of ``a @ b.T`` here
+    (checked once a process, on fixed random matrices, yaw rotations with exact zeros and
+    signed-zero entries)."""
+    if not _TRANSPOSED_PRODUCT_MATCHES:
+        rng = np.random.default_rng(20240917)
+        pairs = [(rng.normal(size=(3, 3)), rng.normal(size=(3, 3))) for _ in range(512)]
+        for k in range(256):
+            c, s = math.cos(0.1 * k), math.sin(0.1 * k)
+            yaw = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            other = rng.normal(size=(3, 3))
+            other[rng.random((3, 3)) < 0.4] = 0.0
+            other[rng.random((3, 3)) < 0.3] *= -1.0
+            pairs.append((yaw, other))
+            pairs.append((other, -yaw))
+        same = True
+        for a, b in pairs:
+            got = k_transposed_product(a, b)
+            expected = a @ b.T
+            same = same and bool(np.array_equal(got, expected))
+            same = same and bool(np.array_equal(np.signbit(got), np.signbit(expected)))
+        _TRANSPOSED_PRODUCT_MATCHES.append(same)
+    return _TRANSPOSED_PRODUCT_MATCHES[0]
+
+
+@_njit
+def k_transposed_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # pragma: no cover
+    """:func:`_transposed_product` with the fma chain (for the check and the tests)."""
+    return _transposed_product(a, b, True)
+
+
+@_njit
+def k_swing_rhs_rotations(  # pragma: no cover - compiled
+    desired_position: np.ndarray,
+    position: np.ndarray,
+    desired_rotation: np.ndarray,
+    rotation: np.ndarray,
+    fma_product: bool,
+    desired_velocity: np.ndarray,
+    velocity: np.ndarray,
+    bias_acceleration: np.ndarray,
+    kp: float,
+    kd: float,
+    max_acceleration: float,
+    rotation_kp: float,
+    rotation_kd: float,
+    max_angular_acceleration: float,
+) -> np.ndarray:
+    """:func:`k_swing_rhs` with e_R = log3(R_d Rᵀ) computed here from R_d = ``desired_rotation``
+    and R = ``rotation`` (``rotation_error`` of stage 2: the product as NumPy's, see
+    :func:`_transposed_product`, then :func:`k_log3`)."""
+    error = k_log3(_transposed_product(desired_rotation, rotation, fma_product))
+    return k_swing_rhs(
+        desired_position,
+        position,
+        error,
+        desired_velocity,
+        velocity,
+        bias_acceleration,
+        kp,
+        kd,
+        max_acceleration,
+        rotation_kp,
+        rotation_kd,
+        max_angular_acceleration,
+    )
+
+
+@_njit
+def k_selection_task_values(  # pragma: no cover - compiled
+    base_rotation: np.ndarray,
+    feet_rotations: Any,
+    upper_body_accelerations: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+) -> np.ndarray:
+    """[log3(Rᵀ R_d); θ̈_d^u; q[7:]; v], the selection tasks' inputs (``_selection_task_values``
+    of stage 2): Rᵀ R_d by :func:`k_heading_error_matrix`, log3 by :func:`k_log3`."""
+    lx, ly, lz = _log3_xyz(k_heading_error_matrix(base_rotation, feet_rotations))
+    n_upper = upper_body_accelerations.shape[0]
+    n_joints = q.shape[0] - 7
+    nv = v.shape[0]
+    out = np.empty(3 + n_upper + n_joints + nv)
+    out[0], out[1], out[2] = lx, ly, lz
+    k = 3
+    for i in range(n_upper):
+        out[k + i] = upper_body_accelerations[i]
+    k += n_upper
+    for i in range(n_joints):
+        out[k + i] = q[7 + i]
+    k += n_joints
+    for i in range(nv):
+        out[k + i] = v[i]
+    return out
+
+
 @_njit
 def k_build(  # pragma: no cover - compiled
     mass_matrix: np.ndarray,
