@@ -376,3 +376,28 @@ def test_non_finite_input_is_rejected(model, controller, bad):
 
 def test_default_config_is_used_when_none_given(model):
     assert MomentumController(model).config == MomentumControllerConfig()
+
+
+def test_finiteness_check_of_kernel_made_arrays_is_compiled(monkeypatch):
+    """Inputs built by numba kernels (float64 arrays whose dtype is equal to, not the same object
+    as, np.dtype(float)) take the compiled finiteness test, and a NaN among them is caught."""
+    import numba
+
+    from reactive_stepping.control import momentum_controller as module
+
+    if not module._USE_KERNELS:
+        pytest.skip("compiled kernels disabled")
+    made = numba.njit(lambda n: np.zeros(n))(3)
+    calls = []
+    compiled = module.k_all_finite
+
+    def spy(arrays):
+        calls.append(len(arrays))
+        return compiled(arrays)
+
+    monkeypatch.setattr(module, "k_all_finite", spy)
+    assert module._all_finite([made, made.copy()])
+    bad = made.copy()
+    bad[1] = np.nan
+    assert not module._all_finite([made, bad])
+    assert calls == [2, 2]

@@ -401,3 +401,23 @@ def test_state_fields_are_fresh_disjoint_arrays(
         for i, a in enumerate(fields):
             assert a.dtype == np.float64 and a.ndim == 1
             assert not any(np.shares_memory(a, b) for b in fields[i + 1 :])
+
+
+@needs_kernels
+def test_torques_made_by_a_kernel_take_the_kernel_path(
+    robot: RobotDescription, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The controller's torques come out of a numba kernel, whose float64 arrays carry a dtype
+    equal to, but not the same object as, ``np.dtype(float)``: they must not fall back to the
+    NumPy path."""
+    import numba
+
+    made = numba.njit(lambda n: np.zeros(n))(len(robot.joint_names))
+    assert made.dtype == np.dtype(float)
+    sim = MujocoSimulation(robot)
+
+    def refuse(torques: np.ndarray) -> None:
+        raise AssertionError("the NumPy path was taken")
+
+    monkeypatch.setattr(sim, "_torques_to_ctrl", refuse)
+    sim.step(made)

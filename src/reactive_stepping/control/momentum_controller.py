@@ -334,7 +334,8 @@ def _all_finite(values: list[Any]) -> bool:
     what the input generators build; NumPy otherwise)."""
     if _USE_KERNELS:
         for x in values:  # a plain loop: a generator in all() costs more than the kernel
-            if type(x) is not np.ndarray or x.dtype is not _FLOAT or x.ndim != 1:
+            # dtype by !=: arrays made by numba kernels carry an equal but distinct dtype
+            if type(x) is not np.ndarray or x.dtype != _FLOAT or x.ndim != 1:
                 break
         else:
             return bool(k_all_finite(tuple(values)))

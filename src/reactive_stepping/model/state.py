@@ -141,11 +141,12 @@ def checked_to_pinocchio(state: RobotState) -> tuple[np.ndarray, np.ndarray] | N
         state.joint_positions_rad,
         state.joint_velocities_radps,
     )
-    if not (
-        _USE_KERNELS
-        and all(type(a) is np.ndarray and a.dtype is _FLOAT and a.ndim == 1 for a in arrays)
-    ):
+    if not _USE_KERNELS:
         return to_pinocchio(state) if state.is_finite() else None
+    for a in arrays:  # a plain loop: a generator in all() costs about what the kernel does
+        # dtype by ==: arrays made by numba kernels carry an equal but distinct float64 dtype
+        if type(a) is not np.ndarray or a.dtype != _FLOAT or a.ndim != 1:
+            return to_pinocchio(state) if state.is_finite() else None
     status, q, v = _k_checked_to_pinocchio(*arrays)
     if status == _ZERO_QUATERNION:
         return to_pinocchio(state)  # raises the InvalidInputError

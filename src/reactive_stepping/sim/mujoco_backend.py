@@ -501,7 +501,7 @@ class MujocoSimulation:
         if (
             _USE_KERNELS
             and type(tau) is np.ndarray
-            and tau.dtype is _FLOAT
+            and tau.dtype == _FLOAT  # not `is`: numba's arrays carry an equal, distinct dtype
             and tau.ndim == 1
             # check, gear division, clip and scatter into data.ctrl in one call
             and kernels.k_torques_to_ctrl(tau, self._ctrl, self._actuator_ids, self._gear_low_high)
