@@ -311,7 +311,14 @@ def test_bench_quick_json(tmp_path):
 def test_bench_help_lists_quick(capsys):
     code, out, _ = run_main(["bench", "--help"], capsys)
     assert code == 0
-    assert "--quick" in out and "--json" in out
+    assert "--quick" in out and "--json" in out and "--repeat" in out
+
+
+@pytest.mark.parametrize("value", ["0", "two", "-3"])
+def test_bench_refuses_a_bad_repeat_count(capsys, value):
+    code, _, err = run_main(["bench", "--quick", "--repeat", value], capsys)
+    assert code != 0
+    assert "--repeat must be" in err and value in err
 
 
 def test_push_help_names_every_option(capsys):

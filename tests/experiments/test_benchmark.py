@@ -59,3 +59,40 @@ def test_table_lists_the_sweep(quick_result: dict) -> None:
     table = format_table(quick_result)
     assert "pushes per minute" in table and "2 workers" in table
     assert "steps median" in table
+
+
+def test_median_over_repeats_keeps_the_structure() -> None:
+    from reactive_stepping.experiments.benchmark import _median_over
+
+    results = [
+        {"rtf": 3.0, "ticks": 10, "fell": False, "name": "a", "runs": [{"x": 1.0}], "n": 1},
+        {"rtf": 5.0, "ticks": 10, "fell": True, "name": "b", "runs": [{"x": 3.0}], "n": 2},
+        {"rtf": 4.5, "ticks": 10, "fell": False, "name": "c", "runs": [{"x": 2.0}], "n": 4},
+    ]
+    combined = _median_over(results)
+    assert combined == {
+        "rtf": 4.5,
+        "ticks": 10,  # integers that agree stay integers
+        "fell": True,  # a flag raised in any repeat
+        "name": "a",
+        "runs": [{"x": 2.0}],
+        "n": 2.0,
+    }
+    assert type(combined["ticks"]) is int
+
+
+@pytest.mark.parametrize("repeats", [0, -1, 1.5, True])
+def test_bad_repeat_count_is_refused(repeats: object) -> None:
+    from reactive_stepping.errors import InvalidInputError
+
+    with pytest.raises(InvalidInputError, match="repeats must be an integer >= 1"):
+        benchmark("paper_humanoid", quick=True, repeats=repeats)  # type: ignore[arg-type]
+
+
+def test_repeated_quick_benchmark_reports_medians_and_ranges() -> None:
+    result = benchmark("paper_humanoid", quick=True, repeats=2)
+    assert result["repeats"] == 2
+    for key, (low, high) in result["repeat_ranges"].items():
+        assert 0 < low <= result[key] <= high, key
+    assert result["standing"]["phases"] == {"postural": result["standing"]["ticks"]}
+    assert "the median of 2 measurements" in format_table(result)

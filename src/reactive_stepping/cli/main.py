@@ -165,6 +165,14 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="a few hundred ticks per run and a 2-push sweep (CI smoke test)",
     )
+    bench.add_argument(
+        "--repeat",
+        type=count("--repeat", minimum=1),
+        default=1,
+        metavar="N",
+        help="measure N times and report the median of every figure, with the spread of the "
+        "headline ones (default 1; this machine's run-to-run spread is about ±10 %%)",
+    )
     add_robot(bench)
 
     figure.add_parser(sub)
@@ -451,9 +459,9 @@ def _bench(args: argparse.Namespace) -> int:
     _route_mujoco_warnings()
 
     if not args.json:
-        return run_benchmark(robot=args.robot, quick=args.quick, as_json=False)
+        return run_benchmark(robot=args.robot, quick=args.quick, as_json=False, repeats=args.repeat)
     with _stdout_to_stderr():
-        result = benchmark(args.robot, args.quick)
+        result = benchmark(args.robot, args.quick, args.repeat)
     print_json(result)
     return EXIT_OK
 

@@ -39,6 +39,10 @@ stage times and phase. The first
 :data:`WARMUP_TICKS` ticks of each run (first-call allocations) are left out of the statistics,
 and an untimed 0.5 s run with a push first compiles (or loads) the numba kernels
 (:func:`_warm_up`).
+
+``repeats`` (``bench --repeat N``) makes the whole measurement N times and reports the median of
+every figure, with the spread of the headline ones (``repeat_ranges``): on a shared machine
+single runs vary by about ±10 %.
 """
 
 from __future__ import annotations
@@ -56,7 +60,7 @@ from typing import Any
 import numpy as np
 
 from ..control.stepping import Phase
-from ..errors import UnknownNameError
+from ..errors import InvalidInputError, UnknownNameError
 from ..model.description import available_robots, load_robot
 from ..sim.disturbances import Push
 from ..sim.mujoco_backend import MujocoSimulation
@@ -328,10 +332,28 @@ def _stepping_phase_stats(timings: _Timings) -> dict[str, Any]:
     }
 
 
-def benchmark(robot: str, quick: bool = False) -> dict[str, Any]:
-    """Both runs and the combined figures, as a JSON-ready dict (see the module docstring)."""
+#: The figures whose spread over repeated benchmarks is reported (``repeat_ranges``).
+RANGE_KEYS = (
+    "real_time_factor",
+    "controller_tick_us_median",
+    "controller_tick_us_p99",
+    "stepping_phase_tick_us_median",
+    "stepping_phase_tick_us_p99",
+)
+
+
+def benchmark(robot: str, quick: bool = False, repeats: int = 1) -> dict[str, Any]:
+    """Both runs and the combined figures, as a JSON-ready dict (see the module docstring).
+
+    With ``repeats`` > 1 the whole measurement (both runs and the sweeps) is made that many
+    times, one after the other, and every figure is the median over the repeats (a shared
+    machine's run-to-run spread is ±10 %); ``repeat_ranges`` gives the smallest and largest
+    value of the figures of :data:`RANGE_KEYS`.
+    """
     if robot not in available_robots():
         raise UnknownNameError("robot", robot, available_robots())
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
+        raise InvalidInputError(f"repeats must be an integer >= 1, got {repeats!r}")
     plan = QUICK_PLAN if quick else FULL_PLAN
     push = Push(
         BENCH_PUSH_FORCE_N,
@@ -341,6 +363,36 @@ def benchmark(robot: str, quick: bool = False) -> dict[str, Any]:
         body=load_robot(robot).trunk_body,
     )
     _warm_up(robot, push)
+    results = [_measure(robot, quick, plan, push) for _ in range(repeats)]
+    if repeats == 1:
+        return results[0]
+    combined: dict[str, Any] = _median_over(results)
+    combined["repeats"] = repeats
+    combined["repeat_ranges"] = {
+        key: [min(r[key] for r in results), max(r[key] for r in results)] for key in RANGE_KEYS
+    }
+    return combined
+
+
+def _median_over(values: list[Any]) -> Any:
+    """The per-figure median of results with the same structure: numbers by their median
+    (integers that all agree stay integers), flags by any, anything else from the first."""
+    first = values[0]
+    if isinstance(first, dict):
+        return {key: _median_over([v[key] for v in values]) for key in first}
+    if isinstance(first, list) and all(len(v) == len(first) for v in values):
+        return [_median_over([v[i] for v in values]) for i in range(len(first))]
+    if isinstance(first, bool):
+        return any(values)
+    if isinstance(first, int) and all(v == first for v in values):
+        return first
+    if isinstance(first, int | float):
+        return float(np.median(values))
+    return first
+
+
+def _measure(robot: str, quick: bool, plan: BenchPlan, push: Push) -> dict[str, Any]:
+    """One measurement: both runs, the combined figures and the sweeps."""
     runs = [
         _run("standing", Scenario(robot=robot, controller="postural", sim_time_s=plan.standing_s)),
         _run(
@@ -398,6 +450,18 @@ def format_table(result: dict[str, Any]) -> str:
         f"{machine['cpu_model']}, {machine['cpus_usable']} usable CPUs; "
         f"numpy {machine['numpy']}, mujoco {machine['mujoco']}, pinocchio {machine['pinocchio']}",
     ]
+    repeats = result.get("repeats", 1)
+    if repeats > 1:
+        ranges = result["repeat_ranges"]
+        lines.append(
+            f"every figure: the median of {repeats} measurements; over them the real-time factor "
+            f"ranged {ranges['real_time_factor'][0]:.2f}-{ranges['real_time_factor'][1]:.2f}, "
+            "the steps' median tick "
+            f"{ranges['stepping_phase_tick_us_median'][0]:.1f}-"
+            f"{ranges['stepping_phase_tick_us_median'][1]:.1f} µs, their p99 "
+            f"{ranges['stepping_phase_tick_us_p99'][0]:.1f}-"
+            f"{ranges['stepping_phase_tick_us_p99'][1]:.1f} µs"
+        )
     columns = (("standing", "standing"), ("stepping", "stepping"), ("stepping_phases", "steps"))
     header = f"{'µs per tick':<22}" + "".join(
         f"{title + ' ' + stat:>16}" for _, title in columns for stat in ("median", "p99")
@@ -446,9 +510,9 @@ def format_table(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def run_benchmark(robot: str, quick: bool, as_json: bool) -> int:
+def run_benchmark(robot: str, quick: bool, as_json: bool, repeats: int = 1) -> int:
     """The ``bench`` command: print the table, or one JSON object with ``as_json``."""
-    result = benchmark(robot, quick)
+    result = benchmark(robot, quick, repeats)
     if as_json:
         print(json.dumps(result))
     else:
