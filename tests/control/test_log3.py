@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from scipy.spatial.transform import Rotation
 
 from reactive_stepping.control import joint_accelerations as joint_accelerations_module
 from reactive_stepping.control import kernels as kernels_module
@@ -24,17 +25,8 @@ def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
 
 
 def _random_rotations(rng: np.random.Generator, n: int) -> np.ndarray:
-    quats = rng.normal(size=(n, 4))
-    quats /= np.linalg.norm(quats, axis=1, keepdims=True)
-    w, x, y, z = quats.T
-    return np.stack(
-        [
-            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-        ],
-        axis=1,
-    ).reshape(n, 3, 3)  # fmt: skip
+    """n random rotation matrices (n, 3, 3)."""
+    return Rotation.random(n, random_state=rng).as_matrix()
 
 
 def _special_matrices(rng: np.random.Generator) -> list[np.ndarray]:

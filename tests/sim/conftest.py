@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import numpy as np
@@ -66,3 +67,23 @@ def pd_hold() -> Callable[[MujocoSimulation], Controller]:
 def closed_loop() -> Callable[..., RobotState]:
     """The closed-loop runner (see :func:`run`)."""
     return run
+
+
+def crossed_legs_state(sim: MujocoSimulation, lift_m: float) -> RobotState:
+    """The standing state with both hips rolled inward (the legs cross), lifted by ``lift_m``."""
+    state = sim.reset()
+    crossed = state.joint_positions_rad.copy()
+    names = list(sim.description.joint_names)
+    crossed[names.index("left_hip_roll")] = -0.2
+    crossed[names.index("right_hip_roll")] = 0.2
+    return dataclasses.replace(
+        state,
+        base_position_in_world_m=state.base_position_in_world_m + np.array([0.0, 0.0, lift_m]),
+        joint_positions_rad=crossed,
+    )
+
+
+@pytest.fixture(scope="session")
+def crossed_legs() -> Callable[[MujocoSimulation, float], RobotState]:
+    """Factory of crossed-legs states (see :func:`crossed_legs_state`)."""
+    return crossed_legs_state

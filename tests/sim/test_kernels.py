@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from reactive_stepping.errors import ControllerError, InvalidInputError
 from reactive_stepping.model import RobotDescription
@@ -29,18 +30,8 @@ needs_kernels = pytest.mark.skipif(
 
 
 def _random_rotations(rng: np.random.Generator, n: int) -> np.ndarray:
-    """n random rotations (n, 9), row-major, from unit quaternions."""
-    quats = rng.normal(size=(n, 4))
-    quats /= np.linalg.norm(quats, axis=1, keepdims=True)
-    w, x, y, z = quats.T
-    return np.stack(
-        [
-            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-        ],
-        axis=1,
-    )  # fmt: skip
+    """n random rotations (n, 9), row-major (MuJoCo's ``xmat`` layout)."""
+    return Rotation.random(n, random_state=rng).as_matrix().reshape(n, 9)
 
 
 def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
@@ -206,21 +197,10 @@ def _facts_tuple(facts: backend.ContactFacts) -> tuple:
     return tuple(getattr(facts, f.name) for f in dataclasses.fields(facts))
 
 
-def _crossed_legs(sim: MujocoSimulation, lift_m: float) -> RobotState:
-    state = sim.reset()
-    crossed = state.joint_positions_rad.copy()
-    names = list(sim.description.joint_names)
-    crossed[names.index("left_hip_roll")] = -0.2
-    crossed[names.index("right_hip_roll")] = 0.2
-    return dataclasses.replace(
-        state,
-        base_position_in_world_m=state.base_position_in_world_m + np.array([0.0, 0.0, lift_m]),
-        joint_positions_rad=crossed,
-    )
-
-
 @needs_kernels
-def test_contact_kernel_equals_the_python_pass(robot: RobotDescription) -> None:
+def test_contact_kernel_equals_the_python_pass(
+    robot: RobotDescription, crossed_legs: Callable[[MujocoSimulation, float], RobotState]
+) -> None:
     """Limp under a thrown box, then dropped with crossed legs (scratch too small for the leg
     collisions at first): the same facts at every tick, every kind of fact seen."""
     sim = MujocoSimulation(robot, boxes=[BoxThrow(direction_deg=90.0, start_s=0.05, height_m=0.3)])
@@ -228,7 +208,7 @@ def test_contact_kernel_equals_the_python_pass(robot: RobotDescription) -> None:
     seen = np.zeros(6, dtype=bool)
     for tick in range(2600):
         if tick == 2000:
-            sim.set_state(_crossed_legs(sim, 0.3))
+            sim.set_state(crossed_legs(sim, 0.3))
             sim._contact_scratch = np.zeros(sim.model.ngeom, dtype=np.int64)  # no room
         elif tick:
             sim.step(zero)
@@ -308,7 +288,11 @@ def test_contact_kernel_on_random_contact_lists() -> None:
         assert [tuple(p) for p in got_legs] == legs
 
 
-def _trace(sim: MujocoSimulation, controller: Callable[[RobotState], np.ndarray]) -> list:
+def _trace(
+    sim: MujocoSimulation,
+    controller: Callable[[RobotState], np.ndarray],
+    crossed_legs: Callable[[MujocoSimulation, float], RobotState],
+) -> list:
     """Every value the closed loop reads, per tick, as raw bytes."""
 
     def facts_of(s: MujocoSimulation) -> tuple:
@@ -333,7 +317,7 @@ def _trace(sim: MujocoSimulation, controller: Callable[[RobotState], np.ndarray]
     state = sim.read_state()
     for tick in range(700):
         if tick == 400:
-            sim.set_state(_crossed_legs(sim, 0.25))
+            sim.set_state(crossed_legs(sim, 0.25))
             state = sim.read_state()
         torques = controller(state)
         sim.step(torques)
@@ -353,7 +337,10 @@ def _trace(sim: MujocoSimulation, controller: Callable[[RobotState], np.ndarray]
 
 
 def test_closed_loop_runs_are_bit_identical_on_both_paths(
-    robot: RobotDescription, pd_hold: MakeController, monkeypatch: pytest.MonkeyPatch
+    robot: RobotDescription,
+    pd_hold: MakeController,
+    crossed_legs: Callable[[MujocoSimulation, float], RobotState],
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     """PD standing under a push (one lasting half a step) and a box, then a crossed-legs drop:
     every state, contact fact, sole position and MuJoCo input the same with and without the
@@ -368,7 +355,7 @@ def test_closed_loop_runs_are_bit_identical_on_both_paths(
             ],
             boxes=[BoxThrow(direction_deg=180.0, start_s=0.1, speed_mps=4.0)],
         )
-        return _trace(sim, pd_hold(sim))
+        return _trace(sim, pd_hold(sim), crossed_legs)
 
     compiled = run()
     monkeypatch.setattr(backend, "_USE_KERNELS", False)

@@ -448,21 +448,9 @@ def _reference_contact_facts(sim: MujocoSimulation) -> tuple:
     )
 
 
-def _crossed_legs_state(sim: MujocoSimulation, lift_m: float) -> RobotState:
-    """The standing state with both hips rolled inward (the legs cross), lifted by ``lift_m``."""
-    state = sim.reset()
-    crossed = state.joint_positions_rad.copy()
-    names = list(sim.description.joint_names)
-    crossed[names.index("left_hip_roll")] = -0.2
-    crossed[names.index("right_hip_roll")] = 0.2
-    return dataclasses.replace(
-        state,
-        base_position_in_world_m=state.base_position_in_world_m + np.array([0.0, 0.0, lift_m]),
-        joint_positions_rad=crossed,
-    )
-
-
-def test_contact_facts_match_the_contact_list(robot: RobotDescription) -> None:
+def test_contact_facts_match_the_contact_list(
+    robot: RobotDescription, crossed_legs: Callable[[MujocoSimulation, float], RobotState]
+) -> None:
     """Limp under a thrown box, then dropped with crossed legs: the one-pass facts agree with a
     direct reading of the contacts at every step, and so do the per-question methods."""
     sim = MujocoSimulation(robot, boxes=[BoxThrow(direction_deg=90.0, start_s=0.05, height_m=0.3)])
@@ -471,7 +459,7 @@ def test_contact_facts_match_the_contact_list(robot: RobotDescription) -> None:
     seen = np.zeros(5, dtype=bool)
     for tick in range(3000):
         if tick == 2000:
-            sim.set_state(_crossed_legs_state(sim, 0.3))
+            sim.set_state(crossed_legs(sim, 0.3))
         else:
             sim.step(zero)
         facts = sim.contact_facts()
