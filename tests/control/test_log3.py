@@ -111,7 +111,7 @@ def test_swing_and_selection_kernels_match_the_python_path() -> None:
                 *vectors[2:],
                 *gains,
             )
-            for fma in (joint_accelerations_module._fma_product(), False):
+            for fma in (kernels_module.transposed_product_matches_numpy(), False):
                 got = kernels_module.k_swing_rhs_rotations(
                     vectors[0], vectors[1], target, current, fma, *vectors[2:], *gains
                 )

@@ -401,3 +401,16 @@ def test_finiteness_check_of_kernel_made_arrays_is_compiled(monkeypatch):
     bad[1] = np.nan
     assert not module._all_finite([made, bad])
     assert calls == [2, 2]
+
+
+def test_upper_body_accelerations_may_be_any_sequence(model, controller):
+    """θ̈_d^u given as a list gives the torques of the same values as an array."""
+    dynamics = perturbed_dynamics(model, 7)
+    upper = np.linspace(-0.5, 0.5, len(model.description.upper_body_joints))
+    weight = np.array([0.0, 0.0, weight_n(model)])
+    as_array = make_inputs(model, weight, np.zeros(3), RespectedMomentum.LINEAR, upper=upper)
+    as_list = make_inputs(
+        model, weight, np.zeros(3), RespectedMomentum.LINEAR, upper=upper.tolist()
+    )
+    first = controller.compute(dynamics, as_array).torques_nm
+    np.testing.assert_array_equal(controller.compute(dynamics, as_list).torques_nm, first)

@@ -323,7 +323,7 @@ class JointAccelerationTasks:
                     kin.position_in_world_m,
                     swing.rotation_in_world,
                     kin.rotation_in_world,
-                    _fma_product(),
+                    kernels.transposed_product_matches_numpy(),  # else R_d Rᵀ by BLAS
                     swing.velocity_in_world,
                     kin.velocity_in_world,
                     kin.bias_acceleration,
@@ -446,14 +446,12 @@ def _selection_task_values(dynamics: DynamicsSnapshot, inputs: MomentumInputs) -
     """[log3(Rᵀ R_d); θ̈_d^u; θ; v], the selection tasks' inputs (R_d: the feet's level heading)."""
     rotations = [f.rotation_in_world for f in dynamics.feet.values()]
     if _USE_KERNELS:  # all of it in one compiled call (the same operations, the same bits)
-        return np.asarray(
-            kernels.k_selection_task_values(
-                dynamics.base_rotation_in_world,
-                tuple(rotations),
-                inputs.upper_body_accelerations_radps2,
-                dynamics.q,
-                dynamics.v,
-            )
+        return kernels.k_selection_task_values(
+            dynamics.base_rotation_in_world,
+            tuple(rotations),
+            np.asarray(inputs.upper_body_accelerations_radps2, dtype=float),  # any sequence
+            dynamics.q,
+            dynamics.v,
         )
     relative = dynamics.base_rotation_in_world.T @ level_heading_rotation(rotations)
     return np.concatenate(
@@ -485,12 +483,6 @@ def _swing_acceleration(
         config.swing_max_angular_acceleration_radps2,
     )
     return linear + angular
-
-
-def _fma_product() -> bool:
-    """Whether the swing kernel may form R_d Rᵀ as its fma chain (NumPy's bits here), else
-    through BLAS (:func:`.kernels.transposed_product_matches_numpy`, checked once)."""
-    return kernels.transposed_product_matches_numpy()
 
 
 def _swing_gains(config: MomentumControllerConfig) -> tuple[float, ...]:

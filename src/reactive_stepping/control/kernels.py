@@ -23,6 +23,7 @@ compiled code stays cacheable.
 from __future__ import annotations
 
 import ctypes
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -791,32 +792,28 @@ def _transposed_product(  # pragma: no cover - compiled
     return out
 
 
-_TRANSPOSED_PRODUCT_MATCHES: list[bool] = []
-
-
+@functools.cache
 def transposed_product_matches_numpy() -> bool:
     """Whether :func:`_transposed_product`'s fma chain gives the bits of ``a @ b.T`` here
     (checked once a process, on fixed random matrices, yaw rotations with exact zeros and
     signed-zero entries)."""
-    if not _TRANSPOSED_PRODUCT_MATCHES:
-        rng = np.random.default_rng(20240917)
-        pairs = [(rng.normal(size=(3, 3)), rng.normal(size=(3, 3))) for _ in range(512)]
-        for k in range(256):
-            c, s = math.cos(0.1 * k), math.sin(0.1 * k)
-            yaw = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-            other = rng.normal(size=(3, 3))
-            other[rng.random((3, 3)) < 0.4] = 0.0
-            other[rng.random((3, 3)) < 0.3] *= -1.0
-            pairs.append((yaw, other))
-            pairs.append((other, -yaw))
-        same = True
-        for a, b in pairs:
-            got = k_transposed_product(a, b)
-            expected = a @ b.T
-            same = same and bool(np.array_equal(got, expected))
-            same = same and bool(np.array_equal(np.signbit(got), np.signbit(expected)))
-        _TRANSPOSED_PRODUCT_MATCHES.append(same)
-    return _TRANSPOSED_PRODUCT_MATCHES[0]
+    rng = np.random.default_rng(20240917)
+    pairs = [(rng.normal(size=(3, 3)), rng.normal(size=(3, 3))) for _ in range(512)]
+    for k in range(256):
+        c, s = math.cos(0.1 * k), math.sin(0.1 * k)
+        yaw = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        other = rng.normal(size=(3, 3))
+        other[rng.random((3, 3)) < 0.4] = 0.0
+        other[rng.random((3, 3)) < 0.3] *= -1.0
+        pairs.append((yaw, other))
+        pairs.append((other, -yaw))
+    same = True
+    for a, b in pairs:
+        got = k_transposed_product(a, b)
+        expected = a @ b.T
+        same = same and bool(np.array_equal(got, expected))
+        same = same and bool(np.array_equal(np.signbit(got), np.signbit(expected)))
+    return same
 
 
 @_njit
