@@ -337,7 +337,7 @@ def test_compiled_postural_rates_equal_the_python_form(model):
             dynamics.centroidal_momentum,
             float(dynamics.mass_kg),
             height,
-            module._gains(config),
+            module.postural_gains(config),
             polygon.vertices if use is not None else module._NO_VERTICES,
             use is not None,
         )
@@ -347,6 +347,78 @@ def test_compiled_postural_rates_equal_the_python_form(model):
             unclamped = module._postural_rates(dynamics, feet, height, config, None)[0]
             clamped += unclamped[:2] != l_rate[:2]
     assert clamped > 0  # the clamp was exercised
+
+
+@pytest.mark.parametrize(
+    ("kind", "overrides"),
+    [
+        ("stepping", {}),
+        ("postural", {}),
+        ("stepping", {"postural.clamp_to_support_polygon": False}),
+        ("stepping", {"momentum.cop_margin_m": -0.01}),
+    ],
+    ids=["stepping", "postural", "no-clamp", "negative-margin"],
+)
+def test_fused_postural_tick_equals_the_supervisor_and_postural_balance(model, kind, overrides):
+    """Both feet down, no step in progress: the one-call tick (k_postural_tick) answers as
+    needs_step with the inset polygon, and its inputs are postural_inputs', bit for bit."""
+    from reactive_stepping.control.controller import BalanceController
+    from reactive_stepping.control.postural import postural_inputs
+
+    config = apply_overrides(ControllerConfig(), overrides)
+    controller = BalanceController(model, config, kind=kind)
+    if not controller._fused_postural:
+        pytest.skip("REACTIVE_STEPPING_JIT=0: no fused tick")
+    rng = np.random.default_rng(21)
+    names = tuple(model.description.foot_names)
+    upper = rng.normal(size=len(model.description.upper_body_joints))
+    postural = clamped = 0
+    for _ in range(300):
+        dynamics = _fake_dynamics(rng, model)
+        fused = controller._fused_postural_tick(dynamics, upper)
+        polygon = controller._inset_support_polygon(dynamics, names)
+        inner = polygon if controller._inset_is_inner else None
+        step = kind == "stepping" and needs_step(
+            dynamics, names, controller.corners_in_sole, config, inner
+        )
+        assert (fused is None) == step
+        if fused is None:
+            continue
+        postural += 1
+        clamp = polygon if config.postural.clamp_to_support_polygon else None
+        reference = postural_inputs(
+            dynamics,
+            names,
+            controller.standing_com_height_m,
+            upper,
+            config.postural,
+            controller.stance_offsets,
+            clamp,
+        )
+        for field in dataclasses.fields(reference):
+            mine, theirs = getattr(fused, field.name), getattr(reference, field.name)
+            if isinstance(theirs, np.ndarray):
+                assert mine.tolist() == theirs.tolist(), field.name
+            else:
+                assert mine == theirs, field.name
+        if clamp is not None:
+            unclamped = postural_inputs(
+                dynamics, names, controller.standing_com_height_m, upper, config.postural
+            )
+            clamped += unclamped.linear_momentum_rate_n[:2].tolist() != (
+                reference.linear_momentum_rate_n[:2].tolist()
+            )
+    assert postural > 30  # both answers were exercised
+    assert kind == "postural" or postural < 270
+    assert clamped > 0 or not config.postural.clamp_to_support_polygon
+
+
+def test_capture_point_controller_keeps_its_own_supervisor(model):
+    """The fused postural tick is BalanceController's supervisor: a subclass with its own
+    trigger (the capture-point baseline) does not use it."""
+    from reactive_stepping.control.capture_point_stepping import CapturePointController
+
+    assert not CapturePointController(model)._fused_postural
 
 
 def test_compiled_sole_heights_and_upper_body_match_the_numpy_form(model, corners):

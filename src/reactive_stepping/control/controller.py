@@ -26,7 +26,7 @@ from .contact_wrench import ContactWrenchSolution, inset_sole_corners
 from .desired_cop import desired_cops
 from .inputs import MomentumInputs
 from .momentum_controller import MomentumController, MomentumControlResult
-from .postural import postural_inputs
+from .postural import postural_gains, postural_inputs, postural_momentum_inputs
 from .stepping import Phase, ReactiveStep, StepTick
 from .supervisor import needs_step
 from .support_polygon import SupportPolygon, soles_polygon
@@ -189,6 +189,14 @@ class BalanceController:
             if a != b
         }
         self.step_in_progress: ReactiveStep | None = None
+        # The supervisor's test and postural balance as one compiled call while both feet are
+        # down (speed): for this class's supervisor and two feet only (a subclass that brings
+        # its own, such as the capture-point baseline, goes the long way).
+        self._fused_postural = (
+            _USE_KERNELS
+            and len(self._foot_names) == 2
+            and type(self)._maybe_start_step is BalanceController._maybe_start_step
+        )
 
     def reset(self) -> None:
         """Back to postural balance with both feet assumed in contact."""
@@ -211,7 +219,16 @@ class BalanceController:
 
         tick: StepTick | None = None
         touched_down = False
-        if self.step_in_progress is not None:
+        fused = (
+            self._fused_postural_tick(dynamics, upper)
+            if self._fused_postural
+            and self.step_in_progress is None
+            and in_contact == self._foot_names
+            else None
+        )
+        if fused is not None:
+            inputs: MomentumInputs = fused
+        elif self.step_in_progress is not None:
             tick = self.step_in_progress.tick(dynamics, contacts, upper, state.time_s)
             touched_down = tick.touchdown
             if touched_down:
@@ -223,8 +240,10 @@ class BalanceController:
         else:
             tick = self._maybe_start_step(dynamics, in_contact, contacts, upper, state.time_s)
 
-        if tick is None:
-            inputs: MomentumInputs = postural_inputs(
+        if fused is not None:
+            phase = Phase.POSTURAL
+        elif tick is None:
+            inputs = postural_inputs(
                 dynamics,
                 in_contact,
                 self.standing_com_height_m,
@@ -280,6 +299,42 @@ class BalanceController:
         return frozen_from_fields(
             ControlOutput, {"torques_nm": result.torques_nm, "record": record, "momentum": result}
         )
+
+    def _fused_postural_tick(
+        self, dynamics: DynamicsSnapshot, upper: np.ndarray
+    ) -> MomentumInputs | None:
+        """Both feet on the ground and no step in progress: the supervisor's test and postural
+        balance as one compiled call (:func:`.kernels.k_postural_tick`: the arithmetic of
+        :meth:`_maybe_start_step` and :func:`.postural.postural_inputs`, bit for bit). None when
+        a step is needed or a polygon is degenerate: the caller then takes those methods."""
+        names = self._foot_names
+        feet = dynamics.feet
+        first, second = feet[names[0]], feet[names[1]]
+        postural = self.config.postural
+        trigger = self.config.indicators.trigger
+        answer, rates = kernels.k_postural_tick(
+            first.position_in_world_m,
+            first.rotation_in_world,
+            self._inset_corners[names[0]],
+            self._corner_arrays[names[0]],
+            second.position_in_world_m,
+            second.rotation_in_world,
+            self._inset_corners[names[1]],
+            self._corner_arrays[names[1]],
+            dynamics.com_position_in_world_m,
+            dynamics.centroidal_momentum,
+            dynamics.mass_kg,
+            self.standing_com_height_m,
+            postural_gains(postural),
+            float(trigger.linear),
+            float(trigger.angular),
+            self.kind == "stepping",
+            self._inset_is_inner,
+            postural.clamp_to_support_polygon,
+        )
+        if answer != kernels.POSTURAL_RATES:
+            return None
+        return postural_momentum_inputs(rates[:3], rates[3:], upper, names)
 
     def _inset_support_polygon(
         self, dynamics: DynamicsSnapshot, feet: tuple[str, ...]

@@ -1537,6 +1537,64 @@ def k_postural_rates(  # pragma: no cover - compiled
     return out
 
 
+#: :func:`k_postural_tick`'s answers: postural rates computed, a step is needed, or the hull of a
+#: support polygon was degenerate (the caller then takes the Python path, which handles it).
+POSTURAL_RATES, POSTURAL_NEEDS_STEP, POSTURAL_FALLBACK = 0, 1, 2
+
+
+@_njit
+def k_postural_tick(  # pragma: no cover - compiled
+    p0: np.ndarray,
+    r0: np.ndarray,
+    inset0: np.ndarray,
+    corners0: np.ndarray,
+    p1: np.ndarray,
+    r1: np.ndarray,
+    inset1: np.ndarray,
+    corners1: np.ndarray,
+    com: np.ndarray,
+    momentum: np.ndarray,
+    mass: float,
+    com_height: float,
+    gains: np.ndarray,
+    trigger_linear: float,
+    trigger_angular: float,
+    test_trigger: bool,
+    inset_is_inner: bool,
+    clamp: bool,
+) -> tuple[int, np.ndarray]:
+    """A postural tick with both feet on the ground, as one call: ``(answer, rates)``.
+
+    In the order of ``BalanceController.step``, with the same arithmetic: the support polygon of
+    the sole corners inset by the CoP margin (``inset0``, ``inset1``; if ``clamp``); when
+    ``test_trigger``, the supervisor's test (``supervisor.needs_step``: the trigger CoP
+    r_xy + (d_l r_z l_xy + d_k [k_y, −k_x]) / (m g) inside the inset polygon if
+    ``inset_is_inner``, else inside the polygon of the full soles ``corners0``, ``corners1``);
+    then the postural rates (6,) of :func:`k_postural_rates` clamped to the inset polygon.
+    ``answer`` is :data:`POSTURAL_RATES` (``rates`` valid), :data:`POSTURAL_NEEDS_STEP` or
+    :data:`POSTURAL_FALLBACK` (``rates`` empty in both).
+    """
+    none = np.empty(0)
+    inset = np.empty((0, 2))
+    if clamp:
+        inset = k_soles_hull2(p0, r0, inset0, p1, r1, inset1)
+        if inset.shape[0] < 3:
+            return POSTURAL_FALLBACK, none
+    if test_trigger:
+        fz = mass * STANDARD_GRAVITY
+        rz = com[2]
+        tx = com[0] + (trigger_linear * rz * momentum[0] + trigger_angular * momentum[4]) / fz
+        ty = com[1] + (trigger_linear * rz * momentum[1] - trigger_angular * momentum[3]) / fz
+        if not (inset_is_inner and k_signed_distance(inset, tx, ty) <= 0.0):
+            full = k_soles_hull2(p0, r0, corners0, p1, r1, corners1)
+            if full.shape[0] < 3:
+                return POSTURAL_FALLBACK, none
+            if not k_signed_distance(full, tx, ty) <= 0.0:
+                return POSTURAL_NEEDS_STEP, none
+    rates = k_postural_rates(p0, p1, 2, com, momentum, mass, com_height, gains, inset, clamp)
+    return POSTURAL_RATES, rates
+
+
 @_njit
 def k_lowest_corner_z_blas(  # pragma: no cover - compiled
     p: np.ndarray, r: np.ndarray, c: np.ndarray

@@ -80,7 +80,7 @@ def postural_inputs(
             dynamics.centroidal_momentum,
             float(dynamics.mass_kg),
             float(com_height_m),
-            _gains(config),
+            postural_gains(config),
             support_polygon.vertices if clamp and support_polygon is not None else _NO_VERTICES,
             clamp,
         )
@@ -97,11 +97,29 @@ def postural_inputs(
             None if stance_offsets is None else stance_offsets.get((airborne[0], support_feet[0]))
         )
         swing = settle_foot(dynamics, airborne[0], support_feet[0], offset)
+    return postural_momentum_inputs(
+        np.asarray(l_rate_n, dtype=float),
+        np.asarray(k_rate_n, dtype=float),
+        upper_body_accelerations,
+        support_feet,
+        swing,
+    )
+
+
+def postural_momentum_inputs(
+    linear_rate_n: np.ndarray,
+    angular_rate_nm: np.ndarray,
+    upper_body_accelerations: np.ndarray,
+    support_feet: tuple[str, ...],
+    swing: SwingFootTarget | None = None,
+) -> MomentumInputs:
+    """The :class:`MomentumInputs` of postural balance: these rates, the linear momentum
+    respected."""
     return frozen_from_fields(  # MomentumInputs(...) without its per-field __init__ (speed)
         MomentumInputs,
         {
-            "linear_momentum_rate_n": np.asarray(l_rate_n, dtype=float),
-            "angular_momentum_rate_nm": np.asarray(k_rate_n, dtype=float),
+            "linear_momentum_rate_n": linear_rate_n,
+            "angular_momentum_rate_nm": angular_rate_nm,
             "upper_body_accelerations_radps2": upper_body_accelerations,
             "support_feet": support_feet,
             "swing": swing,
@@ -215,11 +233,11 @@ _USE_KERNELS = jit.ENABLED
 #: An empty vertex array: no clamp.
 _NO_VERTICES = np.zeros((0, 2))
 
-#: The last (config, gains) of :func:`_gains`: built once per configuration.
+#: The last (config, gains) of :func:`postural_gains`: built once per configuration.
 _gains_memo: tuple[PosturalConfig, np.ndarray] | None = None
 
 
-def _gains(config: PosturalConfig) -> np.ndarray:
+def postural_gains(config: PosturalConfig) -> np.ndarray:
     """(9,) Γ_lp, Γ_ld, Γ_kd of ``config``, each (x, y, z)."""
     global _gains_memo
     memo = _gains_memo
