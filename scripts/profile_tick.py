@@ -58,6 +58,11 @@ PARTS: list[tuple[Any, str, str]] = [
     (RobotModel, "compute", "RobotModel.compute (Pinocchio + snapshot)"),
     (ContactEstimator, "update", "ContactEstimator.update"),
     (UpperBodyPose, "accelerations", "UpperBodyPose.accelerations"),
+    (
+        controller_module.BalanceController,
+        "_fused_postural_tick",
+        "supervisor + postural balance in one call",
+    ),
     (controller_module.BalanceController, "_inset_support_polygon", "inset support polygon"),
     (controller_module, "needs_step", "needs_step (supervisor)"),
     (controller_module, "postural_inputs", "postural_inputs"),
@@ -65,7 +70,7 @@ PARTS: list[tuple[Any, str, str]] = [
     (momentum_module.MomentumController, "compute", "MomentumController.compute (stages 1-3)"),
     (momentum_module.MomentumController, "_check_inputs", "  input checks"),
     (momentum_module, "stage1_kernel_arguments", "  stage-1 arguments"),
-    (JointAccelerationTasks, "tick_arguments", "  stage-2 arguments"),
+    (JointAccelerationTasks, "tick_ingredients", "  stage-2 arguments"),
     (kernels_module, "k_momentum_tick", "  k_momentum_tick (compiled stages 1-3)"),
     (momentum_module, "accept_kernel_solution", "  stage-1 solution objects"),
 ]

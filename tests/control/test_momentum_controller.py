@@ -374,6 +374,50 @@ def test_non_finite_input_is_rejected(model, controller, bad):
         controller.compute(dynamics, inputs)
 
 
+@pytest.mark.parametrize("path", ["compiled", "numpy"])
+@pytest.mark.parametrize(
+    "where", ["linear", "angular", "upper body", "swing position", "swing velocity"]
+)
+def test_every_non_finite_input_is_rejected_before_any_solve(model, monkeypatch, path, where):
+    """A NaN in any value input raises, on the one-call kernel path (which checks them first)
+    as on the NumPy path, and the controller then still computes the next tick."""
+    from reactive_stepping.control import momentum_controller as module
+
+    if path == "numpy":
+        monkeypatch.setattr(module, "_USE_KERNELS", False)
+    elif not module._USE_KERNELS:
+        pytest.skip("compiled kernels disabled")
+    controller = MomentumController(model)
+    dynamics = perturbed_dynamics(model, 1)
+    kin = dynamics.feet["right"]
+    values = {
+        "linear": np.array([0.0, 0.0, weight_n(model)]),
+        "angular": np.zeros(3),
+        "upper body": upper_body_zero(model).astype(float),
+        "swing position": kin.position_in_world_m + np.array([0.0, 0.0, 0.05]),
+        "swing velocity": np.zeros(6),
+    }
+    good = dict(values)
+    values[where] = values[where].copy()
+    values[where][1] = np.nan
+
+    def inputs_of(v: dict[str, np.ndarray]) -> MomentumInputs:
+        swing = SwingFootTarget("right", v["swing position"], np.eye(3), v["swing velocity"])
+        return make_inputs(
+            model,
+            v["linear"],
+            v["angular"],
+            RespectedMomentum.LINEAR,
+            support=("left",),
+            swing=swing,
+            upper=v["upper body"],
+        )
+
+    with pytest.raises(ControllerError, match="NaN or infinite"):
+        controller.compute(dynamics, inputs_of(values))
+    assert np.isfinite(controller.compute(dynamics, inputs_of(good)).torques_nm).all()
+
+
 def test_default_config_is_used_when_none_given(model):
     assert MomentumController(model).config == MomentumControllerConfig()
 

@@ -369,6 +369,66 @@ class JointAccelerationTasks:
             support_bias,
         )
 
+    def tick_ingredients(
+        self,
+        dynamics: DynamicsSnapshot,
+        inputs: MomentumInputs,
+        config: MomentumControllerConfig,
+    ) -> tuple[Any, ...]:
+        """This tick's stage-2 data that does not depend on stage 1, before any arithmetic, for
+        :func:`.kernels.k_momentum_tick` (which derives the swing rhs, the selection task values
+        and the stacked J_s, J̇_s v in :func:`.kernels.k_stage2_tick_values`, as
+        :meth:`tick_arguments` does before its call). 21 values: M, b, torque scale, the swing
+        Jacobian (no rows without a swing foot), its root weight, the swing target and foot
+        (R_d, p_d, ... as :func:`.kernels.k_swing_rhs_rotations` takes them; placeholders without
+        a swing foot), the swing gains, whether R_d Rᵀ is NumPy's FMA chain, A_G, Ȧ_G v, the soft
+        row weights, the selection diagonal, matrix and offset, R_base, the feet's rotations,
+        θ̈_d^u, q, v, and the supporting feet's Jacobians and biases (tuples)."""
+        constants = self._task_constants(config)
+        swing = inputs.swing
+        if swing is not None:
+            kin = dynamics.feet[swing.foot]
+            swing_jacobian = kin.jacobian
+            swing_parts: tuple[np.ndarray, ...] = (
+                swing.position_in_world_m,
+                kin.position_in_world_m,
+                swing.rotation_in_world,
+                kin.rotation_in_world,
+                swing.velocity_in_world,
+                kin.velocity_in_world,
+                kin.bias_acceleration,
+            )
+            root_weight = math.sqrt(2.0 * config.swing_weight)
+        else:
+            swing_jacobian = _empty_rows(self.nv)
+            swing_parts = _NO_SWING
+            root_weight = 0.0
+        feet = dynamics.feet
+        support = inputs.support_feet
+        return (
+            dynamics.mass_matrix,
+            dynamics.nonlinear_effects,
+            constants.torque_scale,
+            swing_jacobian,
+            root_weight,
+            swing_parts,
+            _swing_gains(config),
+            kernels.transposed_product_matches_numpy(),
+            dynamics.centroidal_matrix,
+            dynamics.centroidal_bias,
+            constants.soft_root_weights[inputs.respected],
+            constants.diagonal,
+            constants.selection,
+            constants.selection_offset,
+            dynamics.base_rotation_in_world,
+            tuple([f.rotation_in_world for f in feet.values()]),
+            np.asarray(inputs.upper_body_accelerations_radps2, dtype=float),  # any sequence
+            dynamics.q,
+            dynamics.v,
+            tuple([feet[f].jacobian for f in support]),
+            tuple([feet[f].bias_acceleration for f in support]),
+        )
+
     def solve(
         self,
         dynamics: DynamicsSnapshot,
@@ -432,6 +492,9 @@ def _kernel_arguments(
 
 _EMPTY = np.zeros(0)
 _EMPTY_ROWS: dict[int, np.ndarray] = {}
+#: The swing-foot part of :meth:`JointAccelerationTasks.tick_ingredients` without a swing foot
+#: (unused values of the types of a swing foot's).
+_NO_SWING = (np.zeros(3), np.zeros(3), np.eye(3), np.eye(3), np.zeros(6), np.zeros(6), np.zeros(6))
 
 
 def _empty_rows(nv: int) -> np.ndarray:

@@ -1117,6 +1117,45 @@ def k_monotonic_ns() -> int:  # pragma: no cover - compiled
 #: of stage 1 or of the refit did not settle, or the KKT system of stage 2 was singular).
 TICK_DONE = 0
 TICK_NEEDS_LONG_WAY = -1
+#: :func:`k_momentum_tick`'s status when an input it checks is NaN or infinite.
+TICK_INPUT_NOT_FINITE = -2
+
+
+@_njit
+def _all_finite_1d(values: np.ndarray) -> bool:  # pragma: no cover - compiled
+    """Whether every value of the 1-D array is finite."""
+    for value in values:  # noqa: SIM110 (all() of a generator is not compiled by numba)
+        if not np.isfinite(value):
+            return False
+    return True
+
+
+@_njit
+def k_stage2_tick_values(  # pragma: no cover - compiled
+    ingredients: Any,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(swing rhs, selection task values, J_s, J̇_s v) of stage 2 from ``JointAccelerationTasks.
+    tick_ingredients`` (its docstring has the layout), by the kernels the Python form calls:
+    :func:`k_swing_rhs_rotations` (no rows without a swing foot), :func:`k_selection_task_values`
+    and the supporting feet's Jacobians and biases stacked."""
+    (
+        _, _, _, swing_jacobian, _, swing, gains, fma_product, _, _, _, _, _, _,
+        base_rotation, feet_rotations, upper, q, v, support_jacobians, support_biases,
+    ) = ingredients  # fmt: skip
+    if swing_jacobian.shape[0] > 0:
+        swing_rhs = k_swing_rhs_rotations(
+            swing[0], swing[1], swing[2], swing[3], fma_product, swing[4], swing[5], swing[6],
+            gains[0], gains[1], gains[2], gains[3], gains[4], gains[5],
+        )  # fmt: skip
+    else:
+        swing_rhs = np.zeros(0)
+    task_values = k_selection_task_values(base_rotation, feet_rotations, upper, q, v)
+    return (
+        swing_rhs,
+        task_values,
+        np.concatenate(support_jacobians),
+        np.concatenate(support_biases),
+    )
 
 
 @_njit
@@ -1148,10 +1187,15 @@ def k_momentum_tick(  # pragma: no cover - compiled
     """Stages 1-3 of :meth:`.MomentumController.compute` in one call, step for step.
 
     ``stage1``: the first 14 arguments of :func:`k_stage1`, ``stage1_constants`` its last 6;
-    ``stage2``: :func:`k_build`'s arguments but ``contact_force`` (computed here from stage
-    1's wrenches, used by the torque term if ``torque_term``) and ``bias_minus_admissible``
-    (``centroidal_bias`` is passed in its place). With ``refit``, stage 1 is solved again for
-    the momentum rate v̇ produces, from the refit warm start, and stage 3 uses those wrenches.
+    ``stage2``: ``JointAccelerationTasks.tick_ingredients``, from which
+    :func:`k_stage2_tick_values` derives the rest of :func:`k_build`'s arguments but
+    ``contact_force`` (computed here from stage 1's wrenches, used by the torque term if
+    ``torque_term``) and ``bias_minus_admissible`` (from ``centroidal_bias`` and ḣ_a). With
+    ``refit``, stage 1 is solved again for the momentum rate v̇ produces, from the refit warm
+    start, and stage 3 uses those wrenches.
+
+    First the inputs are checked: a NaN or infinite ξ_d (ḣ_d), θ̈_d^u or swing target (position,
+    velocity) gives status :data:`TICK_INPUT_NOT_FINITE` and no solve.
 
     Returns (status, stage 1's eleven results, v̇, v̇ was not finite, the refit's status, free
     set, all free, admissible and step-1 positive set, then τ clipped, τ, base residual,
@@ -1165,10 +1209,21 @@ def k_momentum_tick(  # pragma: no cover - compiled
         stage1_constants
     )
     (
-        mass_matrix, nonlinear_effects, torque_scale, swing_jacobian, swing_rhs,
-        swing_root_weight, centroidal_matrix, centroidal_bias, soft_root_weights, diagonal,
-        selection, task_values, selection_offset, support_jacobian, support_bias,
+        mass_matrix, nonlinear_effects, torque_scale, swing_jacobian, swing_root_weight, swing,
+        _, _, centroidal_matrix, centroidal_bias, soft_root_weights, diagonal, selection,
+        selection_offset, _, _, upper, _, _, _, _,
     ) = stage2  # fmt: skip
+    nv = mass_matrix.shape[0]
+    empty_mask = np.zeros(0, dtype=np.bool_)
+    if not (
+        _all_finite_1d(full_target)
+        and _all_finite_1d(upper)
+        and _all_finite_1d(swing[0])
+        and _all_finite_1d(swing[4])
+    ):
+        placeholder = k_stage1_failure(np.zeros(free.shape[0]), free, first_free, full_target)
+        return _tick_failure(TICK_INPUT_NOT_FINITE, placeholder, nv, empty_mask, k_monotonic_ns())
+    swing_rhs, task_values, support_jacobian, support_bias = k_stage2_tick_values(stage2)
     basis, readout, corners, rho0, _ = k_stage1_problem(
         rotations, origins, com, corners_in_sole, edges_in_sole, per_column
     )
@@ -1178,10 +1233,8 @@ def k_momentum_tick(  # pragma: no cover - compiled
         lexicographic_weight, tolerance_squared, iterations, condition, sign, tolerance,
     )  # fmt: skip
     after_stage1 = k_monotonic_ns()
-    nv = mass_matrix.shape[0]
-    empty_mask = np.zeros(0, dtype=np.bool_)
     if solved[0] < 0:
-        return _tick_failure(solved, nv, empty_mask, after_stage1)
+        return _tick_failure(TICK_NEEDS_LONG_WAY, solved, nv, empty_mask, after_stage1)
     contact_force = _contact_generalized_force(support_jacobian, solved[7])
     vdot, info = k_build_and_solve(
         dual_regularization,
@@ -1204,7 +1257,7 @@ def k_momentum_tick(  # pragma: no cover - compiled
     )
     after_stage2 = k_monotonic_ns()
     if info != 0:
-        return _tick_failure(solved, nv, empty_mask, after_stage1)
+        return _tick_failure(TICK_NEEDS_LONG_WAY, solved, nv, empty_mask, after_stage1)
     not_finite = False
     for c in range(nv):
         if not np.isfinite(vdot[c]):
@@ -1226,7 +1279,7 @@ def k_momentum_tick(  # pragma: no cover - compiled
             lexicographic_weight, tolerance_squared, iterations, condition, sign, tolerance,
         )  # fmt: skip
         if again[0] < 0:
-            return _tick_failure(solved, nv, empty_mask, after_stage1)
+            return _tick_failure(TICK_NEEDS_LONG_WAY, solved, nv, empty_mask, after_stage1)
         refit_status = again[0]
         new_refit_free = again[2]
         refit_all_free = again[3]
@@ -1245,12 +1298,13 @@ def k_momentum_tick(  # pragma: no cover - compiled
 
 @_njit
 def _tick_failure(  # pragma: no cover - compiled
-    solved: Any, nv: int, empty_mask: np.ndarray, now: int
+    status: int, solved: Any, nv: int, empty_mask: np.ndarray, now: int
 ) -> tuple[Any, ...]:
-    """:func:`k_momentum_tick`'s answer when the tick must go the long way (placeholders)."""
+    """:func:`k_momentum_tick`'s answer with ``status`` when it computes no torques (the other
+    values are placeholders)."""
     zeros = np.zeros(nv)
     return (
-        TICK_NEEDS_LONG_WAY, solved, zeros, False,
+        status, solved, zeros, False,
         0, empty_mask, False, False, empty_mask,
         zeros, zeros, 0.0, False, now, now,
     )  # fmt: skip

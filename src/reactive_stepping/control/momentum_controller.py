@@ -81,7 +81,9 @@ class MomentumController:
         self._soft_rows: tuple[MomentumControllerConfig, dict[RespectedMomentum, bool]] | None
         self._soft_rows = None
 
-    def _check_inputs(self, inputs: MomentumInputs) -> None:
+    def _check_inputs(self, inputs: MomentumInputs, finite: bool = True) -> None:
+        """Raise ControllerError for unknown feet, a swing foot that supports, a θ̈_d^u of the
+        wrong size, and (if ``finite``) NaN or infinite values."""
         known = self._known_feet
         swing = inputs.swing
         support = inputs.support_feet
@@ -97,11 +99,14 @@ class MomentumController:
             assert swing is not None
             raise ControllerError(f"foot {swing.foot!r} cannot both swing and support")
         upper = inputs.upper_body_accelerations_radps2
-        if np.shape(upper) != (self._n_upper,):
+        shape = upper.shape if type(upper) is np.ndarray else np.shape(upper)
+        if shape != (self._n_upper,):
             raise ControllerError(
                 f"upper_body_accelerations_radps2 must have {self._n_upper} values, "
-                f"got shape {np.shape(upper)}"
+                f"got shape {shape}"
             )
+        if not finite:
+            return
         values = [
             inputs.linear_momentum_rate_n,
             inputs.angular_momentum_rate_nm,
@@ -110,7 +115,7 @@ class MomentumController:
         if swing is not None:
             values += [swing.position_in_world_m, swing.velocity_in_world]
         if not _all_finite(values):
-            raise ControllerError("momentum-controller inputs contain NaN or infinite values")
+            raise ControllerError(_NOT_FINITE_INPUTS)
 
     def _has_soft_rows(self, inputs: MomentumInputs) -> bool:
         """Whether stage 2 trades some momentum rows for its tasks (then stage 3 refits)."""
@@ -153,11 +158,13 @@ class MomentumController:
 
     def compute(self, dynamics: DynamicsSnapshot, inputs: MomentumInputs) -> MomentumControlResult:
         """Torques realising ``inputs`` as closely as the contacts allow."""
-        self._check_inputs(inputs)
         if _USE_KERNELS and inputs.support_feet:
+            self._check_inputs(inputs, finite=False)  # the kernel checks the values first
             result = self._compute_in_one_call(dynamics, inputs)
             if result is not None:
                 return result
+        else:
+            self._check_inputs(inputs)
         return self._compute_stage_by_stage(dynamics, inputs)
 
     def _compute_in_one_call(
@@ -171,11 +178,6 @@ class MomentumController:
         feet = inputs.support_feet
         stage1 = stage1_kernel_arguments(
             self.model.description, dynamics, inputs, cfg, self._warm_start
-        )
-        support_jacobian = (
-            np.concatenate([dynamics.feet[f].jacobian for f in feet])
-            if len(feet) > 1
-            else dynamics.feet[feet[0]].jacobian
         )
         refit = self._has_soft_rows(inputs)
         refit_start = self._refit_warm_start
@@ -202,7 +204,7 @@ class MomentumController:
         ) = kernels.k_momentum_tick(
             stage1,
             STAGE1_KERNEL_CONSTANTS,
-            self._tasks.tick_arguments(dynamics, inputs, cfg, support_jacobian),
+            self._tasks.tick_ingredients(dynamics, inputs, cfg),
             KKT_DUAL_REGULARIZATION,
             cfg.torque_weight > 0.0,
             refit,
@@ -212,6 +214,8 @@ class MomentumController:
             self.model.torque_limits_nm,
         )
         if status != kernels.TICK_DONE:
+            if status == kernels.TICK_INPUT_NOT_FINITE:
+                raise ControllerError(_NOT_FINITE_INPUTS)
             return None
         contact = accept_kernel_solution(self._warm_start, feet, solved)
         if refit:
@@ -327,6 +331,7 @@ _USE_KERNELS = jit.ENABLED
 
 
 _FLOAT = np.dtype(float)
+_NOT_FINITE_INPUTS = "momentum-controller inputs contain NaN or infinite values"
 
 
 def _all_finite(values: list[Any]) -> bool:
