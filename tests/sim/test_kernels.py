@@ -214,6 +214,9 @@ def test_contact_kernel_equals_the_python_pass(
             sim.step(zero)
         compiled = sim._kernel_contact_facts()
         assert _facts_tuple(compiled) == _facts_tuple(_reference_facts(sim))
+        contact = sim.data.contact
+        lean = kernels.k_non_sole_on_floor(contact.geom, contact.dist, sim._geom_flags)
+        assert lean == compiled.non_sole_on_floor
         assert type(compiled.robot_floor_geoms) is frozenset
         seen |= [
             any(compiled.feet_in_contact),
@@ -278,6 +281,8 @@ def test_contact_kernel_on_random_contact_lists() -> None:
         )
         expected_code, on_floor, legs = _python_contact_facts(pairs, dist, flags, n_feet)
         assert code == expected_code
+        lean = kernels.k_non_sole_on_floor(stored[:, :2], dist, flags.astype(np.int64))
+        assert lean == bool(expected_code >> (2 * n_feet) & 1)
         assert scratch[:n_floor].tolist() == sorted(on_floor)
         if any(g >= kernels.FLOOR_KEY_GEOMS for g in on_floor):
             assert key == -1

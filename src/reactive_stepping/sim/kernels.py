@@ -202,6 +202,23 @@ def k_ground_reactions(  # pragma: no cover - compiled
 
 
 @_njit
+def k_non_sole_on_floor(  # pragma: no cover - compiled
+    contact_geoms: np.ndarray, contact_dist_m: np.ndarray, geom_flags: np.ndarray
+) -> bool:
+    """Bit ``2 n_feet`` of :func:`k_contact_facts` alone (a robot geom that is no sole touches
+    the floor), stopping at the first such contact: what ``fallen`` asks every tick."""
+    for c in range(contact_geoms.shape[0]):
+        if not contact_dist_m[c] <= 0.0:
+            continue
+        flags1, flags2 = geom_flags[contact_geoms[c, 0]], geom_flags[contact_geoms[c, 1]]
+        if flags2 & GEOM_FLOOR and flags1 & GEOM_ROBOT and flags1 >> GEOM_SOLE_SHIFT == 0:
+            return True
+        if flags1 & GEOM_FLOOR and flags2 & GEOM_ROBOT and flags2 >> GEOM_SOLE_SHIFT == 0:
+            return True
+    return False
+
+
+@_njit
 def k_contact_facts(  # pragma: no cover - compiled
     contact_geoms: np.ndarray,
     contact_dist_m: np.ndarray,

@@ -807,6 +807,10 @@ class MujocoSimulation:
         """Pelvis below 50 % of its standing height, or a non-sole robot geom on the floor."""
         if self._xpos[self._pelvis_id, 2] < self._fall_height_m:  # FALL_HEIGHT_FRACTION of it
             return True
+        facts = self._contact_cache
+        if facts is None and _USE_KERNELS:  # only this fact: no need for all of them (speed)
+            contact = self._data.contact
+            return bool(kernels.k_non_sole_on_floor(contact.geom, contact.dist, self._geom_flags))
         return self.contact_facts().non_sole_on_floor
 
     def leg_collisions(self) -> list[tuple[str, str]]:
