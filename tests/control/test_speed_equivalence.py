@@ -810,6 +810,92 @@ def test_nnls_kernel_matches_scipy_on_stage1_problems(model: RobotModel) -> None
     print(f"NNLS kernel: {settled} solves settled, worst relative difference {worst:.2e}")
 
 
+def _householder_least_squares(
+    a: np.ndarray, b: np.ndarray, passive: np.ndarray
+) -> tuple[list[float], bool]:
+    """k_least_squares' docstring in plain Python floats, column by column: the reference for
+    its operation order (a reflection's column sums run down the rows, one column at a time)."""
+    m, n = a.shape
+    cols = [j for j in range(n) if passive[j]]
+    k = len(cols)
+    z = [0.0] * n
+    if k == 0:
+        return z, True
+    if k > m:
+        return z, False
+    q = [[float(a[i, j]) for j in cols] for i in range(m)]
+    norms = []
+    for j in cols:
+        acc = 0.0
+        for i in range(m):
+            acc += float(a[i, j]) * float(a[i, j])
+        norms.append(float(np.sqrt(acc)))
+    rhs = [float(x) for x in b]
+    for j in range(k):
+        acc = 0.0
+        for i in range(j, m):
+            acc += q[i][j] * q[i][j]
+        norm = float(np.sqrt(acc))
+        if not norm > 1e-12 * norms[j]:
+            return [0.0] * n, False
+        alpha = -norm if q[j][j] > 0.0 else norm
+        v = [0.0] * m
+        for i in range(j, m):
+            v[i] = q[i][j]
+        v[j] -= alpha
+        vv = 0.0
+        for i in range(j, m):
+            vv += v[i] * v[i]
+        if vv > 0.0:
+            for col in range(j, k):
+                s = 0.0
+                for i in range(j, m):
+                    s += v[i] * q[i][col]
+                s *= 2.0 / vv
+                for i in range(j, m):
+                    q[i][col] -= s * v[i]
+            s = 0.0
+            for i in range(j, m):
+                s += v[i] * rhs[i]
+            s *= 2.0 / vv
+            for i in range(j, m):
+                rhs[i] -= s * v[i]
+        q[j][j] = alpha
+    solution = [0.0] * k
+    for j in range(k - 1, -1, -1):
+        acc = rhs[j]
+        for col in range(j + 1, k):
+            acc -= q[j][col] * solution[col]
+        solution[j] = acc / q[j][j]
+    for c, j in enumerate(cols):
+        z[j] = solution[c]
+    return z, True
+
+
+def test_least_squares_kernel_is_the_column_by_column_householder() -> None:
+    """k_least_squares (its wide reflections run row by row, vectorized) gives the bits of the
+    plain column-by-column Householder QR, on stage-1-like sizes, narrow and wide passive sets,
+    and rank-deficient ones."""
+    if not contact_wrench_module._USE_KERNELS:
+        pytest.skip("compiled kernels turned off (REACTIVE_STEPPING_JIT=0)")
+    rng = np.random.default_rng(5)
+    widths = []
+    for trial in range(120):
+        m = int(rng.choice([6, 22, 38]))
+        n = int(rng.integers(3, 33))
+        a = rng.normal(size=(m, n)) * rng.uniform(0.05, 20.0, size=n)
+        if trial % 9 == 0:
+            a[:, 1] = 3.0 * a[:, 0]  # a dependent pair
+        b = rng.normal(size=m)
+        passive = rng.random(n) < rng.uniform(0.1, 1.0)
+        z, ok = kernels_module.k_least_squares(a, b, passive)
+        expected, expected_ok = _householder_least_squares(a, b, passive)
+        assert ok == expected_ok
+        assert z.tolist() == expected
+        widths.append(int(passive.sum()) if ok else 0)
+    assert max(widths) >= 16 and min(w for w in widths if w) <= 3  # both loop forms ran
+
+
 def test_inverse_dynamics_kernel_keeps_nan(model: RobotModel) -> None:
     """A NaN acceleration gives NaN torques (the controller's fallback then takes over),
     as NumPy's clipping does, not a clipped finite value."""

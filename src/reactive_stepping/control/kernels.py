@@ -281,6 +281,12 @@ def k_solution(  # pragma: no cover - compiled
 _NNLS_ROUNDING = 0.0
 
 
+#: From this many columns (and twice as many rows) on, a Householder reflection in
+#: :func:`k_least_squares` runs row by row (vectorized); below, column by column (faster for a
+#: few short columns). Both give the same bits.
+_ROW_BY_ROW_WIDTH = 4
+
+
 @_njit
 def k_least_squares(  # pragma: no cover - compiled
     a: np.ndarray, b: np.ndarray, passive: np.ndarray
@@ -315,6 +321,7 @@ def k_least_squares(  # pragma: no cover - compiled
             c += 1
     rhs = b.copy()
     v = np.empty(m)
+    sums = np.empty(k)
     for j in range(k):
         acc = 0.0
         for i in range(j, m):
@@ -330,13 +337,35 @@ def k_least_squares(  # pragma: no cover - compiled
         for i in range(j, m):
             vv += v[i] * v[i]
         if vv > 0.0:
-            for col in range(j, k):
-                s = 0.0
+            # Reflect columns j..: s_c = 2 vᵀ q_c / vᵀv, then q_c −= s_c v.
+            width = k - j
+            if width >= _ROW_BY_ROW_WIDTH and m - j >= 2 * _ROW_BY_ROW_WIDTH:
+                # Row by row, all columns at once: each s_c still sums over i in order (the
+                # same numbers as column by column), and the inner loops, over the columns of
+                # a row view from 0, are ones LLVM vectorizes (2x faster at 32 columns).
+                reflected = sums[j:]
+                for c in range(width):
+                    reflected[c] = 0.0
                 for i in range(j, m):
-                    s += v[i] * q[i, col]
-                s *= 2.0 / vv
+                    vi = v[i]
+                    row = q[i, j:]
+                    for c in range(width):
+                        reflected[c] += vi * row[c]
+                for c in range(width):
+                    reflected[c] *= 2.0 / vv
                 for i in range(j, m):
-                    q[i, col] -= s * v[i]
+                    vi = v[i]
+                    row = q[i, j:]
+                    for c in range(width):
+                        row[c] -= reflected[c] * vi
+            else:
+                for col in range(j, k):
+                    s = 0.0
+                    for i in range(j, m):
+                        s += v[i] * q[i, col]
+                    s *= 2.0 / vv
+                    for i in range(j, m):
+                        q[i, col] -= s * v[i]
             s = 0.0
             for i in range(j, m):
                 s += v[i] * rhs[i]
