@@ -427,20 +427,36 @@ def k_nnls(  # pragma: no cover - compiled
                     x[j] = z[j]
                     passive[j] = warm[j]
     residual = np.empty(m)
+    gradient = np.empty(n)
+    nonzero = np.empty(n, dtype=np.int64)
     for _ in range(max_iterations):
+        # r = b − a x over the nonzero x_j only, in order: a term a_ij · 0 could change a sum
+        # only in the sign of a zero, which no test below sees (x is mostly zeros).
+        n_nonzero = 0
+        for j in range(n):
+            if x[j] != 0.0:
+                nonzero[n_nonzero] = j
+                n_nonzero += 1
         for i in range(m):
             acc = b[i]
-            for j in range(n):
+            for t in range(n_nonzero):
+                j = nonzero[t]
                 acc -= a[i, j] * x[j]
             residual[i] = acc
+        # w = aᵀ r row by row: each w_j sums over i in order, all j at once (vectorized).
+        for j in range(n):
+            gradient[j] = 0.0
+        for i in range(m):
+            ri = residual[i]
+            row = a[i]
+            for j in range(n):
+                gradient[j] += row[j] * ri
         entering = -1
         largest = 0.0
         for j in range(n):
             if passive[j] or excluded[j]:
                 continue
-            w = 0.0
-            for i in range(m):
-                w += a[i, j] * residual[i]
+            w = gradient[j]
             if w > _NNLS_ROUNDING * norms[j] * b_norm and w > largest:
                 largest = w
                 entering = j
