@@ -147,14 +147,25 @@ def k_spread_weights_dual(  # pragma: no cover - compiled
     y = np.empty(6)
     s = np.empty(n)
     spread = np.zeros(n)
+    products = np.empty(21)  # the lower triangle of Φ_F Φ_Fᵀ, row by row
     for _ in range(max_iterations):
+        # All 21 sums at once, column by column: each keeps its order (c ascending), and
+        # the independent sums overlap instead of waiting on one another.
+        for t in range(21):
+            products[t] = 0.0
+        for c in range(n):
+            if free[c]:
+                t = 0
+                for i in range(6):
+                    bi = basis[i, c]
+                    for k in range(i + 1):
+                        products[t] += bi * basis[k, c]
+                        t += 1
+        t = 0
         for i in range(6):
             for k in range(i + 1):
-                acc = 0.0
-                for c in range(n):
-                    if free[c]:
-                        acc += basis[i, c] * basis[k, c]
-                gram[i, k] = acc
+                gram[i, k] = products[t]
+                t += 1
             gram[i, i] += delta
         # Cholesky G = L Lᵀ; its pivots L_ii estimate the conditioning as dposv's do.
         for i in range(6):
