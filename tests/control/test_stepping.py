@@ -375,12 +375,13 @@ def test_fused_postural_tick_equals_the_supervisor_and_postural_balance(model, k
     postural = clamped = 0
     for _ in range(300):
         dynamics = _fake_dynamics(rng, model)
-        fused = controller._fused_postural_tick(dynamics, upper)
+        answer, fused = controller._fused_postural_tick(dynamics, upper)
         polygon = controller._inset_support_polygon(dynamics, names)
         inner = polygon if controller._inset_is_inner else None
         step = kind == "stepping" and needs_step(
             dynamics, names, controller.corners_in_sole, config, inner
         )
+        assert (answer == kernels.POSTURAL_NEEDS_STEP) == step
         assert (fused is None) == step
         if fused is None:
             continue

@@ -219,15 +219,17 @@ class BalanceController:
 
         tick: StepTick | None = None
         touched_down = False
-        fused = (
+        answer, fused = (
             self._fused_postural_tick(dynamics, upper)
             if self._fused_postural
             and self.step_in_progress is None
             and in_contact == self._foot_names
-            else None
+            else (None, None)
         )
         if fused is not None:
             inputs: MomentumInputs = fused
+        elif answer == kernels.POSTURAL_NEEDS_STEP:  # the supervisor's test is done
+            tick = self._start_step(dynamics, contacts, upper, state.time_s)
         elif self.step_in_progress is not None:
             tick = self.step_in_progress.tick(dynamics, contacts, upper, state.time_s)
             touched_down = tick.touchdown
@@ -302,11 +304,14 @@ class BalanceController:
 
     def _fused_postural_tick(
         self, dynamics: DynamicsSnapshot, upper: np.ndarray
-    ) -> MomentumInputs | None:
+    ) -> tuple[int, MomentumInputs | None]:
         """Both feet on the ground and no step in progress: the supervisor's test and postural
         balance as one compiled call (:func:`.kernels.k_postural_tick`: the arithmetic of
-        :meth:`_maybe_start_step` and :func:`.postural.postural_inputs`, bit for bit). None when
-        a step is needed or a polygon is degenerate: the caller then takes those methods."""
+        :meth:`_maybe_start_step` and :func:`.postural.postural_inputs`, bit for bit).
+
+        Returns the kernel's answer and the postural inputs, which are None when a step is
+        needed (:data:`.kernels.POSTURAL_NEEDS_STEP`: the caller starts it) or a polygon is
+        degenerate (the caller then takes the long way)."""
         names = self._foot_names
         feet = dynamics.feet
         first, second = feet[names[0]], feet[names[1]]
@@ -333,8 +338,8 @@ class BalanceController:
             postural.clamp_to_support_polygon,
         )
         if answer != kernels.POSTURAL_RATES:
-            return None
-        return postural_momentum_inputs(rates[:3], rates[3:], upper, names)
+            return answer, None
+        return answer, postural_momentum_inputs(rates[:3], rates[3:], upper, names)
 
     def _inset_support_polygon(
         self, dynamics: DynamicsSnapshot, feet: tuple[str, ...]
@@ -383,6 +388,16 @@ class BalanceController:
         inner = self._inset_support_polygon(dynamics, in_contact) if self._inset_is_inner else None
         if not needs_step(dynamics, in_contact, self.corners_in_sole, self.config, inner):
             return None
+        return self._start_step(dynamics, contacts, upper, time_s)
+
+    def _start_step(
+        self,
+        dynamics: DynamicsSnapshot,
+        contacts: dict[str, bool],
+        upper: np.ndarray,
+        time_s: float,
+    ) -> StepTick:
+        """Start a reactive step (the supervisor has decided) and run its first tick."""
         swing, support = ReactiveStep.choose_swing_foot(dynamics, self.config, self.corners_in_sole)
         self.step_in_progress = ReactiveStep(
             self.config, self.corners_in_sole, swing, support, self.standing_com_height_m
