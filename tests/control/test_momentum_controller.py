@@ -13,6 +13,8 @@ state (random joint offsets and velocities) and checks the math of DESIGN.md §3
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -416,6 +418,30 @@ def test_every_non_finite_input_is_rejected_before_any_solve(model, monkeypatch,
     with pytest.raises(ControllerError, match="NaN or infinite"):
         controller.compute(dynamics, inputs_of(values))
     assert np.isfinite(controller.compute(dynamics, inputs_of(good)).torques_nm).all()
+
+
+def test_swing_target_may_be_given_as_sequences(model, controller):
+    """A swing target whose position, rotation and velocity are lists gives the torques of the
+    same values as arrays (no numba typing of Python lists)."""
+    import warnings
+
+    dynamics = perturbed_dynamics(model, 3)
+    position = dynamics.feet["right"].position_in_world_m + np.array([0.02, 0.0, 0.05])
+    weight = np.array([0.0, 0.0, weight_n(model)])
+
+    def torques(swing: SwingFootTarget) -> np.ndarray:
+        inputs = make_inputs(
+            model, weight, np.zeros(3), RespectedMomentum.ANGULAR, ("left",), swing
+        )
+        return controller.compute(dynamics, inputs).torques_nm
+
+    as_arrays = torques(SwingFootTarget("right", position, np.eye(3), np.zeros(6)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numba's reflected-list deprecation would raise
+        rotation: Any = np.eye(3).tolist()  # sequences on purpose, not the annotated arrays
+        velocity: Any = [0.0] * 6
+        as_lists = torques(SwingFootTarget("right", position.tolist(), rotation, velocity))
+    np.testing.assert_array_equal(as_lists, as_arrays)
 
 
 def test_default_config_is_used_when_none_given(model):

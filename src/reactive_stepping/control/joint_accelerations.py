@@ -390,11 +390,11 @@ class JointAccelerationTasks:
             kin = dynamics.feet[swing.foot]
             swing_jacobian = kin.jacobian
             swing_parts: tuple[np.ndarray, ...] = (
-                swing.position_in_world_m,
+                _float_array(swing.position_in_world_m),
                 kin.position_in_world_m,
-                swing.rotation_in_world,
+                _float_array(swing.rotation_in_world),
                 kin.rotation_in_world,
-                swing.velocity_in_world,
+                _float_array(swing.velocity_in_world),
                 kin.velocity_in_world,
                 kin.bias_acceleration,
             )
@@ -495,6 +495,16 @@ _EMPTY_ROWS: dict[int, np.ndarray] = {}
 #: The swing-foot part of :meth:`JointAccelerationTasks.tick_ingredients` without a swing foot
 #: (unused values of the types of a swing foot's).
 _NO_SWING = (np.zeros(3), np.zeros(3), np.eye(3), np.eye(3), np.zeros(6), np.zeros(6), np.zeros(6))
+
+
+def _float_array(values: Any) -> np.ndarray:
+    """``values`` as a float64 array (itself if it is one: the usual case, kept cheap)."""
+    if type(values) is np.ndarray and values.dtype == _FLOAT:  # == : numba's dtypes are equal
+        return values
+    return np.ascontiguousarray(values, dtype=float)
+
+
+_FLOAT = np.dtype(float)
 
 
 def _empty_rows(nv: int) -> np.ndarray:
