@@ -1398,7 +1398,6 @@ def _fma_typer(typingctx, a, b, c):  # pragma: no cover - compiled
 
 
 #: The intrinsic, typed for mypy as what it is inside a kernel.
-#: The intrinsic, typed for mypy as what it is inside a kernel.
 _fma = cast("Callable[[float, float, float], float]", _intrinsic(_fma_typer))
 
 

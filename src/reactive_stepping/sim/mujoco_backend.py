@@ -808,7 +808,9 @@ class MujocoSimulation:
         if self._xpos[self._pelvis_id, 2] < self._fall_height_m:  # FALL_HEIGHT_FRACTION of it
             return True
         facts = self._contact_cache
-        if facts is None and _USE_KERNELS:  # only this fact: no need for all of them (speed)
+        if facts is not None:
+            return facts.non_sole_on_floor
+        if _USE_KERNELS:  # only this fact: no need for all of them (speed)
             contact = self._data.contact
             return bool(kernels.k_non_sole_on_floor(contact.geom, contact.dist, self._geom_flags))
         return self.contact_facts().non_sole_on_floor
