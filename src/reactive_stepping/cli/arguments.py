@@ -114,7 +114,7 @@ def validated_overrides(overrides: dict[str, Any]) -> dict[str, Any]:
     """``overrides`` unchanged, once every key and value is known to be valid: balance-controller
     keys against ``ControllerConfig``, ``capture_point.*`` keys against ``CapturePointConfig``."""
     from ..config import apply_overrides
-    from ..control.capture_point_stepping import capture_point_config, split_overrides
+    from ..control.behaviors.capture_point import capture_point_config, split_overrides
     from ..control.config import ControllerConfig
 
     balance, capture_point = split_overrides(overrides)

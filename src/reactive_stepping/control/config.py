@@ -31,14 +31,16 @@ class MomentumControllerConfig:
             (momentum and support-foot constraints are hard). Swing foot first, then the trunk
             kept upright, then the upper-body pose, then a weak whole-body posture term that only
             removes the null space (legs).
-        momentum_weights_linear_respected / momentum_weights_angular_respected: per component
-            of ḣ (l̇_x, l̇_y, l̇_z, k̇_x, k̇_y, k̇_z), the stage-2 treatment of ḣ_a when that momentum
-            is respected: 0 makes the row a hard constraint, a positive value a weighted
-            objective (per N² or (N·m)²). All hard by default: stage 3 is then exactly consistent
-            with stage 1 (a soft vertical rate while stepping was tried; the torques then no
-            longer match the planned contact wrench and the support foot tips over its edge).
-        torque_weight: weight of the stage-2 term ‖τ(v̇)/τ_max‖² (see joint_accelerations).
-        acceleration_regularization: ‖v̇‖² weight; keeps the stage-2 KKT system positive definite.
+        realize_weights_linear / realize_weights_angular: per row of ḣ (l̇_x, l̇_y, l̇_z, k̇_x,
+            k̇_y, k̇_z), the stage-2 weight of realising stage 1's ḣ_a (per N², (N·m)²) when
+            the linear (postural) or angular (stepping) momentum is respected. 1e3 is, against
+            the motion tasks, the paper's hard constraint. While stepping k̇_x and k̇_y are soft
+            (1): with every row hard a fast swing leg must be balanced by whipping the upper
+            body at several times its torque limits; soft, the contact forces are re-fitted to
+            the motion (stage 3 stays consistent) and the trunk takes the swing's reaction. Yaw
+            stays hard: a soft yaw asks the support sole for more friction torque than it has.
+        torque_weight: weight of the term ‖τ/τ_max‖² (momentum/tasks/torque_regularization.py).
+        acceleration_regularization: ‖x‖² weight; keeps the QP strictly convex.
         swing_kp / swing_kd: swing-foot PD (1/s², 1/s) giving a_sw = Kp (T_d ⊖ T) + Kd (v_d − v).
         swing_rotation_kp / swing_rotation_kd: same for the swing-foot orientation.
         swing_max_acceleration_mps2 / swing_max_angular_acceleration_radps2: the PD output is
@@ -48,6 +50,13 @@ class MomentumControllerConfig:
         upper_body_kp / upper_body_kd: θ̈_d^u = Kp (θ_default − θ) − Kd θ̇ (paper: "the upper
             body maintains the default pose").
         posture_kp / posture_kd: gains of the weak whole-body posture term.
+        joint_limit_margin_rad / joint_limit_time_constant_s / joint_limit_response_s: the
+            joint position limit of the QP (momentum/limits/joint_position.py): joints stop this
+            far short of their stops, approaching them no faster than a first-order decay of this
+            time constant, the velocity bound met within the response time.
+        solver: the QP solver by name ("daqp" or "proxqp", momentum/solver.py).
+        soft_limit_weight: when the joint limits make the QP infeasible, they are kept as soft
+            bounds with this weight on their violation (per (rad/s²)²).
     """
 
     respected_weight: float = 1.0e3
@@ -60,21 +69,21 @@ class MomentumControllerConfig:
     pelvis_weight: float = 3.0
     upper_body_weight: float = 1.0
     posture_weight: float = 0.05
-    momentum_weights_linear_respected: tuple[float, float, float, float, float, float] = (
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-        0.0,
+    realize_weights_linear: tuple[float, float, float, float, float, float] = (
+        1.0e3,
+        1.0e3,
+        1.0e3,
+        1.0e3,
+        1.0e3,
+        1.0e3,
     )
-    momentum_weights_angular_respected: tuple[float, float, float, float, float, float] = (
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-        0.0,
+    realize_weights_angular: tuple[float, float, float, float, float, float] = (
+        1.0e3,
+        1.0e3,
+        1.0e3,
+        1.0,
+        1.0,
+        1.0e3,
     )
     torque_weight: float = 10.0
     acceleration_regularization: float = 1.0e-6
@@ -90,6 +99,13 @@ class MomentumControllerConfig:
     upper_body_kd: float = 20.0
     posture_kp: float = 25.0
     posture_kd: float = 10.0
+    joint_limit_margin_rad: float = 0.03
+    joint_limit_time_constant_s: float = 0.05
+    joint_limit_response_s: float = 0.02
+    solver: str = "daqp"
+    two_stage: bool = True
+    single_scale: float = 1.0
+    soft_limit_weight: float = 1.0e4
 
 
 @dataclass(frozen=True)
@@ -164,13 +180,6 @@ class SteppingConfig:
             inward is not a cross-over; a box from behind-right, whose target lies 0.1 m
             beyond the left foot, is (with a full sole width the right foot crossed over in
             front of the left one and the robot fell).
-        stage2_momentum_weights: the momentum controller's stage-2 row weights while stepping
-            (angular momentum respected; see MomentumControllerConfig): k̇_x and k̇_y soft (1),
-            the rest hard. With every row hard, a fast swing leg must be balanced by whipping
-            the upper body at several times its torque limits; with the pitch and roll rows
-            soft, the admissible wrenches are re-fitted to the motion (stage 3 stays
-            consistent) and the trunk takes the swing's reaction. Yaw stays hard: a soft yaw row
-            asks the support sole for more friction torque than it has, and it spins.
         swing_foot_rule: "farther" (paper: the foot farther from the target stepping point,
             which makes lateral steps cross-over steps), "nearer", or "no_crossover" (default):
             the farther foot unless its step would cross over the other foot, then a side step
@@ -181,6 +190,9 @@ class SteppingConfig:
             legs' reach; DESIGN §5's l_max). The desired CoP of a strong push can lie a metre
             ahead, where the swing foot hovers at full extension while the body falls; a
             reachable step lands sooner and another step follows if needed. Large = paper.
+        min_useful_step_sole_lengths: with "no_crossover", the nearer foot takes the side step
+            only if it lies at least this many sole lengths from the target; closer, its step
+            would change nothing (it stands at the target already) and the farther foot steps.
         rechoose_swing_in_preparatory: re-apply the swing-foot rule every preparatory tick
             (both feet are still down) instead of only at the trigger: the target stepping
             point keeps moving while the weight shifts, and a choice made at the trigger can
@@ -206,6 +218,11 @@ class SteppingConfig:
         hold_standing_height: r_Gd's height is the standing CoM height instead of the paper's
             current CoM height (which leaves the height free to drift after a touchdown bounce,
             and a tall body cannot reach the ground on a long step).
+        lower_to_reach / leg_reach_fraction / max_lowering_leg_lengths: while a step target lies
+            beyond the reach of the swing leg (``leg_reach_fraction`` of its straight length,
+            hip to sole) at the current hip height, r_Gd is lowered until it is in reach, by at
+            most this many leg lengths. Holding the standing height, a long step ends with the
+            swing knee straight and the foot hovering short of the ground while the body falls.
         vertical_damping: Γ_ld,z while stepping, i.e. l_d = l only horizontally and l_d,z = 0.
             The paper accepts all of l; accepting the vertical part lets a touchdown bounce
             lift the body until the support knee locks straight.
@@ -259,18 +276,14 @@ class SteppingConfig:
     swing_foot_rule: str = "no_crossover"
     crossover_min_angle_deg: float = 20.0
     crossover_margin_m: float = 0.055
-    stage2_momentum_weights: tuple[float, float, float, float, float, float] = (
-        0.0,
-        0.0,
-        0.0,
-        1.0,
-        1.0,
-        0.0,
-    )
+    min_useful_step_sole_lengths: float = 0.5
     com_stiffness: Vec3 = (10.0, 10.0, 40.0)
     angular_damping: Vec3 = (10.0, 10.0, 10.0)
     preparatory_com_stiffness: Vec3 = (40.0, 40.0, 40.0)
     hold_standing_height: bool = True
+    lower_to_reach: bool = True
+    leg_reach_fraction: float = 0.95
+    max_lowering_leg_lengths: float = 0.15
     vertical_damping: float = 12.6
     swing_velocity_feedforward: bool = True
     swing_velocity_filter_s: float = 0.02

@@ -7,30 +7,27 @@ Imports no simulator; hand it a :class:`RobotState` and it answers.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .. import jit
 from ..errors import ControllerError, InvalidInputError
 from ..frozen import LazyFields, frozen_from_fields, frozen_with_lazy_fields
 from ..model.dynamics import DynamicsSnapshot, RobotModel
 from ..model.state import RobotState, checked_to_pinocchio
-from . import kernels
 from .config import ControllerConfig, IndicatorsConfig
 from .contact_estimation import ContactEstimator
-from .contact_wrench import ContactWrenchSolution, inset_sole_corners
-from .desired_cop import desired_cops
+from .behaviors.postural import postural_inputs
+from .behaviors.stepping import Phase, ReactiveStep, StepTick
+from .behaviors.supervisor import needs_step
+from .behaviors.upper_body import UpperBodyPose
+from .geometry.desired_cop import desired_cops
+from .geometry.support_polygon import SupportPolygon, soles_polygon
 from .inputs import MomentumInputs
-from .momentum_controller import MomentumController, MomentumControlResult
-from .postural import postural_gains, postural_inputs, postural_momentum_inputs
-from .stepping import Phase, ReactiveStep, StepTick
-from .supervisor import needs_step
-from .support_polygon import SupportPolygon, soles_polygon
-from .upper_body import UpperBodyPose
+from .momentum import ContactSolution, MomentumController, MomentumControlResult
+from .momentum.contact import inset_sole_corners
 
 CONTROLLER_KINDS = ("postural", "stepping", "capture-point")
 
@@ -57,7 +54,8 @@ class ControlRecord(LazyFields):
         touchdown: a step ended this tick.
         desired_momentum_rate, admissible_momentum_rate: ḣ_d and ḣ_a (6,).
         stage_times_us: per stage, plus "dynamics" and "total".
-        saturated: a torque hit its limit.
+        saturated: a torque exceeded its limit (the QP's torque limit was relaxed or missed).
+        relaxed: the QP limits dropped this tick to make it solvable (usually none).
         fallback: the momentum controller used its numerical fallback.
     """
 
@@ -83,6 +81,7 @@ class ControlRecord(LazyFields):
     admissible_momentum_rate: np.ndarray
     stage_times_us: dict[str, float]
     saturated: bool
+    relaxed: tuple[str, ...]
     fallback: bool
 
 
@@ -103,7 +102,7 @@ def _lazy_fields(
     momentum: np.ndarray,
     mass_kg: float,
     indicators: IndicatorsConfig,
-    contact: ContactWrenchSolution,
+    contact: ContactSolution,
     inputs: MomentumInputs,
 ) -> dict[str, Any]:
     """The record fields of :data:`_LAZY_FIELDS` from the tick's values."""
@@ -148,34 +147,8 @@ class BalanceController:
         self._foot_names = description.foot_names  # a property that builds a tuple: once
         self.corners_in_sole = {f.name: f.sole_corners_in_sole for f in description.feet}
         margin = self.config.momentum.cop_margin_m
-        self._inset_corners = {
-            f.name: np.ascontiguousarray(inset_sole_corners(f, margin), dtype=float)
-            for f in description.feet
-        }
-        # The inset polygon lies inside the support polygon of the same feet (margin ≥ 0): a
-        # trigger CoP inside it needs no test against the full one (see needs_step).
-        self._inset_is_inner = margin >= 0.0 and self.config.postural.clamp_to_support_polygon
-        # The last inset support polygon, (dynamics, feet, polygon): built once per tick.
-        self._inset_memo: tuple[DynamicsSnapshot, tuple[str, ...], SupportPolygon | None] | None
-        self._inset_memo = None
-        #: feet -> their inset corners as a list (what soles_polygon takes), built once.
-        self._inset_corner_lists: dict[tuple[str, ...], list[np.ndarray]] = {}
-        # The sole corners as plain floats and as C-contiguous arrays, for the per-tick sole
-        # heights (speed).
-        self._corner_floats = {name: c.tolist() for name, c in self.corners_in_sole.items()}
-        self._corner_arrays = {
-            name: np.ascontiguousarray(c, dtype=float) for name, c in self.corners_in_sole.items()
-        }
+        self._inset_corners = {f.name: inset_sole_corners(f, margin) for f in description.feet}
         self.momentum = MomentumController(model, self.config.momentum)
-        # While stepping, stage 2 trades the pitch/roll rate of ḣ_a for the swing foot (see
-        # SteppingConfig.stage2_momentum_weights); postural balance keeps every row hard.
-        self.stepping_momentum = MomentumController(
-            model,
-            dataclasses.replace(
-                self.config.momentum,
-                momentum_weights_angular_respected=self.config.stepping.stage2_momentum_weights,
-            ),
-        )
         self.upper_body = UpperBodyPose(model, self.config.momentum)
         self.contacts = ContactEstimator(description.foot_names, self.config.contact)
         standing = model.compute(model.standing_configuration(), np.zeros(model.nv))
@@ -188,15 +161,12 @@ class BalanceController:
             for b in standing.feet
             if a != b
         }
+        #: per foot, the usable length of the straight leg, hip to sole.
+        self.leg_reach_m = {
+            f: self.config.stepping.leg_reach_fraction * length
+            for f, length in model.straight_leg_lengths_m().items()
+        }
         self.step_in_progress: ReactiveStep | None = None
-        # The supervisor's test and postural balance as one compiled call while both feet are
-        # down (speed): for this class's supervisor and two feet only (a subclass that brings
-        # its own, such as the capture-point baseline, goes the long way).
-        self._fused_postural = (
-            _USE_KERNELS
-            and len(self._foot_names) == 2
-            and type(self)._maybe_start_step is BalanceController._maybe_start_step
-        )
 
     def reset(self) -> None:
         """Back to postural balance with both feet assumed in contact."""
@@ -219,18 +189,7 @@ class BalanceController:
 
         tick: StepTick | None = None
         touched_down = False
-        answer, fused = (
-            self._fused_postural_tick(dynamics, upper)
-            if self._fused_postural
-            and self.step_in_progress is None
-            and in_contact == self._foot_names
-            else (None, None)
-        )
-        if fused is not None:
-            inputs: MomentumInputs = fused
-        elif answer == kernels.POSTURAL_NEEDS_STEP:  # the supervisor's test is done
-            tick = self._start_step(dynamics, contacts, upper, state.time_s)
-        elif self.step_in_progress is not None:
+        if self.step_in_progress is not None:
             tick = self.step_in_progress.tick(dynamics, contacts, upper, state.time_s)
             touched_down = tick.touchdown
             if touched_down:
@@ -242,9 +201,7 @@ class BalanceController:
         else:
             tick = self._maybe_start_step(dynamics, in_contact, contacts, upper, state.time_s)
 
-        if fused is not None:
-            phase = Phase.POSTURAL
-        elif tick is None:
+        if tick is None:
             inputs = postural_inputs(
                 dynamics,
                 in_contact,
@@ -260,8 +217,7 @@ class BalanceController:
         else:
             inputs = tick.inputs
             phase = tick.phase
-        controller = self.momentum if tick is None else self.stepping_momentum
-        result = controller.compute(dynamics, inputs)
+        result = self.momentum.compute(dynamics, inputs)
         t2 = time.perf_counter()
         times = {**result.stage_times_us, "dynamics": (t1 - t0) * 1e6, "total": (t2 - t0) * 1e6}
         contact = result.contact
@@ -287,6 +243,7 @@ class BalanceController:
                 "admissible_momentum_rate": contact.admissible_momentum_rate,
                 "stage_times_us": times,
                 "saturated": result.inverse_dynamics.saturated,
+                "relaxed": result.relaxed,
                 "fallback": result.fallback,
             },
             _LAZY_FIELDS,
@@ -302,77 +259,24 @@ class BalanceController:
             ControlOutput, {"torques_nm": result.torques_nm, "record": record, "momentum": result}
         )
 
-    def _fused_postural_tick(
-        self, dynamics: DynamicsSnapshot, upper: np.ndarray
-    ) -> tuple[int, MomentumInputs | None]:
-        """Both feet on the ground and no step in progress: the supervisor's test and postural
-        balance as one compiled call (:func:`.kernels.k_postural_tick`: the arithmetic of
-        :meth:`_maybe_start_step` and :func:`.postural.postural_inputs`, bit for bit).
-
-        Returns the kernel's answer and the postural inputs, which are None when a step is
-        needed (:data:`.kernels.POSTURAL_NEEDS_STEP`: the caller starts it) or a polygon is
-        degenerate (the caller then takes the long way)."""
-        names = self._foot_names
-        feet = dynamics.feet
-        first, second = feet[names[0]], feet[names[1]]
-        postural = self.config.postural
-        trigger = self.config.indicators.trigger
-        answer, rates = kernels.k_postural_tick(
-            first.position_in_world_m,
-            first.rotation_in_world,
-            self._inset_corners[names[0]],
-            self._corner_arrays[names[0]],
-            second.position_in_world_m,
-            second.rotation_in_world,
-            self._inset_corners[names[1]],
-            self._corner_arrays[names[1]],
-            dynamics.com_position_in_world_m,
-            dynamics.centroidal_momentum,
-            dynamics.mass_kg,
-            self.standing_com_height_m,
-            postural_gains(postural),
-            float(trigger.linear),
-            float(trigger.angular),
-            self.kind == "stepping",
-            self._inset_is_inner,
-            postural.clamp_to_support_polygon,
-        )
-        if answer != kernels.POSTURAL_RATES:
-            return answer, None
-        return answer, postural_momentum_inputs(rates[:3], rates[3:], upper, names)
-
     def _inset_support_polygon(
         self, dynamics: DynamicsSnapshot, feet: tuple[str, ...]
     ) -> SupportPolygon | None:
-        """Support polygon of ``feet`` with the sole corners inset by the stage-1 CoP margin."""
-        memo = self._inset_memo
-        if memo is not None and memo[0] is dynamics and memo[1] == feet:
-            return memo[2]  # the supervisor's test and postural balance share it in a tick
-        if feet:
-            corners = self._inset_corner_lists.get(feet)
-            if corners is None:
-                corners = self._inset_corner_lists[feet] = [self._inset_corners[f] for f in feet]
-            kin = dynamics.feet
-            polygon: SupportPolygon | None = soles_polygon(
-                [kin[f].position_in_world_m for f in feet],
-                [kin[f].rotation_in_world for f in feet],
-                corners,
-            )
-        else:
-            polygon = None
-        self._inset_memo = (dynamics, feet, polygon)
-        return polygon
+        """Support polygon of ``feet`` with the sole corners inset by the CoP margin."""
+        if not feet:
+            return None
+        kin = dynamics.feet
+        return soles_polygon(
+            [kin[f].position_in_world_m for f in feet],
+            [kin[f].rotation_in_world for f in feet],
+            [self._inset_corners[f] for f in feet],
+        )
 
     def _lowest_corner_z(self, dynamics: DynamicsSnapshot, name: str) -> float:
         """Height of the foot's lowest sole corner: p_z + min_j R₂ · c_j."""
         kin = dynamics.feet[name]
-        if _USE_KERNELS:
-            return kernels.k_lowest_corner_z(
-                kin.position_in_world_m, kin.rotation_in_world, self._corner_arrays[name]
-            )
-        r20, r21, r22 = kin.rotation_in_world[2].tolist()
-        pz = float(kin.position_in_world_m[2])
-        return pz + min([r20 * x + r21 * y + r22 * z for x, y, z in self._corner_floats[name]])
+        corners = kin.position_in_world_m + self.corners_in_sole[name] @ kin.rotation_in_world.T
+        return float(np.min(corners[:, 2]))
 
     def _maybe_start_step(
         self,
@@ -385,8 +289,7 @@ class BalanceController:
         """Start a reactive step if stepping is enabled and the trigger indicator says so."""
         if self.kind != "stepping" or len(in_contact) < len(self._foot_names):
             return None
-        inner = self._inset_support_polygon(dynamics, in_contact) if self._inset_is_inner else None
-        if not needs_step(dynamics, in_contact, self.corners_in_sole, self.config, inner):
+        if not needs_step(dynamics, in_contact, self.corners_in_sole, self.config):
             return None
         return self._start_step(dynamics, contacts, upper, time_s)
 
@@ -400,11 +303,11 @@ class BalanceController:
         """Start a reactive step (the supervisor has decided) and run its first tick."""
         swing, support = ReactiveStep.choose_swing_foot(dynamics, self.config, self.corners_in_sole)
         self.step_in_progress = ReactiveStep(
-            self.config, self.corners_in_sole, swing, support, self.standing_com_height_m
+            self.config,
+            self.corners_in_sole,
+            swing,
+            support,
+            self.standing_com_height_m,
+            self.leg_reach_m,
         )
         return self.step_in_progress.tick(dynamics, contacts, upper, time_s)
-
-
-#: Whether the controller uses its compiled kernels (:mod:`.kernels`; ``REACTIVE_STEPPING_JIT=0``:
-#: plain Python).
-_USE_KERNELS = jit.ENABLED

@@ -59,7 +59,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.stepping import Phase
+from ..control.behaviors.stepping import Phase
 from ..errors import InvalidInputError, UnknownNameError
 from ..model.description import available_robots, load_robot
 from ..sim.disturbances import Push

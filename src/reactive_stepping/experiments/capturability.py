@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..control.desired_cop import STANDARD_GRAVITY
+from ..model.dynamics import STANDARD_GRAVITY
 from ..errors import InvalidInputError, require_non_negative, require_positive
 
 #: Step counts the bounds are reported for (``None`` = unlimited).
@@ -196,7 +196,7 @@ def robot_bounds(
     robot: str, max_step_length_m: float = 0.6, step_time_s: float = 0.4
 ) -> CapturabilityBounds:
     """The bounds of a shipped robot: z₀ and the feet from its standing configuration."""
-    from ..control.support_polygon import SupportPolygon
+    from ..control.geometry.support_polygon import SupportPolygon
     from ..model.description import load_robot
     from ..model.dynamics import RobotModel
 

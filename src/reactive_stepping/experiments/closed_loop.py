@@ -119,7 +119,7 @@ def build_controller(
     Kind "capture-point" is the trajectory-based baseline; its own parameters are overridden
     with ``capture_point.<key>`` entries (see ``CapturePointConfig``).
     """
-    from ..control.capture_point_stepping import CapturePointController, split_overrides
+    from ..control.behaviors.capture_point import CapturePointController, split_overrides
 
     base = config or ControllerConfig()
     overrides, cp_overrides = split_overrides(scenario.config_overrides)

@@ -46,7 +46,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from ..config import to_dict
-from ..control.capture_point_stepping import capture_point_config, config_dict, split_overrides
+from ..control.behaviors.capture_point import capture_point_config, config_dict, split_overrides
 from ..control.config import ControllerConfig
 from ..errors import InvalidInputError, UnknownNameError, require_non_negative, require_positive
 from ..sim.disturbances import Push

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.stepping import Phase
+from ..control.behaviors.stepping import Phase
 from .closed_loop import RunOutcome
 
 RECOVERED_COM_SPEED_MPS = 0.05

@@ -34,7 +34,6 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .. import jit
 from ..errors import InvalidInputError, RobotDescriptionError, UnknownNameError
 from ..frozen import frozen_from_fields
 from .description import RobotDescription
@@ -44,6 +43,8 @@ _COMPOSITE_PREFIX = "Composite_"
 # Soles closer than this to flat/level count as lying flat on the ground.
 _FLAT_TOLERANCE = 1e-9
 BASE_NQ = 7
+#: g (m/s²), the one gravity constant of the package (world z up; Pinocchio's and MuJoCo's).
+STANDARD_GRAVITY = 9.81
 BASE_NV = 6
 
 
@@ -58,6 +59,7 @@ class FootKinematics:
             axes (Pinocchio's LOCAL_WORLD_ALIGNED).
         jacobian: (6, nv) LOCAL_WORLD_ALIGNED Jacobian at the sole origin, rows
             ``[linear; angular]``: ``velocity_in_world = jacobian @ v``.
+        hip_position_in_world_m: (3,) origin of the leg's first joint (the hip).
         bias_acceleration: (6,) classical acceleration of the sole frame at ``v̇ = 0`` (``J̇ v``),
             same frame and rows; the sole's classical acceleration is ``J v̇ + J̇ v``.
     """
@@ -67,6 +69,7 @@ class FootKinematics:
     velocity_in_world: np.ndarray
     jacobian: np.ndarray
     bias_acceleration: np.ndarray
+    hip_position_in_world_m: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -204,6 +207,11 @@ class RobotModel:
             model.lowerPositionLimit[BASE_NQ:].copy(),
             model.upperPositionLimit[BASE_NQ:].copy(),
         )
+        velocity_limits = np.asarray(model.velocityLimit[BASE_NV:], dtype=float).copy()
+        #: (nv - 6,) joint speed limits, inf where the model gives none (≤ 0 or huge).
+        self.joint_velocity_limits_radps = np.where(
+            (velocity_limits > 0.0) & (velocity_limits < 1e6), velocity_limits, np.inf
+        )
         self._sole_frames: list[tuple[str, int]] = []
         for foot in description.feet:
             if not model.existFrame(foot.sole_site):
@@ -212,10 +220,32 @@ class RobotModel:
                     f"MJCF (add <site name={foot.sole_site!r}> at the sole centre)"
                 )
             self._sole_frames.append((foot.name, model.getFrameId(foot.sole_site)))
+        self._hip_joints = {f.name: self._joint_id(f.leg_joints[0]) for f in description.feet}
         self._zero_acceleration = np.zeros(self.nv)
         self._strictly_lower = np.tri(self.nv, dtype=bool, k=-1)
         self._check_default_pose()
         self._standing_q = self._solve_standing_configuration()
+
+    def _joint_id(self, hinge: str) -> int:
+        """Pinocchio joint carrying the MJCF hinge (alone, or first of a composite)."""
+        for name in (hinge, _COMPOSITE_PREFIX + hinge):
+            if self._model.existJointName(name):
+                return int(self._model.getJointId(name))
+        raise RobotDescriptionError(f"{self.description.name}: no joint {hinge!r} in the model")
+
+    def straight_leg_lengths_m(self) -> dict[str, float]:
+        """Per foot, the hip-to-sole distance with every leg joint at zero (the leg straight)."""
+        data = self._model.createData()
+        q = pin.neutral(self._model)
+        pin.framesForwardKinematics(self._model, data, q)
+        return {
+            name: float(
+                np.linalg.norm(
+                    data.oMf[fid].translation - data.oMi[self._hip_joints[name]].translation
+                )
+            )
+            for name, fid in self._sole_frames
+        }
 
     # ----------------------------------------------------------------------------------- indices
     @property
@@ -308,16 +338,11 @@ class RobotModel:
         # without a second forward pass.
         centroidal_bias = pin.computeCentroidalMomentumTimeVariation(model, data).vector.copy()
         # Pinocchio fills only the upper triangle of M; mirror it (the mask is precomputed).
-        if _USE_KERNELS:
-            mass_matrix, centroidal_matrix, momentum, nonlinear_effects, base_rotation = (
-                _k_snapshot_arrays(data.M, data.Ag, data.nle, q, v)
-            )
-        else:
-            mass_matrix = np.where(self._strictly_lower, data.M.T, data.M)
-            centroidal_matrix = data.Ag.copy()
-            momentum = centroidal_matrix @ v
-            nonlinear_effects = data.nle.copy()
-            base_rotation = data.oMi[1].rotation.copy()
+        mass_matrix = np.where(self._strictly_lower, data.M.T, data.M)
+        centroidal_matrix = data.Ag.copy()
+        momentum = centroidal_matrix @ v
+        nonlinear_effects = data.nle.copy()
+        base_rotation = data.oMi[1].rotation.copy()
         feet = {}
         for name, fid in self._sole_frames:
             placement = pin.updateFramePlacement(model, data, fid)
@@ -332,6 +357,7 @@ class RobotModel:
                     "bias_acceleration": pin.getFrameClassicalAcceleration(
                         model, data, fid, _LWA
                     ).vector.copy(),
+                    "hip_position_in_world_m": data.oMi[self._hip_joints[name]].translation.copy(),
                 },
             )
         return frozen_from_fields(
@@ -351,60 +377,3 @@ class RobotModel:
                 "feet": feet,
             },
         )
-
-
-try:  # a compiled kernel for the snapshot's arrays (docs/performance.md)
-    import numba
-except ImportError:  # pragma: no cover - numba is a dependency
-    numba = None  # type: ignore[assignment]
-
-#: Whether :meth:`RobotModel.compute` uses its compiled kernel (``REACTIVE_STEPPING_JIT=0``: not).
-_USE_KERNELS = numba is not None and jit.ENABLED
-
-if _USE_KERNELS:
-
-    @numba.njit(cache=True, nogil=True, error_model="numpy")
-    def _k_snapshot_arrays(  # pragma: no cover - compiled
-        upper_mass_matrix: np.ndarray,
-        centroidal_matrix: np.ndarray,
-        nonlinear_effects: np.ndarray,
-        q: np.ndarray,
-        v: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(M from its upper triangle, a copy of A_G, h = A_G v, a copy of b, R_base), new arrays.
-
-        R_base is the free flyer's rotation from its unit quaternion q[3:7] = (x, y, z, w), by
-        Eigen's ``Quaternion::toRotationMatrix`` (what Pinocchio's free-flyer joint evaluates;
-        its joint placement is the identity, so ``data.oMi[1].rotation`` holds the same values):
-        with t = 2 (x, y, z), R = I + [[-(t_y y + t_z z), t_y x - t_z w, t_z x + t_y w], ...].
-        """
-        nv = upper_mass_matrix.shape[0]
-        mass_matrix = np.empty((nv, nv))
-        for i in range(nv):
-            for j in range(i, nv):
-                mass_matrix[i, j] = upper_mass_matrix[i, j]
-                mass_matrix[j, i] = upper_mass_matrix[i, j]
-        ag = np.empty((6, nv))
-        momentum = np.zeros(6)
-        for r in range(6):
-            acc = 0.0
-            for c in range(nv):
-                ag[r, c] = centroidal_matrix[r, c]
-                acc += centroidal_matrix[r, c] * v[c]
-            momentum[r] = acc
-        x, y, z, w = q[3], q[4], q[5], q[6]
-        tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
-        twx, twy, twz = tx * w, ty * w, tz * w
-        txx, txy, txz = tx * x, ty * x, tz * x
-        tyy, tyz, tzz = ty * y, tz * y, tz * z
-        rotation = np.empty((3, 3))
-        rotation[0, 0] = 1.0 - (tyy + tzz)
-        rotation[0, 1] = txy - twz
-        rotation[0, 2] = txz + twy
-        rotation[1, 0] = txy + twz
-        rotation[1, 1] = 1.0 - (txx + tzz)
-        rotation[1, 2] = tyz - twx
-        rotation[2, 0] = txz - twy
-        rotation[2, 1] = tyz + twx
-        rotation[2, 2] = 1.0 - (txx + tyy)
-        return mass_matrix, ag, momentum, nonlinear_effects.copy(), rotation

@@ -16,11 +16,9 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-import numba
 import numpy as np
 import pinocchio as pin
 
-from .. import jit
 from ..errors import InvalidInputError
 
 
@@ -133,87 +131,4 @@ def checked_to_pinocchio(state: RobotState) -> tuple[np.ndarray, np.ndarray] | N
     """
     if not math.isfinite(state.time_s):
         return None
-    arrays = (
-        state.base_position_in_world_m,
-        state.base_orientation_xyzw,
-        state.base_linear_velocity_in_world_mps,
-        state.base_angular_velocity_in_base_radps,
-        state.joint_positions_rad,
-        state.joint_velocities_radps,
-    )
-    if not _USE_KERNELS:
-        return to_pinocchio(state) if state.is_finite() else None
-    for a in arrays:  # a plain loop: a generator in all() costs about what the kernel does
-        # dtype by ==: arrays made by numba kernels carry an equal but distinct float64 dtype
-        if type(a) is not np.ndarray or a.dtype != _FLOAT or a.ndim != 1:
-            return to_pinocchio(state) if state.is_finite() else None
-    status, q, v = _k_checked_to_pinocchio(*arrays)
-    if status == _ZERO_QUATERNION:
-        return to_pinocchio(state)  # raises the InvalidInputError
-    return (q, v) if status == _CONVERTED else None
-
-
-_FLOAT = np.dtype(float)
-#: Whether :func:`checked_to_pinocchio` runs its kernel (``REACTIVE_STEPPING_JIT=0``: not).
-_USE_KERNELS = jit.ENABLED
-#: :func:`_k_checked_to_pinocchio`'s status.
-_CONVERTED, _NOT_FINITE, _ZERO_QUATERNION = 0, 1, 2
-
-
-@numba.njit(cache=True, nogil=True)
-def k_all_finite(arrays: Any) -> bool:  # pragma: no cover - compiled
-    """Whether every value of every 1-D array of the tuple ``arrays`` is finite."""
-    for array in numba.literal_unroll(arrays):
-        for value in array:
-            if not np.isfinite(value):
-                return False
-    return True
-
-
-@numba.njit(cache=True, nogil=True)
-def _k_checked_to_pinocchio(  # pragma: no cover - compiled
-    position: np.ndarray,
-    quaternion_xyzw: np.ndarray,
-    linear_velocity_in_world: np.ndarray,
-    angular_velocity_in_base: np.ndarray,
-    joint_positions: np.ndarray,
-    joint_velocities: np.ndarray,
-) -> tuple[int, np.ndarray, np.ndarray]:
-    """(status, q, v): :meth:`RobotState.is_finite` of the arrays, then :func:`to_pinocchio`."""
-    empty = np.empty(0)
-    if not k_all_finite(
-        (
-            position,
-            quaternion_xyzw,
-            linear_velocity_in_world,
-            angular_velocity_in_base,
-            joint_positions,
-            joint_velocities,
-        )
-    ):
-        return _NOT_FINITE, empty, empty
-    x, y, z, w = quaternion_xyzw[0], quaternion_xyzw[1], quaternion_xyzw[2], quaternion_xyzw[3]
-    norm = np.sqrt(x * x + y * y + z * z + w * w)
-    if norm == 0.0:
-        return _ZERO_QUATERNION, empty, empty
-    x, y, z, w = x / norm, y / norm, z / norm, w / norm
-    vx = linear_velocity_in_world[0]
-    vy = linear_velocity_in_world[1]
-    vz = linear_velocity_in_world[2]
-    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx
-    n = joint_positions.shape[0]
-    q = np.empty(7 + n)
-    q[0], q[1], q[2] = position[0], position[1], position[2]
-    q[3], q[4], q[5], q[6] = x, y, z, w
-    q[7:] = joint_positions
-    v = np.empty(6 + joint_velocities.shape[0])
-    v[0] = vx - 2.0 * w * cx + 2.0 * (y * cz - z * cy)
-    v[1] = vy - 2.0 * w * cy + 2.0 * (z * cx - x * cz)
-    v[2] = vz - 2.0 * w * cz + 2.0 * (x * cy - y * cx)
-    v[3], v[4], v[5] = (
-        angular_velocity_in_base[0],
-        angular_velocity_in_base[1],
-        angular_velocity_in_base[2],
-    )
-    v[6:] = joint_velocities
-    return _CONVERTED, q, v
+    return to_pinocchio(state) if state.is_finite() else None

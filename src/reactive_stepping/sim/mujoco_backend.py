@@ -43,7 +43,6 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .. import jit
 from ..errors import ControllerError, InvalidInputError, RobotDescriptionError, UnknownNameError
 from ..frozen import frozen_from_fields
 from ..model.description import RobotDescription
@@ -68,7 +67,7 @@ BOX_RGBA = (0.85, 0.55, 0.2, 1.0)
 
 #: Whether the per-tick bookkeeping runs the kernels of :mod:`.kernels`
 #: (``REACTIVE_STEPPING_JIT=0``: the NumPy / Python code of this module, their reference).
-_USE_KERNELS = jit.ENABLED
+_USE_KERNELS = True
 _FLOAT = np.dtype(float)
 
 #: Most floor-geom sets :meth:`MujocoSimulation.contact_facts` keeps for reuse.

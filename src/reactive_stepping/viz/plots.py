@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Polygon
 
-from ..control.stepping import Phase
+from ..control.behaviors.stepping import Phase
 from ..experiments.closed_loop import RunOutcome
 
 PHASE_COLOURS = {

@@ -53,17 +53,16 @@ from typing import Any
 
 import numpy as np
 
-from ..config import apply_overrides
-from ..errors import InvalidInputError
-from ..model.dynamics import DynamicsSnapshot, RobotModel
-from .config import ControllerConfig
-from .controller import BalanceController
-from .desired_cop import STANDARD_GRAVITY
-from .inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
-from .joint_accelerations import level_heading_rotation
+from ...config import apply_overrides
+from ...errors import InvalidInputError
+from ...model.dynamics import STANDARD_GRAVITY, DynamicsSnapshot, RobotModel
+from ..config import ControllerConfig
+from ..controller import BalanceController
+from ..geometry.support_polygon import SupportPolygon
+from ..inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
+from ..momentum.tasks.pelvis_orientation import level_heading_rotation
 from .postural import feet_midpoint
 from .stepping import Phase, ReactiveStep, StepTick, sole_corners_xy, sole_corners_xyz
-from .support_polygon import SupportPolygon
 
 Vec3 = tuple[float, float, float]
 

@@ -18,15 +18,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .. import jit
-from ..frozen import frozen_from_fields
-from ..model.dynamics import DynamicsSnapshot
-from . import kernels
-from .config import PosturalConfig
-from .desired_cop import STANDARD_GRAVITY
-from .inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
-from .joint_accelerations import level_heading_rotation
-from .support_polygon import SupportPolygon
+from ...frozen import frozen_from_fields
+from ...model.dynamics import DynamicsSnapshot
+from ..config import PosturalConfig
+from ...model.dynamics import STANDARD_GRAVITY
+from ..inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
+from ..momentum.tasks.pelvis_orientation import level_heading_rotation
+from ..geometry.support_polygon import SupportPolygon
 
 #: An airborne foot is put down where it is if within this distance of the support foot.
 SETTLE_REACH_M = 0.45
@@ -67,29 +65,7 @@ def postural_inputs(
     ``stance_offsets[(foot, support)]`` is where ``foot`` stands relative to ``support`` in the
     standing pose, in the support sole's frame; an airborne foot is put down there.
     """
-    n_support = len(support_feet)
-    if _USE_KERNELS and 1 <= n_support <= 2:
-        # One compiled call: the midpoint, eq. 1-2 and the clamp (speed; the same operations).
-        feet = dynamics.feet
-        clamp = support_polygon is not None and config.clamp_to_support_polygon
-        rates = kernels.k_postural_rates(
-            feet[support_feet[0]].position_in_world_m,
-            feet[support_feet[-1]].position_in_world_m,
-            n_support,
-            dynamics.com_position_in_world_m,
-            dynamics.centroidal_momentum,
-            float(dynamics.mass_kg),
-            float(com_height_m),
-            postural_gains(config),
-            support_polygon.vertices if clamp and support_polygon is not None else _NO_VERTICES,
-            clamp,
-        )
-        l_rate_n: np.ndarray | list[float] = rates[:3]
-        k_rate_n: np.ndarray | list[float] = rates[3:]
-    else:
-        l_rate_n, k_rate_n = _postural_rates(
-            dynamics, support_feet, com_height_m, config, support_polygon
-        )
+    l_rate_n, k_rate_n = _postural_rates(dynamics, support_feet, com_height_m, config, support_polygon)
     airborne = [f for f in dynamics.feet if f not in support_feet]
     swing = None
     if airborne and support_feet:
@@ -135,8 +111,7 @@ def _postural_rates(
     config: PosturalConfig,
     support_polygon: SupportPolygon | None,
 ) -> tuple[list[float], list[float]]:
-    """(l̇_d, k̇_d) of :func:`postural_inputs`, in plain floats (:func:`.kernels.k_postural_rates`
-    computes the same)."""
+    """(l̇_d, k̇_d) of :func:`postural_inputs`."""
     tx, ty = feet_midpoint_xy(dynamics, support_feet or None)
     mass = dynamics.mass_kg
     # Plain floats, element by element the arithmetic of the vector form (speed).
@@ -220,30 +195,3 @@ def settle_foot(
         rotation_in_world=heading,
         velocity_in_world=np.zeros(6),
     )
-
-
-# Eq. 1-2 and the support-polygon clamp run as one compiled call (kernels.k_postural_rates)
-# instead of a dozen small Python and NumPy operations (speed): element by element the plain
-# float operations of :func:`_postural_rates`, so the result is the same bit for bit.
-
-#: Whether postural balance uses its compiled kernel (:mod:`.kernels`;
-#: ``REACTIVE_STEPPING_JIT=0``: :func:`_postural_rates`).
-_USE_KERNELS = jit.ENABLED
-
-#: An empty vertex array: no clamp.
-_NO_VERTICES = np.zeros((0, 2))
-
-#: The last (config, gains) of :func:`postural_gains`: built once per configuration.
-_gains_memo: tuple[PosturalConfig, np.ndarray] | None = None
-
-
-def postural_gains(config: PosturalConfig) -> np.ndarray:
-    """(9,) Γ_lp, Γ_ld, Γ_kd of ``config``, each (x, y, z)."""
-    global _gains_memo
-    memo = _gains_memo
-    if memo is None or memo[0] is not config:
-        gains = np.array(
-            [*config.com_stiffness, *config.com_damping, *config.angular_damping], dtype=float
-        )
-        memo = _gains_memo = (config, gains)
-    return memo[1]

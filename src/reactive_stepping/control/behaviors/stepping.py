@@ -32,17 +32,15 @@ from enum import Enum
 
 import numpy as np
 
-from .. import jit
-from ..frozen import frozen_from_fields
-from ..model.dynamics import DynamicsSnapshot
-from . import kernels
+from ...frozen import frozen_from_fields
+from ...model.dynamics import DynamicsSnapshot
 from .collision_avoidance import avoid_support_foot, keep_clear_of_support
-from .config import ControllerConfig
-from .desired_cop import desired_cop
-from .inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
-from .joint_accelerations import level_heading_rotation
+from ..config import ControllerConfig
+from ..geometry.desired_cop import desired_cop
+from ..inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
+from ..momentum.tasks.pelvis_orientation import level_heading_rotation
 from .postural import feet_midpoint_xy
-from .support_polygon import soles_polygon
+from ..geometry.support_polygon import soles_polygon
 
 #: Feet whose distances to the target stepping point differ by less than this are a tie, broken
 #: by name (the last in alphabetical order swings: "right" for the shipped robots).
@@ -196,8 +194,11 @@ class ReactiveStep:
         swing_foot: str,
         support_foot: str,
         standing_com_height_m: float,
+        leg_reach_m: dict[str, float] | None = None,
     ) -> None:
         self.config = config
+        #: per foot, the swing leg's usable length L, hip to sole (see :meth:`_com_star`).
+        self.leg_reach_m = leg_reach_m or {}
         self.standing_com_height_m = standing_com_height_m
         self.corners_in_sole = corners_in_sole
         self.swing_foot = swing_foot
@@ -217,8 +218,6 @@ class ReactiveStep:
         self._corners = {
             f: np.ascontiguousarray(c, dtype=float) for f, c in corners_in_sole.items()
         }
-        #: (support foot, parameters of kernels.k_swing_geometry), built on the first swing tick.
-        self._kernel_params: tuple[str, np.ndarray] | None = None
 
     def _swing_target_velocity(self, time_s: float, s_proj: np.ndarray) -> np.ndarray:
         """v_d: zero in the paper; optionally the (low-passed) rate of change of s_proj."""
@@ -273,7 +272,14 @@ class ReactiveStep:
         if rule == "no_crossover" and _crosses_over(
             dynamics, farther, nearer, target, margin, angle
         ):
-            return nearer, farther
+            # A side step with the nearer foot, unless that foot already stands about where it
+            # would step to: lifting it and putting it back changes nothing while the body keeps
+            # falling (after a long first step the target often lies at the front foot). The
+            # farther foot then steps, kept clear of the other by the collision avoidance.
+            corners = corners_in_sole[nearer]
+            sole_length = float(np.ptp(corners[:, 0]))
+            if distance[nearer] >= config.stepping.min_useful_step_sole_lengths * sole_length:
+                return nearer, farther
         return farther, nearer
 
     def swing_target(
@@ -348,14 +354,29 @@ class ReactiveStep:
         )
         return l_rate, np.array([-dx * kx, -dy * ky, -dz * kz])
 
-    def _com_star(self, dynamics: DynamicsSnapshot) -> list[float]:
-        """r*_Gd: the midpoint of the feet, at the standing or the current CoM height."""
-        return [
-            *feet_midpoint_xy(dynamics),
+    def _com_star(
+        self, dynamics: DynamicsSnapshot, step_target: np.ndarray | None = None
+    ) -> list[float]:
+        """r*_Gd: the midpoint of the feet, at the standing or the current CoM height, lowered
+        while a swing foot's step target (``step_target``) lies beyond the straight swing leg's
+        reach from its hip at the current hip height (``lower_to_reach``): by the drop that
+        brings the hip to h = √(L² − d²), d the horizontal hip-to-target distance, at most
+        ``max_lowering_leg_lengths`` × L. Recomputed every tick from the state, it is no
+        planned trajectory; after the touchdown the standing height is asked for again."""
+        cfg = self.config.stepping
+        height = (
             self.standing_com_height_m
-            if self.config.stepping.hold_standing_height
-            else float(dynamics.com_position_in_world_m[2]),
-        ]
+            if cfg.hold_standing_height
+            else float(dynamics.com_position_in_world_m[2])
+        )
+        reach = self.leg_reach_m.get(self.swing_foot)
+        if step_target is not None and cfg.lower_to_reach and reach:
+            hip = dynamics.feet[self.swing_foot].hip_position_in_world_m
+            d = float(np.linalg.norm(hip[:2] - step_target[:2]))
+            reachable = math.sqrt(max(reach * reach - d * d, 0.0))
+            drop = min(max(float(hip[2]) - reachable, 0.0), cfg.max_lowering_leg_lengths * reach)
+            height -= drop
+        return [*feet_midpoint_xy(dynamics), height]
 
     def tick(
         self,
@@ -406,15 +427,9 @@ class ReactiveStep:
             self.phase = Phase.LIFTING
 
         swing_loaded = contacts.get(self.swing_foot, False)
-        if _USE_KERNELS:
-            kin = dynamics.feet[self.swing_foot]
-            lowest = kernels.k_lowest_corner_z_blas(
-                kin.position_in_world_m, kin.rotation_in_world, self._corners[self.swing_foot]
-            )
-        else:
-            lowest = min(
-                sole_corners_xyz(dynamics, self.corners_in_sole, self.swing_foot)[:, 2].tolist()
-            )
+        lowest = float(
+            np.min(sole_corners_xyz(dynamics, self.corners_in_sole, self.swing_foot)[:, 2])
+        )
         self._left_ground = self._left_ground or (
             not swing_loaded and lowest > self.config.stepping.liftoff_clearance_m
         )
@@ -434,20 +449,11 @@ class ReactiveStep:
                 touchdown=True,
             )
 
-        if (
-            _USE_KERNELS
-            and not (cfg.min_step_width_m > 0.0 and cfg.swing_foot_rule == "no_crossover")
-            and len(dynamics.feet) == 2
-        ):
-            raw_target, target, s_proj, avoided, heading, l_rate, k_rate = (
-                self._swing_tick_compiled(dynamics)
-            )
-        else:
-            raw_target, target, s_proj, avoided = self._swing_geometry(dynamics)
-            heading = level_heading_rotation([dynamics.feet[self.support_foot].rotation_in_world])
-            l_rate, k_rate = self._momentum_rates(
-                dynamics, self._com_star(dynamics), cfg.com_stiffness
-            )
+        raw_target, target, s_proj, avoided = self._swing_geometry(dynamics)
+        heading = level_heading_rotation([dynamics.feet[self.support_foot].rotation_in_world])
+        l_rate, k_rate = self._momentum_rates(
+            dynamics, self._com_star(dynamics, target), cfg.com_stiffness
+        )
         # The dataclasses below are built with frozen_from_fields: what their __init__ makes,
         # without its per-field cost (speed).
         swing = frozen_from_fields(
@@ -468,7 +474,7 @@ class ReactiveStep:
         self, dynamics: DynamicsSnapshot
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
         """(raw s_des, s_des, s_proj, avoided) of a lifting or landing tick; switches to landing
-        when the lifting phase is over. :func:`.kernels.k_swing_geometry` computes the same."""
+        when the lifting phase is over."""
         cfg = self.config.stepping
         com = dynamics.com_position_in_world_m
         raw_target = desired_cop(
@@ -514,84 +520,6 @@ class ReactiveStep:
             s_proj = self.swing_target(com, target, support_pos, self.phase, swing_pos)
         return raw_target, target, s_proj, avoided
 
-    def _swing_geometry_compiled(
-        self, dynamics: DynamicsSnapshot
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
-        """:meth:`_swing_geometry` in one compiled call (speed)."""
-        raw, target, s_proj, avoided, *_ = self._swing_tick_compiled(dynamics)
-        return raw, target, s_proj, avoided
-
-    def _swing_tick_compiled(
-        self, dynamics: DynamicsSnapshot
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool, np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`_swing_geometry`, the level heading of the support sole
-        (``level_heading_rotation``) and :meth:`_momentum_rates` with r*_Gd of a lifting or
-        landing tick, in one compiled call (speed; two-footed robots). Returns (raw s_des, s_des,
-        s_proj, avoided, heading rotation (3, 3), l̇_d, k̇_d)."""
-        cfg = self.config.stepping
-        feet = dynamics.feet
-        support = feet[self.support_foot]
-        swing_pos = feet[self.swing_foot].position_in_world_m
-        if self._liftoff_xy is None:
-            self._liftoff_xy = swing_pos[:2].copy()
-        if self._kernel_params is None or self._kernel_params[0] != self.support_foot:
-            half_length, half_width = self._sole_half_sizes[self.support_foot]
-            gains = self.config.indicators.target
-            params = np.array(
-                [
-                    cfg.max_step_length_m,
-                    float(cfg.collision_avoidance),
-                    cfg.collision_height_m,
-                    cfg.collision_half_base_m,
-                    half_length,
-                    half_width,
-                    cfg.landing_clearance_m,
-                    cfg.lift_length_factor,
-                    cfg.land_length_factor,
-                    float(cfg.landing_reaches_ground),
-                    cfg.max_swing_height_m,
-                    cfg.landing_descent_slope,
-                    cfg.landing_switch_distance_m,
-                    float(cfg.switch_on_height),
-                    gains.linear,
-                    gains.angular,
-                    float(cfg.hold_standing_height),
-                    self.standing_com_height_m,
-                    *cfg.com_stiffness,
-                    cfg.vertical_damping,
-                    *cfg.angular_damping,
-                ]
-            )
-            self._kernel_params = (self.support_foot, params)
-        apex = self._liftoff_xy if cfg.collision_apex_at_liftoff else swing_pos
-        out = kernels.k_swing_geometry(
-            dynamics.com_position_in_world_m,
-            dynamics.centroidal_momentum,
-            float(dynamics.mass_kg),
-            support.position_in_world_m,
-            support.rotation_in_world,
-            swing_pos,
-            apex,
-            self._kernel_params[1],
-            self._avoid_side,
-            self.phase is Phase.LANDING,
-            self._left_ground,
-        )
-        flags = out[9:].tolist()
-        self._avoid_side = int(flags[1])
-        if flags[2] != 0.0:
-            self.phase = Phase.LANDING
-            self._previous_target = None  # s_proj jumps with L: no velocity across the switch
-        return (
-            out[0:3],
-            out[3:6],
-            out[6:9],
-            flags[0] != 0.0,
-            out[12:21].reshape(3, 3),
-            out[21:24],
-            out[24:27],
-        )
-
     def _keep_on_swing_side(
         self, dynamics: DynamicsSnapshot, target_xy: np.ndarray, width_m: float
     ) -> np.ndarray:
@@ -629,8 +557,3 @@ class ReactiveStep:
         )
         phase = Phase.LANDING if touchdown else Phase.PREPARATORY
         return _step_tick(inputs, phase, None, None, None, False, touchdown)
-
-
-#: Whether stepping uses its compiled kernels (:mod:`.kernels`; ``REACTIVE_STEPPING_JIT=0``:
-#: NumPy).
-_USE_KERNELS = jit.ENABLED

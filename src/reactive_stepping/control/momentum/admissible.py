@@ -1,0 +1,62 @@
+"""Stage 1 (paper Sec. II): the admissible momentum rate ḣ_a, closest to ḣ_d that the contacts
+can produce.
+
+    min_ρ  ‖W^½ (Φ ρ − ξ_d)‖² + ε ‖ρ‖²    s.t.  ρ ≥ ρ₀,       ξ_d = ḣ_d − [m g; 0],
+
+a bound-constrained least squares over the basis-force weights (:mod:`.contact`), solved by the
+same QP solver as stage 2. W weighs the respected momentum (``respected_weight``) far above the
+given-up part (1): postural balance keeps l̇ (the body leans), stepping keeps k̇ and the vertical
+force l̇_z (the body travels). ḣ_a = Φ ρ + [m g; 0].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...model.dynamics import STANDARD_GRAVITY
+from ..inputs import RespectedMomentum
+from .context import TickContext
+from .problem import QuadraticProgram
+from .solver import solve
+
+
+def respected_weights(respected: RespectedMomentum, weight: float) -> np.ndarray:
+    """Diagonal of W over (l̇_x, l̇_y, l̇_z, k̇_x, k̇_y, k̇_z): ``weight`` on the kept components, 1
+    on those given up. LINEAR keeps l̇; ANGULAR keeps l̇_z and k̇."""
+    if respected is RespectedMomentum.LINEAR:
+        return np.array([weight, weight, weight, 1.0, 1.0, 1.0])
+    return np.array([1.0, 1.0, weight, weight, weight, weight])
+
+
+def gravity_wrench(mass_kg: float) -> np.ndarray:
+    """[m g; 0] (6,), g = (0, 0, −9.81)."""
+    return np.array([0.0, 0.0, -mass_kg * STANDARD_GRAVITY, 0.0, 0.0, 0.0])
+
+
+def admissible_momentum_rate(context: TickContext) -> tuple[np.ndarray, np.ndarray] | None:
+    """(ρ, ḣ_a) of stage 1, or None if the solver fails (no support: None)."""
+    basis = context.basis
+    if basis.size == 0:
+        return None
+    inputs, cfg = context.inputs, context.config
+    target = inputs.momentum_rate - gravity_wrench(context.dynamics.mass_kg)
+    weights = respected_weights(inputs.respected, cfg.respected_weight)
+    phi = basis.about_com
+    weighted = phi.T * weights
+    n = basis.size
+    problem = QuadraticProgram(
+        hessian=2.0 * (weighted @ phi + cfg.force_regularization * np.eye(n)),
+        gradient=-2.0 * (weighted @ target),
+        eq_matrix=np.zeros((0, n)),
+        eq_vector=np.zeros(0),
+        ineq_matrix=np.zeros((0, n)),
+        ineq_lower=np.zeros(0),
+        ineq_upper=np.zeros(0),
+        lower_bounds=basis.minimum_weights,
+        upper_bounds=np.full(n, np.inf),
+    )
+    solution = solve(problem, cfg.solver)
+    if not solution.solved or solution.x is None:
+        return None
+    rho = solution.x
+    return rho, phi @ rho + gravity_wrench(context.dynamics.mass_kg)

@@ -1,0 +1,90 @@
+"""What every task and limit of one tick reads: the state, the inputs, the variable layout."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from ...model.dynamics import DynamicsSnapshot, RobotModel
+from ..config import MomentumControllerConfig
+from ..inputs import MomentumInputs
+from .contact import ContactBasis
+from .problem import Variables
+
+
+@dataclass(frozen=True)
+class RobotConstants:
+    """Per robot, what the tasks and limits need that never changes.
+
+    Attributes:
+        upper_body_indices: indices in v of the upper-body joints.
+        default_joint_positions_rad: the standing pose θ₀ (nv − 6,).
+        torque_limits_nm: τ_max (nv − 6,).
+        joint_lower_rad, joint_upper_rad: position limits (nv − 6,).
+        joint_velocity_limits_radps: |θ̇| limits (nv − 6,), inf where none.
+    """
+
+    upper_body_indices: np.ndarray
+    default_joint_positions_rad: np.ndarray
+    torque_limits_nm: np.ndarray
+    joint_lower_rad: np.ndarray
+    joint_upper_rad: np.ndarray
+    joint_velocity_limits_radps: np.ndarray
+
+    @classmethod
+    def of(cls, model: RobotModel) -> RobotConstants:
+        lower, upper = model.joint_position_limits_rad
+        return cls(
+            upper_body_indices=model.velocity_indices(model.description.upper_body_joints),
+            default_joint_positions_rad=model.default_joint_positions(),
+            torque_limits_nm=model.torque_limits_nm,
+            joint_lower_rad=lower,
+            joint_upper_rad=upper,
+            joint_velocity_limits_radps=model.joint_velocity_limits_radps,
+        )
+
+
+@dataclass(frozen=True)
+class TickContext:
+    """One tick of the whole-body QP: x = [v̇; ρ] (see :mod:`.problem`)."""
+
+    dynamics: DynamicsSnapshot
+    inputs: MomentumInputs
+    config: MomentumControllerConfig
+    robot: RobotConstants
+    variables: Variables
+    basis: ContactBasis
+    #: stage 1's (ρ, ḣ_a), None without support (or if stage 1 failed).
+    admissible: tuple[np.ndarray, np.ndarray] | None = None
+
+    @property
+    def joint_positions_rad(self) -> np.ndarray:
+        """θ (nv − 6,): q after the free flyer's 7 coordinates."""
+        return self.dynamics.q[7:]
+
+    @property
+    def joint_velocities_radps(self) -> np.ndarray:
+        """θ̇ (nv − 6,)."""
+        return self.dynamics.v[6:]
+
+    @cached_property
+    def support_jacobian(self) -> np.ndarray:
+        """J_s (6 n_feet, nv): the supporting soles' LOCAL_WORLD_ALIGNED Jacobians stacked."""
+        feet = self.inputs.support_feet
+        if not feet:
+            return np.zeros((0, self.variables.nv))
+        return np.concatenate([self.dynamics.feet[f].jacobian for f in feet])
+
+    @cached_property
+    def generalized_contact_force(self) -> np.ndarray:
+        """J_sᵀ B (nv, n_ρ): the generalised force of the basis forces, Σ J_iᵀ w_i = J_sᵀ B ρ."""
+        if not self.inputs.support_feet:
+            return np.zeros((self.variables.nv, 0))
+        return self.support_jacobian.T @ self.basis.at_soles
+
+    @cached_property
+    def dynamics_rows(self) -> np.ndarray:
+        """[M, −J_sᵀ B] (nv, n): M v̇ + b − J_sᵀ B ρ = [0; τ] as rows over x."""
+        return np.hstack([self.dynamics.mass_matrix, -self.generalized_contact_force])

@@ -1,0 +1,21 @@
+"""Contact-force regularisation: ε ‖ρ‖² (per N²). It spreads each foot's load over its corners,
+keeping the CoPs off the sole edges, and makes the QP strictly convex in ρ."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..context import TickContext
+from ..problem import Objective
+
+
+def objective(context: TickContext) -> Objective | None:
+    n = context.variables.n_rho
+    if n == 0:
+        return None
+    return Objective(
+        "contact_force_regularization",
+        context.variables.on_forces(np.eye(n)),
+        np.zeros(n),
+        np.full(n, context.config.force_regularization),
+    )

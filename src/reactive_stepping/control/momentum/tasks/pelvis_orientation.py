@@ -1,0 +1,43 @@
+"""Pelvis orientation task: the pelvis level, heading with the feet.
+
+    ω̇_pelvis = Rᵀ (K_p log(R_d Rᵀ) − K_d ω),     R_d = level, yaw = the feet's mean heading,
+
+where ω̇_pelvis = v̇[3:6] is the free flyer's angular acceleration in the pelvis frame and
+ω = R v[3:6] its angular velocity in the world. Not in the paper (whose k_d = 0 damps rotation
+but restores no attitude); with the upper-body pose task it holds the trunk upright.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..context import TickContext
+from ..problem import Objective
+from .swing_foot import rotation_error
+
+
+def level_heading_rotation(rotations: list[np.ndarray]) -> np.ndarray:
+    """A level rotation (yaw only) whose heading is the mean of the given frames' x axes."""
+    heading_x = sum(r[0, 0] for r in rotations)
+    heading_y = sum(r[1, 0] for r in rotations)
+    yaw = math.atan2(heading_y, heading_x)
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def objective(context: TickContext) -> Objective | None:
+    cfg = context.config
+    if cfg.pelvis_weight <= 0.0:
+        return None
+    dynamics = context.dynamics
+    rotation = dynamics.base_rotation_in_world
+    desired = level_heading_rotation([k.rotation_in_world for k in dynamics.feet.values()])
+    omega_world = rotation @ dynamics.v[3:6]
+    target = rotation.T @ (
+        cfg.pelvis_kp * rotation_error(desired, rotation) - cfg.pelvis_kd * omega_world
+    )
+    rows = np.zeros((3, context.variables.size))
+    rows[:, 3:6] = np.eye(3)
+    return Objective("pelvis_orientation", rows, target, np.full(3, cfg.pelvis_weight))

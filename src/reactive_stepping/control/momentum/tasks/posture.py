@@ -1,0 +1,25 @@
+"""Posture task (weak): θ̈ = K_p (θ₀ − θ) − K_d θ̇ for every joint, toward the standing pose.
+
+It removes the null space the other tasks leave (mostly the legs' redundancy) and brings the
+legs back to their standing bend after a step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..context import TickContext
+from ..problem import Objective
+
+
+def objective(context: TickContext) -> Objective | None:
+    cfg = context.config
+    if cfg.posture_weight <= 0.0:
+        return None
+    n_j = context.variables.nv - 6
+    rows = np.zeros((n_j, context.variables.size))
+    rows[:, context.variables.joint_acceleration] = np.eye(n_j)
+    target = cfg.posture_kp * (
+        context.robot.default_joint_positions_rad - context.joint_positions_rad
+    ) - cfg.posture_kd * context.joint_velocities_radps
+    return Objective("posture", rows, target, np.full(n_j, cfg.posture_weight))

@@ -1,0 +1,55 @@
+"""Swing-foot task (paper stage 2): J_sw v̇ + J̇_sw v = a_sw, with the PD
+
+    a_sw = [K_p (p_d − p) + K_d (v_d − v);  K_p,R log(R_d Rᵀ) + K_d,R (ω_d − ω)]
+
+(LOCAL_WORLD_ALIGNED: the sole origin's linear acceleration and the angular one, world axes).
+Linear and angular parts are each clipped to a maximum norm: a PD on a far target would ask for
+hundreds of m/s², met only by flailing the rest of the body.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from ..context import TickContext
+from ..problem import Objective
+
+
+def clip_norm(vector: np.ndarray, limit: float) -> np.ndarray:
+    """``vector`` scaled down to norm ``limit`` if longer (direction kept)."""
+    norm = math.sqrt(float(vector @ vector))
+    return vector if norm <= limit else vector * (limit / norm)
+
+
+def rotation_error(desired: np.ndarray, current: np.ndarray) -> np.ndarray:
+    """Rotation vector log(R_d Rᵀ), world axes: the rotation taking ``current`` to ``desired``."""
+    return np.asarray(pin.log3(desired @ current.T))
+
+
+def objective(context: TickContext) -> Objective | None:
+    swing = context.inputs.swing
+    if swing is None:
+        return None
+    cfg = context.config
+    kin = context.dynamics.feet[swing.foot]
+    linear = cfg.swing_kp * (swing.position_in_world_m - kin.position_in_world_m) + cfg.swing_kd * (
+        swing.velocity_in_world[:3] - kin.velocity_in_world[:3]
+    )
+    angular = cfg.swing_rotation_kp * rotation_error(
+        swing.rotation_in_world, kin.rotation_in_world
+    ) + cfg.swing_rotation_kd * (swing.velocity_in_world[3:] - kin.velocity_in_world[3:])
+    desired = np.concatenate(
+        [
+            clip_norm(linear, cfg.swing_max_acceleration_mps2),
+            clip_norm(angular, cfg.swing_max_angular_acceleration_radps2),
+        ]
+    )
+    return Objective(
+        "swing_foot",
+        context.variables.on_acceleration(kin.jacobian),
+        desired - kin.bias_acceleration,
+        np.full(6, cfg.swing_weight),
+    )

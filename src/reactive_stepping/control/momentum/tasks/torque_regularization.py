@@ -1,0 +1,23 @@
+"""Torque regularisation: ‖τ / τ_max‖², τ = S (M v̇ + b − J_sᵀ B ρ) (stage 3 as rows over x).
+
+It keeps the torques of light links (neck, clavicles, wrists) small relative to their motors
+when the momentum task could be met by whipping them; the hard bound is
+:mod:`..limits.torque`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..context import TickContext
+from ..problem import Objective
+
+
+def objective(context: TickContext) -> Objective | None:
+    weight = context.config.torque_weight
+    if weight <= 0.0:
+        return None
+    scale = 1.0 / context.robot.torque_limits_nm
+    rows = context.dynamics_rows[6:] * scale[:, None]
+    target = -context.dynamics.nonlinear_effects[6:] * scale
+    return Objective("torque_regularization", rows, target, np.full(scale.size, weight))
