@@ -70,20 +70,20 @@ class MomentumControllerConfig:
     upper_body_weight: float = 1.0
     posture_weight: float = 0.05
     realize_weights_linear: tuple[float, float, float, float, float, float] = (
-        1.0e3,
-        1.0e3,
-        1.0e3,
-        1.0e3,
-        1.0e3,
-        1.0e3,
+        100.0,
+        100.0,
+        100.0,
+        1.0,
+        1.0,
+        1.0,
     )
     realize_weights_angular: tuple[float, float, float, float, float, float] = (
-        1.0e3,
-        1.0e3,
-        1.0e3,
+        100.0,
+        100.0,
+        100.0,
         1.0,
         1.0,
-        1.0e3,
+        100.0,
     )
     torque_weight: float = 10.0
     acceleration_regularization: float = 1.0e-6
@@ -100,7 +100,7 @@ class MomentumControllerConfig:
     posture_kp: float = 25.0
     posture_kd: float = 10.0
     joint_limit_margin_rad: float = 0.03
-    joint_limit_time_constant_s: float = 0.05
+    joint_limit_time_constant_s: float = 0.02
     joint_limit_response_s: float = 0.02
     solver: str = "daqp"
     two_stage: bool = True
@@ -254,6 +254,8 @@ class SteppingConfig:
             come within 2 cm of it, so the paper's test alone can keep the foot up until a fall.
         liftoff_clearance_m: the swing foot has left the ground once unloaded and its lowest
             sole corner is this high; only then can lifting end or a touchdown count.
+        landing_press_m: in landing the swing target may lie this far below the ground (not
+            deeper), so that the sole presses on the ground and loads.
         touchdown_max_tilt_deg / touchdown_height_m: touchdown needs the swing foot loaded
             (force sensing), its sole tilted less than this from level and its lowest corner
             this close to the ground (a swing foot pressed against the other leg also reads a
@@ -294,6 +296,7 @@ class SteppingConfig:
     touchdown_max_tilt_deg: float = 10.0
     liftoff_clearance_m: float = 0.01
     touchdown_height_m: float = 0.01
+    landing_press_m: float = 0.02
 
 
 @dataclass(frozen=True)

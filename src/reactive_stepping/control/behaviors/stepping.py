@@ -276,9 +276,16 @@ class ReactiveStep:
             # would step to: lifting it and putting it back changes nothing while the body keeps
             # falling (after a long first step the target often lies at the front foot). The
             # farther foot then steps, kept clear of the other by the collision avoidance.
-            corners = corners_in_sole[nearer]
-            sole_length = float(np.ptp(corners[:, 0]))
-            if distance[nearer] >= config.stepping.min_useful_step_sole_lengths * sole_length:
+            # Where the nearer foot would step: the target kept within the step length of the
+            # other (then supporting) foot, as in the swing.
+            support_xy = dynamics.feet[farther].position_in_world_m[:2]
+            reach = target[:2] - support_xy
+            length = float(np.linalg.norm(reach))
+            limit = config.stepping.max_step_length_m
+            landing = support_xy + (reach * (limit / length) if length > limit else reach)
+            step = float(np.linalg.norm(landing - dynamics.feet[nearer].position_in_world_m[:2]))
+            sole_length = float(np.ptp(corners_in_sole[nearer][:, 0]))
+            if step >= config.stepping.min_useful_step_sole_lengths * sole_length:
                 return nearer, farther
         return farther, nearer
 
@@ -306,7 +313,11 @@ class ReactiveStep:
         if phase is Phase.LANDING and cfg.landing_reaches_ground:
             length = max(length, distance)
         s_proj = com + length * ray / distance
-        s_proj[2] = min(s_proj[2], cfg.max_swing_height_m)
+        # Not deep into the floor (the paper's L can reach past s_des, below the ground); in
+        # landing a little below it, so that the sole presses on the ground and loads rather
+        # than coming to rest on it unloaded (a touchdown is detected by force sensing).
+        floor = -cfg.landing_press_m if phase is Phase.LANDING else 0.0
+        s_proj[2] = min(max(s_proj[2], floor), cfg.max_swing_height_m)
         if phase is Phase.LANDING and swing_pos is not None and cfg.landing_descent_slope > 0.0:
             # Come down only near the target: height at most slope × horizontal distance to go.
             to_go = s_proj[:2] - swing_pos[:2]
@@ -518,7 +529,42 @@ class ReactiveStep:
             self.phase = Phase.LANDING
             self._previous_target = None  # s_proj jumps with L: no velocity across the switch
             s_proj = self.swing_target(com, target, support_pos, self.phase, swing_pos)
+        if cfg.collision_avoidance:
+            s_proj[:2] = self._pass_beside_support(dynamics, s_proj[:2], swing_pos[:2])
         return raw_target, target, s_proj, avoided
+
+    def _pass_beside_support(
+        self, dynamics: DynamicsSnapshot, target_xy: np.ndarray, swing_xy: np.ndarray
+    ) -> np.ndarray:
+        """The swing target kept beside the support sole until the swing foot has passed it.
+
+        In the support sole's frame (x along its heading, y toward the side the swing foot
+        lifted from), while the swing sole still overlaps the support sole along x
+        (|x_sw| < 2 a + c, a the half length, c the landing clearance) or lies on the other
+        side of it from the target, the target's y is kept at least 2 b + c (b the half width):
+        the straight path of a swing foot to a target in front of (or behind) the support foot
+        would otherwise run into it, which the paper's triangle, a test on the target alone,
+        does not see."""
+        cfg = self.config.stepping
+        support = dynamics.feet[self.support_foot]
+        heading = support.rotation_in_world[:2, 0]
+        heading = heading / max(float(np.linalg.norm(heading)), 1e-9)
+        lateral = np.array([-heading[1], heading[0]])
+        origin = support.position_in_world_m[:2]
+        reference = self._liftoff_xy if self._liftoff_xy is not None else swing_xy
+        if float(lateral @ (reference - origin)) < 0.0:
+            lateral = -lateral
+        half_length, half_width = self._sole_half_sizes[self.support_foot]
+        clearance = cfg.landing_clearance_m
+        swing_along = float(heading @ (swing_xy - origin))
+        target_along = float(heading @ (target_xy - origin))
+        target_across = float(lateral @ (target_xy - origin))
+        width = 2.0 * half_width + clearance
+        alongside = abs(swing_along) < 2.0 * half_length + clearance
+        behind = swing_along * target_along < 0.0
+        if target_across >= width or not (alongside or behind):
+            return target_xy
+        return origin + target_along * heading + width * lateral
 
     def _keep_on_swing_side(
         self, dynamics: DynamicsSnapshot, target_xy: np.ndarray, width_m: float
