@@ -10,15 +10,16 @@ from typing import Any
 import numpy as np
 import pytest
 
-from reactive_stepping.control.contact_wrench import ContactWrenchSolution, FootReaction
-from reactive_stepping.control.inverse_dynamics import InverseDynamicsResult
+from reactive_stepping.control.momentum import ContactSolution
+from reactive_stepping.control.momentum.contact import FootReaction
+from reactive_stepping.control.momentum.inverse_dynamics import InverseDynamicsResult
 from reactive_stepping.frozen import LazyFields, frozen_from_fields, frozen_with_lazy_fields
 from reactive_stepping.model.description import load_robot
 from reactive_stepping.model.dynamics import DynamicsSnapshot, FootKinematics, RobotModel
 
 
 @pytest.mark.parametrize(
-    "cls", [FootReaction, InverseDynamicsResult, ContactWrenchSolution], ids=lambda c: c.__name__
+    "cls", [FootReaction, InverseDynamicsResult, ContactSolution], ids=lambda c: c.__name__
 )
 def test_same_object_as_the_constructor(cls: type) -> None:
     values = {f.name: np.full(3, float(i)) for i, f in enumerate(dataclasses.fields(cls))}

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from reactive_stepping.control.capture_point_stepping import (
+from reactive_stepping.control.behaviors.capture_point import (
     CapturePointConfig,
     CapturePointController,
     CapturePointStep,
@@ -26,7 +26,7 @@ from reactive_stepping.control.capture_point_stepping import (
 )
 from reactive_stepping.control.controller import CONTROLLER_KINDS, ControlOutput
 from reactive_stepping.control.inputs import RespectedMomentum
-from reactive_stepping.control.stepping import Phase
+from reactive_stepping.control.behaviors.stepping import Phase
 from reactive_stepping.errors import InvalidInputError, UnknownNameError
 from reactive_stepping.model.description import load_robot
 from reactive_stepping.model.dynamics import RobotModel

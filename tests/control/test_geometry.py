@@ -3,14 +3,15 @@
 import numpy as np
 import pytest
 
-from reactive_stepping.control.collision_avoidance import (
+from reactive_stepping.control.behaviors.collision_avoidance import (
     avoid_support_foot,
     cross2,
     triangle_vertices,
 )
 from reactive_stepping.control.config import IndicatorGains
-from reactive_stepping.control.desired_cop import STANDARD_GRAVITY, desired_cop
-from reactive_stepping.control.support_polygon import SupportPolygon
+from reactive_stepping.control.geometry.desired_cop import desired_cop
+from reactive_stepping.model.dynamics import STANDARD_GRAVITY
+from reactive_stepping.control.geometry.support_polygon import SupportPolygon
 
 SQUARE = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0], [0.2, 0.1]])
 
@@ -112,53 +113,8 @@ def test_avoidance_keeps_the_side_it_chose():
     assert np.sign(first[0]) == np.sign(second[0])
 
 
-def test_hull_of_3d_points_ignores_z_and_matches_the_python_path(monkeypatch):
-    """Sole corners (m, 3) go into from_points as they are; the compiled and the plain-Python
-    hull give the same vertices, bit for bit."""
-    from reactive_stepping.control import support_polygon as module
-
-    rng = np.random.default_rng(2)
-    sole = np.array([[0.11, 0.055, 0.0], [-0.11, 0.055, 0.0], [-0.11, -0.055, 0.0]])
-    offset = np.array([0.0, 0.09, 0.0])
-    sets = [np.vstack([sole + offset, sole - offset])]
-    sets += [rng.normal(size=(int(rng.integers(3, 20)), 3)) for _ in range(50)]
-    compiled = [SupportPolygon.from_points(points).vertices for points in sets]
-    monkeypatch.setattr(module, "_USE_KERNELS", False)
-    for points, vertices in zip(sets, compiled, strict=True):
-        np.testing.assert_array_equal(SupportPolygon.from_points(points).vertices, vertices)
-        np.testing.assert_array_equal(SupportPolygon.from_points(points[:, :2]).vertices, vertices)
-
-
 def _random_rotation(rng: np.random.Generator) -> np.ndarray:
     q, r = np.linalg.qr(rng.normal(size=(3, 3)))
     return q * np.sign(np.diag(r))
 
 
-def test_soles_polygon_matches_the_corner_array_form(monkeypatch):
-    """soles_polygon (compiled: the corners without the corner array) gives the hull of
-    from_points(p + c Rᵀ ...), to rounding (bit for bit on FMA hardware with OpenBLAS), for one
-    and two soles; with ``REACTIVE_STEPPING_JIT=0`` it is that NumPy form."""
-    from reactive_stepping.control import support_polygon as module
-
-    rng = np.random.default_rng(5)
-    sole = np.array(
-        [[0.11, 0.055, 0.0], [-0.11, 0.055, 0.0], [-0.11, -0.055, 0.0], [0.11, -0.055, 0.0]]
-    )
-    cases = []
-    for _ in range(200):
-        positions = [rng.normal(size=3) * 0.2 for _ in range(2)]
-        rotations = [_random_rotation(rng) for _ in range(2)]
-        corners = [sole, np.ascontiguousarray(rng.normal(size=(4, 3)) * 0.1)]
-        cases += [(positions[:n], rotations[:n], corners[:n]) for n in (1, 2)]
-    results = [module.soles_polygon(*case).vertices for case in cases]
-    monkeypatch.setattr(module, "_USE_KERNELS", False)
-    for (positions, rotations, corners), vertices in zip(cases, results, strict=True):
-        points = np.concatenate(
-            [p + c @ r.T for p, r, c in zip(positions, rotations, corners, strict=True)]
-        )
-        expected = SupportPolygon.from_points(points).vertices
-        assert vertices.shape == expected.shape
-        np.testing.assert_allclose(vertices, expected, rtol=0.0, atol=1e-12)
-        np.testing.assert_array_equal(
-            module.soles_polygon(positions, rotations, corners).vertices, expected
-        )

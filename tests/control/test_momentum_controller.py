@@ -1,14 +1,18 @@
-"""The momentum controller (stages 1-3) on the paper humanoid, with no simulator.
+"""The momentum controller (stage 1, the stage-2 QP, stage 3) on the paper humanoid, with no
+simulator.
 
 Each test hands :meth:`MomentumController.compute` a dynamics snapshot of a perturbed standing
 state (random joint offsets and velocities) and checks the math of DESIGN.md §3:
 
-- an admissible ḣ_d is produced exactly: A_G v̇ + Ȧ_G v = ḣ_d;
-- an inadmissible one keeps the respected momentum and gives up the other;
+- an admissible ḣ_d is produced: A_G v̇ + Ȧ_G v = ḣ_d (to the QP's weighting);
+- an inadmissible one keeps the respected momentum and gives up the other (stage 1);
 - every foot's CoP lies in its sole and its force in the friction pyramid;
 - the supporting feet do not accelerate: J v̇ + J̇ v = 0;
-- stage 3 is consistent with stages 1-2 (the floating-base rows of M v̇ + b − Σ Jᵀ w vanish);
-- torques are finite and within the motor limits, whatever finite input it is given.
+- stage 3 is consistent: the floating-base rows of M v̇ + b − Σ Jᵀ w vanish, and the momentum
+  rate of the motion equals the contact wrench's (Newton-Euler);
+- torques are finite and within the motor limits, whatever finite input it is given, and the
+  joint-limit bounds hold;
+- the QP assembled from the tasks is the sum of their objectives, and the two solvers agree.
 """
 
 from __future__ import annotations
@@ -21,7 +25,9 @@ from scipy.spatial.transform import Rotation
 
 from reactive_stepping.control.config import MomentumControllerConfig
 from reactive_stepping.control.inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
-from reactive_stepping.control.momentum_controller import MomentumController, MomentumControlResult
+from reactive_stepping.control.momentum import MomentumController, MomentumControlResult
+from reactive_stepping.control.momentum.limits import joint_position
+from reactive_stepping.control.momentum.problem import assemble
 from reactive_stepping.errors import ControllerError
 from reactive_stepping.model import DynamicsSnapshot, RobotModel, load_robot
 
@@ -91,7 +97,7 @@ def make_inputs(
 
 
 def achieved_momentum_rate(dynamics: DynamicsSnapshot, result: MomentumControlResult) -> np.ndarray:
-    """ḣ = A_G v̇ + Ȧ_G v of the stage-2 accelerations."""
+    """ḣ = A_G v̇ + Ȧ_G v of the QP's accelerations."""
     return dynamics.centroidal_matrix @ result.joint_accelerations + dynamics.centroidal_bias
 
 
@@ -107,24 +113,30 @@ def test_admissible_momentum_rate_is_achieved(model, controller, seed, respected
     inputs = make_inputs(model, ADMISSIBLE_LINEAR_N, ADMISSIBLE_ANGULAR_NM, respected)
     result = controller.compute(dynamics, inputs)
     error = achieved_momentum_rate(dynamics, result) - inputs.momentum_rate
-    assert np.max(np.abs(error)) <= 1e-6, (
-        f"ḣ − ḣ_d = {error} (l̇ in N, k̇ in N·m); stage 1 gave ḣ_a − ḣ_d = "
-        f"{result.contact.admissible_momentum_rate - inputs.momentum_rate}"
-    )
+    # Stage 1 meets an admissible ḣ_d to its regularisation; stage 2 trades the given-up rows
+    # (weight 1) against the motion tasks, the respected ones (weight 100) only slightly.
+    assert np.max(np.abs(error)) <= 0.01 * weight_n(model), f"ḣ − ḣ_d = {error}"
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_stage2_realises_the_admissible_rate(model, controller, seed):
-    """Stage 2 holds A_G v̇ + Ȧ_G v = ḣ_a (hard constraint), admissible input or not."""
-    dynamics = perturbed_dynamics(model, seed)
-    for angular in (ADMISSIBLE_ANGULAR_NM, INADMISSIBLE_ANGULAR_NM):
-        for respected in RespectedMomentum:
-            inputs = make_inputs(model, ADMISSIBLE_LINEAR_N, angular, respected)
-            result = controller.compute(dynamics, inputs)
-            error = (
-                achieved_momentum_rate(dynamics, result) - result.contact.admissible_momentum_rate
+def test_motion_and_contact_wrench_satisfy_newton_euler(model, controller, seed):
+    """A_G v̇ + Ȧ_G v = Φ ρ + [m g; 0]: the momentum rate of the motion is the one the contact
+    forces produce (the floating-base rows), whatever the tasks traded."""
+    for label, inputs in _cases(model, seed):
+        dynamics = perturbed_dynamics(model, seed)
+        result = controller.compute(dynamics, inputs)
+        rate = achieved_momentum_rate(dynamics, result)
+        wrench = np.zeros(6)
+        com = dynamics.com_position_in_world_m
+        for name, reaction in result.contact.reactions.items():
+            origin = dynamics.feet[name].position_in_world_m
+            wrench[:3] += reaction.force_in_world_n
+            wrench[3:] += reaction.torque_at_sole_in_world_nm + np.cross(
+                origin - com, reaction.force_in_world_n
             )
-            assert np.max(np.abs(error)) <= 1e-6, f"{respected}: ḣ − ḣ_a = {error}"
+        wrench[2] -= weight_n(model)
+        assert np.allclose(rate, wrench, atol=1e-6 * weight_n(model)), (label, rate - wrench)
+        assert np.allclose(result.contact.admissible_momentum_rate, wrench, atol=1e-6), label
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -133,12 +145,13 @@ def test_inadmissible_rate_with_linear_respected_keeps_linear(model, controller,
     inputs = make_inputs(
         model, ADMISSIBLE_LINEAR_N, INADMISSIBLE_ANGULAR_NM, RespectedMomentum.LINEAR
     )
-    result = controller.compute(dynamics, inputs)
-    rate = achieved_momentum_rate(dynamics, result)
-    linear_error = rate[:3] - inputs.linear_momentum_rate_n
-    assert np.max(np.abs(linear_error)) <= 1e-6 * weight_n(model), f"l̇ − l̇_d = {linear_error} N"
-    angular_error = np.linalg.norm(rate[3:] - inputs.angular_momentum_rate_nm)
-    assert angular_error > 10.0, f"k̇ was met to {angular_error} N·m: the input was admissible"
+    context = controller.context(dynamics, inputs)
+    assert context.admissible is not None
+    _, admissible = context.admissible
+    linear_error = admissible[:3] - inputs.linear_momentum_rate_n
+    assert np.max(np.abs(linear_error)) <= 1e-3 * weight_n(model), f"l̇ − l̇_d = {linear_error}"
+    angular_error = np.linalg.norm(admissible[3:] - inputs.angular_momentum_rate_nm)
+    assert angular_error > 10.0, f"k̇ was met to {angular_error} N·m: not inadmissible"
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -147,14 +160,14 @@ def test_inadmissible_rate_with_angular_respected_keeps_angular(model, controlle
     inputs = make_inputs(
         model, ADMISSIBLE_LINEAR_N, INADMISSIBLE_ANGULAR_NM, RespectedMomentum.ANGULAR
     )
-    result = controller.compute(dynamics, inputs)
-    rate = achieved_momentum_rate(dynamics, result)
-    tolerance = 1e-6 * weight_n(model)  # N, and N·m for a 1 m lever
-    angular_error = rate[3:] - inputs.angular_momentum_rate_nm
-    assert np.max(np.abs(angular_error)) <= tolerance, f"k̇ − k̇_d = {angular_error} N·m"
-    vertical_error = rate[2] - inputs.linear_momentum_rate_n[2]
-    assert abs(vertical_error) <= tolerance, f"l̇_z − l̇_z,d = {vertical_error} N"
-    horizontal_error = np.linalg.norm(rate[:2] - inputs.linear_momentum_rate_n[:2])
+    context = controller.context(dynamics, inputs)
+    assert context.admissible is not None
+    _, admissible = context.admissible
+    angular_error = admissible[3:] - inputs.angular_momentum_rate_nm
+    assert np.max(np.abs(angular_error)) <= 1e-3 * weight_n(model), f"k̇ − k̇_d = {angular_error}"
+    vertical_error = admissible[2] - inputs.linear_momentum_rate_n[2]
+    assert abs(vertical_error) <= 1e-3 * weight_n(model), f"l̇_z − l̇_z,d = {vertical_error} N"
+    horizontal_error = np.linalg.norm(admissible[:2] - inputs.linear_momentum_rate_n[:2])
     assert horizontal_error > 10.0, f"horizontal l̇ was met to {horizontal_error} N"
 
 
@@ -234,34 +247,104 @@ def test_support_feet_do_not_accelerate(model, controller, seed):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_inverse_dynamics_is_consistent_and_within_limits(model, controller, seed):
-    dynamics = perturbed_dynamics(model, seed)
-    limits = model.torque_limits_nm
+def test_support_feet_do_not_accelerate(model, controller, seed):
     for label, inputs in _cases(model, seed):
+        dynamics = perturbed_dynamics(model, seed)
+        result = controller.compute(dynamics, inputs)
+        for name in inputs.support_feet:
+            kin = dynamics.feet[name]
+            acceleration = kin.jacobian @ result.joint_accelerations + kin.bias_acceleration
+            assert np.max(np.abs(acceleration)) <= 1e-6, f"{label}: {name} {acceleration}"
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_inverse_dynamics_is_consistent_and_within_limits(model, controller, seed):
+    for label, inputs in _cases(model, seed):
+        dynamics = perturbed_dynamics(model, seed)
         result = controller.compute(dynamics, inputs)
         assert not result.fallback, label
-        # floating-base rows of M v̇ + b − Σ Jᵀ w: zero when v̇ and the wrenches agree
         assert result.inverse_dynamics.base_residual <= 1e-6, (
             f"{label}: base-row residual {result.inverse_dynamics.base_residual}"
         )
-        torques = result.torques_nm
-        assert torques.shape == limits.shape
-        assert np.all(np.isfinite(torques)), label
-        assert np.all(np.abs(torques) <= limits), label
+        ratio = np.abs(result.inverse_dynamics.unclipped_torques_nm) / model.torque_limits_nm
+        assert np.max(ratio) <= 1.0 + 1e-6, f"{label}: torque ratio {np.max(ratio)}"
+        assert not result.inverse_dynamics.saturated, label
 
 
-def test_small_admissible_input_needs_no_torque_clipping(model, controller):
-    dynamics = perturbed_dynamics(model, 0)
-    inputs = make_inputs(
-        model, ADMISSIBLE_LINEAR_N, ADMISSIBLE_ANGULAR_NM, RespectedMomentum.LINEAR
-    )
+@pytest.mark.parametrize("seed", SEEDS)
+def test_joint_accelerations_respect_the_joint_limit_bounds(model, controller, seed):
+    """θ̈ within the joint-position bounds (limits/joint_position.py) whenever no limit had to be
+    softened; and a joint driven fast toward its stop is braked."""
+    for label, inputs in _cases(model, seed):
+        dynamics = perturbed_dynamics(model, seed)
+        result = controller.compute(dynamics, inputs)
+        if result.relaxed:
+            continue
+        bounds = joint_position.bounds(controller.context(dynamics, inputs))
+        joint_acc = result.joint_accelerations[6:]
+        assert np.all(joint_acc >= bounds.lower - 1e-6), label
+        assert np.all(joint_acc <= bounds.upper + 1e-6), label
+
+
+def test_a_knee_straightening_fast_onto_its_stop_is_braked(model, controller):
+    """Knees 0.05 rad from their stop at 0, straightening at 3 rad/s: the QP decelerates them so
+    that they stop at the margin, well before reaching the stop."""
+    q = model.standing_configuration()
+    v = np.zeros(model.nv)
+    cfg = controller.config
+    for foot in ("left", "right"):
+        k = model.joint_velocity_index(f"{foot}_knee")
+        q[k + 1] = 0.05
+        v[k] = -3.0
+    dynamics = model.compute(q, v)
+    inputs = make_inputs(model, ADMISSIBLE_LINEAR_N, ADMISSIBLE_ANGULAR_NM, RespectedMomentum.LINEAR)
     result = controller.compute(dynamics, inputs)
-    assert not result.inverse_dynamics.saturated
-    ratio = np.max(np.abs(result.inverse_dynamics.unclipped_torques_nm) / model.torque_limits_nm)
-    assert ratio < 1.0
+    for foot in ("left", "right"):
+        k = model.joint_velocity_index(f"{foot}_knee")
+        allowed_velocity = (0.05 - cfg.joint_limit_margin_rad) / cfg.joint_limit_time_constant_s
+        needed = (-allowed_velocity + 3.0) / cfg.joint_limit_response_s
+        assert result.joint_accelerations[k] >= needed - 1e-6, (foot, result.relaxed)
 
 
-# --------------------------------------------------------------------------- robustness
+def test_assembled_qp_is_the_sum_of_the_task_objectives(model, controller):
+    """½ xᵀ H x + gᵀ x + Σ ‖W^½ b‖² = Σ_tasks ‖W^½ (A x − b)‖² + ε ‖x‖² at random x."""
+    dynamics = perturbed_dynamics(model, 3)
+    inputs = _cases(model, 3)[-1][1]
+    context = controller.context(dynamics, inputs)
+    objectives = controller.objectives(context)
+    n = context.variables.size
+    eps = controller.config.acceleration_regularization
+    problem = assemble(n, objectives, [], [], eps)
+    constant = sum(float(o.target @ (o.weights * o.target)) for o in objectives)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        x = rng.normal(size=n)
+        value = 0.5 * x @ problem.hessian @ x + problem.gradient @ x + constant
+        expected = sum(o.cost(x) for o in objectives) + eps * float(x @ x)
+        assert value == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.mark.parametrize("seed", SEEDS[:3])
+def test_daqp_and_proxqp_find_the_same_solution(model, seed):
+    """One problem, two maintained solvers: the same v̇ and forces to solver tolerance."""
+    daqp = MomentumController(model)
+    proxqp = MomentumController(model, MomentumControllerConfig(solver="proxqp"))
+    for label, inputs in _cases(model, seed):
+        dynamics = perturbed_dynamics(model, seed)
+        a = daqp.compute(dynamics, inputs)
+        b = proxqp.compute(dynamics, inputs)
+        assert a.relaxed == b.relaxed, label
+        assert np.allclose(a.torques_nm, b.torques_nm, atol=1e-3 * np.max(model.torque_limits_nm)), label
+
+
+def test_the_same_inputs_give_the_same_torques_bit_for_bit(model, controller):
+    dynamics = perturbed_dynamics(model, 1)
+    for _, inputs in _cases(model, 1):
+        first = controller.compute(dynamics, inputs).torques_nm
+        second = MomentumController(model).compute(dynamics, inputs).torques_nm
+        assert np.array_equal(first, second)
+
+
 def test_random_finite_inputs_never_give_non_finite_torques(model, controller):
     rng = np.random.default_rng(2024)
     limits = model.torque_limits_nm
@@ -376,111 +459,14 @@ def test_non_finite_input_is_rejected(model, controller, bad):
         controller.compute(dynamics, inputs)
 
 
-@pytest.mark.parametrize("path", ["compiled", "numpy"])
-@pytest.mark.parametrize(
-    "where", ["linear", "angular", "upper body", "swing position", "swing velocity"]
-)
-def test_every_non_finite_input_is_rejected_before_any_solve(model, monkeypatch, path, where):
-    """A NaN in any value input raises, on the one-call kernel path (which checks them first)
-    as on the NumPy path, and the controller then still computes the next tick."""
-    from reactive_stepping.control import momentum_controller as module
+def test_unknown_solver_is_a_clear_error(model):
+    from reactive_stepping.errors import InvalidInputError
 
-    if path == "numpy":
-        monkeypatch.setattr(module, "_USE_KERNELS", False)
-    elif not module._USE_KERNELS:
-        pytest.skip("compiled kernels disabled")
-    controller = MomentumController(model)
-    dynamics = perturbed_dynamics(model, 1)
-    kin = dynamics.feet["right"]
-    values = {
-        "linear": np.array([0.0, 0.0, weight_n(model)]),
-        "angular": np.zeros(3),
-        "upper body": upper_body_zero(model).astype(float),
-        "swing position": kin.position_in_world_m + np.array([0.0, 0.0, 0.05]),
-        "swing velocity": np.zeros(6),
-    }
-    good = dict(values)
-    values[where] = values[where].copy()
-    values[where][1] = np.nan
-
-    def inputs_of(v: dict[str, np.ndarray]) -> MomentumInputs:
-        swing = SwingFootTarget("right", v["swing position"], np.eye(3), v["swing velocity"])
-        return make_inputs(
-            model,
-            v["linear"],
-            v["angular"],
-            RespectedMomentum.LINEAR,
-            support=("left",),
-            swing=swing,
-            upper=v["upper body"],
-        )
-
-    with pytest.raises(ControllerError, match="NaN or infinite"):
-        controller.compute(dynamics, inputs_of(values))
-    assert np.isfinite(controller.compute(dynamics, inputs_of(good)).torques_nm).all()
-
-
-def test_swing_target_may_be_given_as_sequences(model, controller):
-    """A swing target whose position, rotation and velocity are lists gives the torques of the
-    same values as arrays (no numba typing of Python lists)."""
-    import warnings
-
-    dynamics = perturbed_dynamics(model, 3)
-    position = dynamics.feet["right"].position_in_world_m + np.array([0.02, 0.0, 0.05])
-    weight = np.array([0.0, 0.0, weight_n(model)])
-
-    def torques(swing: SwingFootTarget) -> np.ndarray:
-        inputs = make_inputs(
-            model, weight, np.zeros(3), RespectedMomentum.ANGULAR, ("left",), swing
-        )
-        return controller.compute(dynamics, inputs).torques_nm
-
-    as_arrays = torques(SwingFootTarget("right", position, np.eye(3), np.zeros(6)))
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")  # numba's reflected-list deprecation would raise
-        rotation: Any = np.eye(3).tolist()  # sequences on purpose, not the annotated arrays
-        velocity: Any = [0.0] * 6
-        as_lists = torques(SwingFootTarget("right", position.tolist(), rotation, velocity))
-    np.testing.assert_array_equal(as_lists, as_arrays)
+    controller = MomentumController(model, MomentumControllerConfig(solver="quadprog"))
+    inputs = make_inputs(model, ADMISSIBLE_LINEAR_N, ADMISSIBLE_ANGULAR_NM, RespectedMomentum.LINEAR)
+    with pytest.raises(InvalidInputError, match="daqp"):
+        controller.compute(perturbed_dynamics(model, 0), inputs)
 
 
 def test_default_config_is_used_when_none_given(model):
     assert MomentumController(model).config == MomentumControllerConfig()
-
-
-def test_finiteness_check_of_kernel_made_arrays_is_compiled(monkeypatch):
-    """Inputs built by numba kernels (float64 arrays whose dtype is equal to, not the same object
-    as, np.dtype(float)) take the compiled finiteness test, and a NaN among them is caught."""
-    import numba
-
-    from reactive_stepping.control import momentum_controller as module
-
-    if not module._USE_KERNELS:
-        pytest.skip("compiled kernels disabled")
-    made = numba.njit(lambda n: np.zeros(n))(3)
-    calls = []
-    compiled = module.k_all_finite
-
-    def spy(arrays):
-        calls.append(len(arrays))
-        return compiled(arrays)
-
-    monkeypatch.setattr(module, "k_all_finite", spy)
-    assert module._all_finite([made, made.copy()])
-    bad = made.copy()
-    bad[1] = np.nan
-    assert not module._all_finite([made, bad])
-    assert calls == [2, 2]
-
-
-def test_upper_body_accelerations_may_be_any_sequence(model, controller):
-    """θ̈_d^u given as a list gives the torques of the same values as an array."""
-    dynamics = perturbed_dynamics(model, 7)
-    upper = np.linspace(-0.5, 0.5, len(model.description.upper_body_joints))
-    weight = np.array([0.0, 0.0, weight_n(model)])
-    as_array = make_inputs(model, weight, np.zeros(3), RespectedMomentum.LINEAR, upper=upper)
-    as_list = make_inputs(
-        model, weight, np.zeros(3), RespectedMomentum.LINEAR, upper=upper.tolist()
-    )
-    first = controller.compute(dynamics, as_array).torques_nm
-    np.testing.assert_array_equal(controller.compute(dynamics, as_list).torques_nm, first)

@@ -17,7 +17,7 @@ BACKWARD = Push(100.0, 0.5, 180.0, 0.5)
 
 
 def test_build_controller_makes_the_baseline_with_its_overrides():
-    from reactive_stepping.control.capture_point_stepping import CapturePointController
+    from reactive_stepping.control.behaviors.capture_point import CapturePointController
 
     scenario = Scenario(
         controller="capture-point", config_overrides={"capture_point.swing_duration_s": 0.35}

@@ -10,7 +10,6 @@ import pinocchio as pin
 import pytest
 
 from reactive_stepping.model import RobotModel
-from reactive_stepping.model import dynamics as dynamics_module
 
 N_STATES = 50
 
@@ -28,26 +27,15 @@ def _random_states(robot: RobotModel, seed: int) -> list[tuple[np.ndarray, np.nd
     return states
 
 
-def test_kernel_snapshot_matches_the_plain_one(
-    robot: RobotModel, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    if not dynamics_module._USE_KERNELS:
-        pytest.skip("compiled kernels disabled")
-    fields = ("mass_matrix", "centroidal_matrix", "nonlinear_effects", "base_rotation_in_world")
-    for q, v in _random_states(robot, seed=3):
-        compiled = robot.compute(q, v)
-        # the rotation Pinocchio's own forward kinematics left for the free flyer
-        np.testing.assert_array_equal(compiled.base_rotation_in_world, robot._data.oMi[1].rotation)
-        with monkeypatch.context() as patch:
-            patch.setattr(dynamics_module, "_USE_KERNELS", False)
-            plain = robot.compute(q, v)
-        for name in fields:
-            a, b = getattr(compiled, name), getattr(plain, name)
-            np.testing.assert_array_equal(a, b, err_msg=name)
-            assert np.array_equal(np.signbit(a), np.signbit(b)), name
-        for name in ("centroidal_momentum", "com_velocity_in_world_mps"):
-            a, b = getattr(compiled, name), getattr(plain, name)
-            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=name)
+def test_hip_positions_and_straight_leg_lengths(robot: RobotModel) -> None:
+    """The hip is the leg's first joint; with every leg joint at zero the leg is straight, so the
+    hip-to-sole distance is the longest the leg gets (longer than standing, knees bent)."""
+    snapshot = robot.compute(robot.standing_configuration(), np.zeros(robot.nv))
+    lengths = robot.straight_leg_lengths_m()
+    for name, kin in snapshot.feet.items():
+        standing = float(np.linalg.norm(kin.hip_position_in_world_m - kin.position_in_world_m))
+        assert 0.3 < standing < lengths[name], name
+        assert kin.hip_position_in_world_m[2] > 0.5 * lengths[name], name
 
 
 def test_snapshot_owns_its_arrays(robot: RobotModel) -> None:
