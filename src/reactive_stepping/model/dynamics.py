@@ -38,6 +38,7 @@ from .. import jit
 from ..errors import InvalidInputError, RobotDescriptionError, UnknownNameError
 from ..frozen import frozen_from_fields
 from .description import RobotDescription
+from .sizes import RobotSizes
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _COMPOSITE_PREFIX = "Composite_"
@@ -117,9 +118,9 @@ def _mjcf_hinge_groups(mjcf_path: Path) -> list[tuple[str, ...]]:
     return groups
 
 
-def _load_pinocchio_model(description: RobotDescription) -> pin.Model:
-    """The MJCF as a Pinocchio model whose joint 1 is a free flyer carrying the pelvis."""
-    path = str(description.mjcf_path)
+def pinocchio_model_from_mjcf(mjcf_path: Path, robot: str) -> pin.Model:
+    """The MJCF as a Pinocchio model whose joint 1 is a free flyer (added if the MJCF has none)."""
+    path = str(mjcf_path)
     try:
         model = pin.buildModelFromMJCF(path)
         if model.njoints < 2 or model.joints[1].shortname() != "JointModelFreeFlyer":
@@ -127,8 +128,14 @@ def _load_pinocchio_model(description: RobotDescription) -> pin.Model:
             model = pin.buildModelFromMJCF(path, pin.JointModelFreeFlyer(), "root")
     except (ValueError, RuntimeError) as exc:
         raise RobotDescriptionError(
-            f"{description.name}: Pinocchio cannot load {description.mjcf_path.name}: {exc}"
+            f"{robot}: Pinocchio cannot load {mjcf_path.name}: {exc}"
         ) from exc
+    return model
+
+
+def _load_pinocchio_model(description: RobotDescription) -> pin.Model:
+    """The MJCF as a Pinocchio model whose joint 1 is a free flyer carrying the pelvis."""
+    model = pinocchio_model_from_mjcf(description.mjcf_path, description.name)
     pelvis = description.pelvis_body
     if not model.existFrame(pelvis) or model.frames[model.getFrameId(pelvis)].parentJoint != 1:
         raise RobotDescriptionError(
@@ -184,6 +191,8 @@ class RobotModel:
         joint_names: actuated joints; ``q[7 + k]`` and ``v[6 + k]`` belong to ``joint_names[k]``.
         torque_limits_nm: (nv - 6,) symmetric torque limits, joint order.
         joint_position_limits_rad: ``(lower, upper)``, each (nv - 6,), joint order.
+        sizes: the robot's sizes, standing (:class:`~.sizes.RobotSizes`): the units of relative
+            controller settings.
     """
 
     def __init__(self, description: RobotDescription) -> None:
@@ -216,6 +225,7 @@ class RobotModel:
         self._strictly_lower = np.tri(self.nv, dtype=bool, k=-1)
         self._check_default_pose()
         self._standing_q = self._solve_standing_configuration()
+        self.sizes: RobotSizes = self._measure_sizes()
 
     # ----------------------------------------------------------------------------------- indices
     @property
@@ -282,6 +292,34 @@ class RobotModel:
         midpoint = np.mean([p.translation for p in placements], axis=0)
         q[:3] = -midpoint
         return q
+
+    def _measure_sizes(self) -> RobotSizes:
+        """The sizes of :mod:`.sizes`, in the standing configuration."""
+        model = self._model
+        data = model.createData()
+        q = self._standing_q
+        com = pin.centerOfMass(model, data, q)
+        pin.updateFramePlacements(model, data)
+        soles = [data.oMf[fid].translation.copy() for _, fid in self._sole_frames]
+        legs = []
+        for foot, sole in zip(self.description.feet, soles, strict=True):
+            hip = foot.leg_joints[0]
+            names = (hip, _COMPOSITE_PREFIX + hip)
+            jid = next((j for j in range(model.njoints) if model.names[j] in names), None)
+            if jid is None:
+                raise RobotDescriptionError(
+                    f"{self.description.name}: no Pinocchio joint for hip joint {hip!r}"
+                )
+            legs.append(float(np.linalg.norm(data.oMi[jid].translation - sole)))
+        return RobotSizes(
+            mass_kg=self.mass_kg,
+            com_height_m=float(com[2]),
+            leg_length_m=float(np.mean(legs)),
+            stance_width_m=float(np.linalg.norm(soles[0] - soles[-1])),
+            sole_length_m=2.0 * min(f.sole_half_length_m for f in self.description.feet),
+            sole_width_m=2.0 * min(f.sole_half_width_m for f in self.description.feet),
+            gravity_mps2=float(np.linalg.norm(model.gravity.linear)),
+        )
 
     # ---------------------------------------------------------------------------------- compute
     def compute(self, q: np.ndarray, v: np.ndarray, *, hand_over: bool = False) -> DynamicsSnapshot:
