@@ -23,6 +23,13 @@ SHORT = ["--sim-time", "0.6"]
 SUMMARY_KEYS = {
     "fell",
     "recovered",
+    "survived",
+    "settle_time_s",
+    "final_trunk_tilt_deg",
+    "final_pelvis_tilt_deg",
+    "upper_body_pose_error_deg",
+    "com_height_error",
+    "foot_events",
     "steps",
     "step_lengths",
     "impulse",

@@ -6,7 +6,9 @@ import numpy as np
 
 from reactive_stepping.control.controller import ControlRecord
 from reactive_stepping.experiments.closed_loop import measured_cops, run_scenario
+from reactive_stepping.experiments.metrics import summary
 from reactive_stepping.experiments.scenario import Scenario
+from reactive_stepping.model.description import load_robot
 from reactive_stepping.model.state import FootSensing
 from reactive_stepping.sim.disturbances import Push
 from reactive_stepping.sim.mujoco_backend import MujocoSimulation
@@ -98,3 +100,52 @@ def test_run_log_matches_the_simulator_queries_bit_for_bit() -> None:
     assert log.pelvis_height_m == expected.pelvis_height_m
     assert log.leg_collisions == expected.leg_collisions
     assert any(np.any(f) for f in log.push_force_n)
+
+
+class _Posture:
+    """A hook reading the trunk's and the pelvis' z axes and the joint positions from MuJoCo."""
+
+    def __init__(self) -> None:
+        self.trunk_cos: list[float] = []
+        self.pelvis_cos: list[float] = []
+        self.joints: list[np.ndarray] = []
+
+    def on_step(self, sim: MujocoSimulation, record: ControlRecord) -> None:
+        d = sim.description
+        for body, out in ((d.trunk_body, self.trunk_cos), (d.pelvis_body, self.pelvis_cos)):
+            out.append(float(sim.data.body(body).xmat.reshape(3, 3)[2, 2]))
+        self.joints.append(sim.read_state().joint_positions_rad.copy())
+
+
+def test_posture_traces_agree_with_the_simulator() -> None:
+    scenario = Scenario(
+        controller="postural", sim_time_s=0.6, pushes=(Push(60.0, 0.3, 45.0, start_s=0.05),)
+    )
+    posture = _Posture()
+    outcome = run_scenario(scenario, hooks=[posture])
+    log = outcome.log
+    trunk = np.arccos(np.clip(posture.trunk_cos, -1.0, 1.0))
+    pelvis = np.arccos(np.clip(posture.pelvis_cos, -1.0, 1.0))
+    assert np.degrees(trunk.max()) > 1.0  # the push tilts the trunk: a test of something
+    assert np.allclose(log.trunk_tilt_rad, trunk, atol=1e-6)
+    assert np.allclose(log.pelvis_tilt_rad, pelvis, atol=1e-6)
+    robot = load_robot(outcome.scenario.robot)
+    upper = [robot.joint_names.index(j) for j in robot.upper_body_joints]
+    default = np.array([robot.default_pose_rad.get(j, 0.0) for j in robot.joint_names])
+    error = np.max(np.abs(np.asarray(posture.joints)[:, upper] - default[upper]), axis=1)
+    assert np.allclose(log.upper_body_pose_error_rad, error, atol=1e-12)
+    # the standing CoM height: the first tick's, within the settling of the contacts (< 1 mm)
+    assert abs(log.records[0].com_position_m[2] - log.standing_com_height_m) < 1e-3
+
+
+def test_standing_still_is_recovered_upright() -> None:
+    """Unpushed, 2 s: upright and still over the last 0.5 s, from the start."""
+    result = summary(run_scenario(Scenario(controller="postural", sim_time_s=2.0)))
+    assert result["recovered"], result["recovery_checks"]
+    assert result["survived"]
+    assert result["final_trunk_tilt_deg"] < 5.0
+    assert result["final_pelvis_tilt_deg"] < 5.0
+    assert result["upper_body_pose_error_deg"] < 10.0
+    assert abs(result["com_height_error"]) < 0.05
+    assert result["settle_time_s"] is not None and 0.0 <= result["settle_time_s"] <= 0.5
+    assert result["steps"] == 0 and result["foot_events"] == []

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
+import pinocchio as pin
 
 from ..config import apply_overrides
 from ..control.config import ControllerConfig
@@ -46,6 +47,15 @@ class RunLog:
     push_force_n: list[np.ndarray] = field(default_factory=list)
     pelvis_height_m: list[float] = field(default_factory=list)
     leg_collisions: list[tuple[float, tuple[str, str]]] = field(default_factory=list)
+    #: the measured state's pelvis orientation (x, y, z, w) and joint positions, per tick
+    base_orientation_xyzw: list[np.ndarray] = field(default_factory=list)
+    joint_positions_rad: list[np.ndarray] = field(default_factory=list)
+    #: posture traces, computed from the two above after the run (:func:`posture_traces`)
+    trunk_tilt_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    pelvis_tilt_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    upper_body_pose_error_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: CoM height of the robot's standing pose (soles flat on the ground), m
+    standing_com_height_m: float = math.nan
 
     def array(self, name: str) -> np.ndarray:
         return np.asarray(getattr(self, name))
@@ -71,6 +81,58 @@ class RunOutcome:
     sole_half_sizes_m: dict[str, tuple[float, float]]
     wall_time_s: float
     controller_config: ControllerConfig
+
+
+def tilt_from_quaternions_rad(quaternions_xyzw: np.ndarray) -> np.ndarray:
+    """Per row (x, y, z, w): the angle between the body's z axis and the world's (rad).
+
+    The body z axis' world z component is R₂₂ = 1 − 2 (x² + y²) for a unit quaternion.
+    """
+    q = np.asarray(quaternions_xyzw, dtype=float).reshape(-1, 4)
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    cos_tilt = 1.0 - 2.0 * (q[:, 0] ** 2 + q[:, 1] ** 2)
+    return np.arccos(np.clip(cos_tilt, -1.0, 1.0))
+
+
+def posture_traces(log: RunLog, model: RobotModel) -> None:
+    """Fill ``log``'s posture traces from its per-tick pelvis orientations and joint positions.
+
+    Trunk tilt: the trunk body's z axis against the world's, by forward kinematics of the
+    logged state (the base position does not change an orientation); pelvis tilt from the base
+    quaternion; upper-body error: per tick, the largest |θ − θ_default| over the description's
+    upper-body joints; the standing CoM height: that of the default pose with the soles flat at
+    z = 0. Done once after the run, so the loop only appends two arrays per tick.
+    """
+    description = model.description
+    pin_model = model.pinocchio_model
+    data = pin_model.createData()
+    standing_q = model.standing_configuration()
+    log.standing_com_height_m = float(pin.centerOfMass(pin_model, data, standing_q)[2])
+    n = len(log.joint_positions_rad)
+    if n == 0:
+        log.trunk_tilt_rad = log.pelvis_tilt_rad = log.upper_body_pose_error_rad = np.zeros(0)
+        return
+    quaternions = np.asarray(log.base_orientation_xyzw, dtype=float)
+    joints = np.asarray(log.joint_positions_rad, dtype=float)
+    log.pelvis_tilt_rad = tilt_from_quaternions_rad(quaternions)
+    upper = [model.joint_velocity_index(j) - 6 for j in description.upper_body_joints]
+    default = model.default_joint_positions()
+    if upper:
+        log.upper_body_pose_error_rad = np.max(np.abs(joints[:, upper] - default[upper]), axis=1)
+    else:
+        log.upper_body_pose_error_rad = np.zeros(n)
+    if not pin_model.existFrame(description.trunk_body):  # the trunk is the floating base
+        log.trunk_tilt_rad = log.pelvis_tilt_rad.copy()
+        return
+    frame = pin_model.getFrameId(description.trunk_body)
+    q = np.zeros(pin_model.nq)
+    cos_tilt = np.empty(n)
+    for i in range(n):
+        q[3:7] = quaternions[i]
+        q[7:] = joints[i]
+        pin.forwardKinematics(pin_model, data, q)
+        cos_tilt[i] = pin.updateFramePlacement(pin_model, data, frame).rotation[2, 2]
+    log.trunk_tilt_rad = np.arccos(np.clip(cos_tilt, -1.0, 1.0))
 
 
 #: Normal force (N) below which a foot's CoP is not defined (NaN).
@@ -165,6 +227,8 @@ def run_scenario(
             sum((force for push, force in push_forces if push.active(state.time_s)), np.zeros(3))
         )
         log.pelvis_height_m.append(float(state.base_position_in_world_m[2]))
+        log.base_orientation_xyzw.append(state.base_orientation_xyzw)  # fresh arrays per read
+        log.joint_positions_rad.append(state.joint_positions_rad)
         for pair in contacts.leg_collisions:
             log.leg_collisions.append((state.time_s, pair))
         for hook in hooks:
@@ -177,6 +241,7 @@ def run_scenario(
         if fall_time is not None and state.time_s - fall_time >= scenario.stop_on_fall_s:
             break
     wall = time.perf_counter() - wall0
+    posture_traces(log, ctrl.model)
     return RunOutcome(
         scenario=scenario,
         log=log,
