@@ -42,6 +42,12 @@ class FakeSimulation:
         ok = total <= limit and not hole
         return {
             "recovered": ok,
+            "survived": ok,
+            "settle_time_s": 1.25 if ok else None,
+            "final_trunk_tilt_deg": 2.0 if ok else 80.0,
+            "final_pelvis_tilt_deg": 1.0 if ok else 80.0,
+            "upper_body_pose_error_deg": 3.0,
+            "com_height_error": -0.01,
             "fell": not ok,
             "fall_time_s": None if ok else 1.5,
             "steps": 0 if scenario.controller == "postural" else 1,

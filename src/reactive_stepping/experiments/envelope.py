@@ -53,10 +53,11 @@ from ..sim.disturbances import Push
 from .capturability import CapturabilityBounds, robot_bounds
 from .scenario import DEFAULT_ROBOT, Scenario
 
-#: Bump when the cached run record changes shape or meaning.
-CACHE_VERSION = 1
-#: Success criteria: "recovered" (metrics.recovered: not fallen, at rest, both feet down) or
-#: "not_fallen" (for short runs).
+#: Bump when the cached run record changes shape or meaning (2: "recovered" is the upright
+#: criterion of DESIGN §1, the posture fields and "survived" added, steps from foot contacts).
+CACHE_VERSION = 2
+#: Success criteria: "recovered" (metrics.recovery: standing upright again over the run's last
+#: 0.5 s, DESIGN §1) or "not_fallen" (for short runs).
 CRITERIA = ("recovered", "not_fallen")
 EXECUTORS = ("local", "ray")
 TIMING_STARTS = ("standing", "preparatory", "lifting")
@@ -133,6 +134,12 @@ def simulate(scenario: Scenario) -> dict[str, Any]:
     s = summary(outcome)
     return {
         "recovered": bool(s["recovered"]),
+        "survived": bool(s["survived"]),
+        "settle_time_s": s["settle_time_s"],
+        "final_trunk_tilt_deg": float(s["final_trunk_tilt_deg"]),
+        "final_pelvis_tilt_deg": float(s["final_pelvis_tilt_deg"]),
+        "upper_body_pose_error_deg": float(s["upper_body_pose_error_deg"]),
+        "com_height_error": float(s["com_height_error"]),
         "fell": bool(s["fell"]),
         "fall_time_s": s["fall_time"],
         "steps": int(s["steps"]),
@@ -284,6 +291,16 @@ def _force(value: float) -> float:
     return round(value, 3)
 
 
+#: Run-record fields reported for the run at each direction's maximum (as ``<field>_at_max``).
+AT_MAX_FIELDS = (
+    "settle_time_s",
+    "final_trunk_tilt_deg",
+    "final_pelvis_tilt_deg",
+    "upper_body_pose_error_deg",
+    "com_height_error",
+)
+
+
 def bisect_direction(job: BisectionJob) -> dict[str, Any]:
     """Bracketing, bisection and hole check for one (controller, direction) (module docstring)."""
     settings = job.settings
@@ -337,13 +354,17 @@ def bisect_direction(job: BisectionJob) -> dict[str, Any]:
         "impulse_ns": impulse,
         "delta_v_mps": impulse / mass,
         "steps_at_max": at_max["steps"] if at_max is not None else 0,
+        **{f"{key}_at_max": at_max[key] if at_max is not None else None for key in AT_MAX_FIELDS},
         "holes_n": holes,
         "runs": [
             {
                 "force_n": f,
                 "success": succeeded(runs[f], settings.criterion),
                 "fell": runs[f]["fell"],
+                "survived": runs[f]["survived"],
                 "steps": runs[f]["steps"],
+                "settle_time_s": runs[f]["settle_time_s"],
+                "final_trunk_tilt_deg": runs[f]["final_trunk_tilt_deg"],
             }
             for f in sorted(runs)
         ],
@@ -619,6 +640,8 @@ ENVELOPE_CSV_FIELDS = (
     "impulse_ns",
     "delta_v_mps",
     "steps_at_max",
+    "settle_time_s_at_max",
+    "final_trunk_tilt_deg_at_max",
     "holes_n",
     "bound_no_step_mps",
     "bound_one_step_mps",
@@ -627,6 +650,10 @@ ENVELOPE_CSV_FIELDS = (
     "ratio_one_step",
     "ratio_n_steps",
 )
+
+
+def _blank_none(value: Any) -> Any:
+    return "" if value is None else value
 
 
 def envelope_csv(result: dict[str, Any]) -> str:
@@ -647,6 +674,8 @@ def envelope_csv(result: dict[str, Any]) -> str:
                     r["impulse_ns"],
                     r["delta_v_mps"],
                     r["steps_at_max"],
+                    _blank_none(r["settle_time_s_at_max"]),
+                    _blank_none(r["final_trunk_tilt_deg_at_max"]),
                     " ".join(f"{h:g}" for h in r["holes_n"]),
                     b["no_step"],
                     b["one_step"],
@@ -675,17 +704,20 @@ def format_envelope(result: dict[str, Any]) -> str:
         f"robot {result['robot']}, push {result['push']['duration_s']:g} s at "
         f"{result['push']['start_s']:g} s on {result['push']['body']}, tolerance "
         f"{result['tolerance_n']:g} N, criterion {result['criterion']}",
-        f"{'controller':<14}{'dir °':>7}{'max N':>9}{'Δv m/s':>9}{'steps':>7}"
-        f"{'/no-step':>10}{'/1-step':>9}{'/N-step':>9}  holes",
+        f"{'controller':<14}{'dir °':>7}{'max N':>9}{'Δv m/s':>9}{'steps':>7}{'settle s':>10}"
+        f"{'trunk °':>9}{'/no-step':>10}{'/1-step':>9}{'/N-step':>9}  holes",
     ]
     for controller in result["controllers"]:
         for r in result["results"][controller]:
             q = r["ratio_to_bound"]
             capped = "+" if r["capped"] else " "
             holes = ", ".join(f"{h:g}" for h in r["holes_n"]) or "-"
+            settle, trunk = r.get("settle_time_s_at_max"), r.get("final_trunk_tilt_deg_at_max")
             lines.append(
                 f"{controller:<14}{r['direction_deg']:>7.1f}{r['max_force_n']:>8.1f}{capped}"
-                f"{r['delta_v_mps']:>9.3f}{r['steps_at_max']:>7d}{q['no_step']:>10.2f}"
+                f"{r['delta_v_mps']:>9.3f}{r['steps_at_max']:>7d}"
+                f"{'-' if settle is None else f'{settle:.2f}':>10}"
+                f"{'-' if trunk is None else f'{trunk:.1f}':>9}{q['no_step']:>10.2f}"
                 f"{q['one_step']:>9.2f}{q['n_steps']:>9.2f}  {holes}"
             )
     return "\n".join(lines)
