@@ -106,6 +106,24 @@ def test_bisection_finds_each_limit_within_the_tolerance(fake, tmp_path):
     assert fake.calls == result["_simulated"] > 0
 
 
+def test_each_maximum_reports_its_settle_time_and_posture(fake, tmp_path):
+    result = env.envelope(small_spec(), str(tmp_path), progress=False)
+    row = result["results"]["stepping"][0]
+    assert row["settle_time_s_at_max"] == 1.25  # the fake's recovered runs settle in 1.25 s
+    assert row["final_trunk_tilt_deg_at_max"] == 2.0
+    assert row["final_pelvis_tilt_deg_at_max"] == 1.0
+    assert row["upper_body_pose_error_deg_at_max"] == 3.0
+    assert row["com_height_error_at_max"] == -0.01
+    failed = [r for r in row["runs"] if not r["success"]]
+    assert failed and all(r["settle_time_s"] is None and not r["survived"] for r in failed)
+    lines = env.envelope_csv(result).splitlines()
+    header = lines[0].split(",")
+    first = dict(zip(header, lines[1].split(","), strict=True))
+    assert first["settle_time_s_at_max"] == "1.25"
+    assert first["final_trunk_tilt_deg_at_max"] == "2.0"
+    assert "settle s" in env.format_envelope(result)
+
+
 def test_a_failure_below_the_max_is_reported_as_a_hole(fake, tmp_path):
     result = env.envelope(small_spec(), str(tmp_path), progress=False)
     forward = result["results"]["stepping"][0]
