@@ -107,9 +107,11 @@ def run(args: argparse.Namespace, overrides: dict[str, Any], helpers: Any) -> in
         print(f"Fig. {number}: {spec.title}")
         for s in result.summaries:
             lengths = ", ".join(f"{x:.2f}" for x in s["step_lengths"])
+            settle = "-" if s["settle_time_s"] is None else f"{s['settle_time_s']:.2f} s"
             print(
-                f"  {s['label']:28s} recovered {s['recovered']!s:5}  steps {s['steps']}"
-                f" [{lengths}]  swing-leg contacts {s['swing_collisions']}"
+                f"  {s['label']:28s} recovered {s['recovered']!s:5} (settle {settle}, trunk "
+                f"{s['final_trunk_tilt_deg']:.0f}°)  survived {s['survived']!s:5}  steps "
+                f"{s['steps']} [{lengths}]  swing-leg contacts {s['swing_collisions']}"
             )
         print(f"figure: {png}\ndata: {json_final}")
         for _t, final, _h in videos.values():

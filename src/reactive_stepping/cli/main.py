@@ -382,8 +382,14 @@ def _human(summary: dict[str, Any]) -> str:
         f"(real-time factor {summary['real_time_factor']:.2f})",
         f"impulse {summary['impulse']:.1f} N·s (Δv {summary['delta_v']:.2f} m/s), "
         f"boxes {summary['boxes']}",
-        f"fell: {summary['fell']}   recovered: {summary['recovered']}   steps: {steps}"
-        + (f" (lengths {lengths} m)" if steps else ""),
+        f"fell: {summary['fell']}   survived: {summary['survived']}   recovered: "
+        f"{summary['recovered']}   steps: {steps}" + (f" (lengths {lengths} m)" if steps else ""),
+        "upright at the end: settle time "
+        + ("-" if summary["settle_time_s"] is None else f"{summary['settle_time_s']:.2f} s")
+        + f", trunk tilt {summary['final_trunk_tilt_deg']:.1f}°, pelvis tilt "
+        f"{summary['final_pelvis_tilt_deg']:.1f}°, upper-body pose error "
+        f"{summary['upper_body_pose_error_deg']:.1f}°, CoM height "
+        f"{summary['com_height_error'] * 100:+.1f} %",
         f"max CoM speed {summary['max_com_speed']:.2f} m/s, final "
         f"{summary['final_com_speed']:.3f} m/s; max |τ|/limit {summary['max_torque_ratio']:.2f}; "
         f"measured CoP outside sole {summary['max_cop_outside_sole'] * 1000:.1f} mm; "

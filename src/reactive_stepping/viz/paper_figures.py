@@ -35,7 +35,16 @@ def _top_view(ax: plt.Axes, outcome: RunOutcome, title: str) -> None:
 
 
 def _verdict(result: dict) -> str:
-    state = "recovered" if result["recovered"] else ("fell" if result["fell"] else "not settled")
+    """Recovered (upright again, with its settle time), survived (on its feet, not upright:
+    with its final trunk tilt), fell, or neither (still moving at the end)."""
+    if result["recovered"]:
+        state = f"recovered (settled {result['settle_time_s']:.2f} s after the push)"
+    elif result["fell"]:
+        state = "fell"
+    elif result["survived"]:
+        state = f"survived, not upright (trunk {result['final_trunk_tilt_deg']:.0f}°)"
+    else:
+        state = "not settled"
     return f"{state}, {result['steps']} steps, swing-leg contacts {result['swing_collisions']}"
 
 
