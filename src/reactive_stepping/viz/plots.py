@@ -1,4 +1,5 @@
-"""Plots of a run: CoM, CoP and desired-CoP traces, seen from the top and against time."""
+"""Plots of a run: CoM, CoP and desired-CoP traces, seen from the top and against time, and the
+trunk and pelvis tilt against time (with the recovery criterion's bound)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from matplotlib.patches import Polygon
 
 from ..control.stepping import Phase
 from ..experiments.closed_loop import RunOutcome
+from ..experiments.metrics import UPRIGHT_MAX_TILT_DEG, last_disturbance_end_s, recovery
 
 PHASE_COLOURS = {
     Phase.PREPARATORY: "#fde0a0",
@@ -62,8 +64,38 @@ def _phase_spans(ax: plt.Axes, times: np.ndarray, phases: list[Phase]) -> None:
             start = i
 
 
+def _tilt_axes(ax: plt.Axes, outcome: RunOutcome, times: np.ndarray, phases: list[Phase]) -> None:
+    """Trunk and pelvis tilt (deg) against time, the upright bound, the disturbance's end and,
+    if the robot recovered, when it settled."""
+    log = outcome.log
+    _phase_spans(ax, times, phases)
+    ax.plot(times, np.degrees(log.trunk_tilt_rad), "-", color="tab:brown", label="trunk tilt")
+    ax.plot(times, np.degrees(log.pelvis_tilt_rad), "-", color="tab:cyan", label="pelvis tilt")
+    ax.axhline(UPRIGHT_MAX_TILT_DEG, color="k", ls="--", lw=0.8, label="upright bound")
+    end = last_disturbance_end_s(outcome)
+    if outcome.scenario.pushes or outcome.scenario.boxes:
+        ax.axvline(end, color="tab:red", ls=":", lw=1, label="disturbance ends")
+    result = recovery(outcome)
+    if result.settle_time_s is not None:
+        ax.axvline(end + result.settle_time_s, color="tab:green", ls="-.", lw=1, label="settled")
+    verdict = "recovered" if result.recovered else "not recovered"
+    ax.set_title(f"tilt from upright (angle of the body's z axis to the world's): {verdict}")
+    ax.set_ylabel("tilt (deg)")
+    ax.set_xlabel("time (s)")
+    ax.set_ylim(bottom=0.0)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+
+
 def plot_run(outcome: RunOutcome, path: str | Path, title: str = "") -> None:
     """Write the top view and the time traces of ``outcome`` to a PNG at ``path``."""
+    fig = run_figure(outcome, title)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run_figure(outcome: RunOutcome, title: str = "") -> plt.Figure:
+    """The figure :func:`plot_run` writes: the top view; x, y and the tilts against time."""
     log = outcome.log
     times = np.asarray(log.time_s)
     com = log.record_array("com_position_m")
@@ -73,11 +105,12 @@ def plot_run(outcome: RunOutcome, path: str | Path, title: str = "") -> None:
     swing_target = log.record_array("swing_target_m")
     phases = [r.phase for r in log.records]
 
-    fig = plt.figure(figsize=(12, 8), constrained_layout=True)
-    grid = fig.add_gridspec(2, 2, width_ratios=[1.1, 1.4])
+    fig = plt.figure(figsize=(12, 10), constrained_layout=True)
+    grid = fig.add_gridspec(3, 2, width_ratios=[1.1, 1.4])
     top = fig.add_subplot(grid[:, 0])
     ax_x = fig.add_subplot(grid[0, 1])
     ax_y = fig.add_subplot(grid[1, 1], sharex=ax_x)
+    ax_tilt = fig.add_subplot(grid[2, 1], sharex=ax_x)
 
     draw_sole_snapshots(top, outcome)
     top.plot(com[:, 0], com[:, 1], "r-", lw=2, label="CoM")
@@ -110,10 +143,9 @@ def plot_run(outcome: RunOutcome, path: str | Path, title: str = "") -> None:
         ax.plot(times, target[:, axis], ":", color="purple", lw=0.8, label="target desired CoP")
         ax.set_ylabel(f"{name} (m)")
         ax.grid(True, alpha=0.3)
-    ax_y.set_xlabel("time (s)")
+    _tilt_axes(ax_tilt, outcome, times, phases)
     ax_x.legend(loc="best", fontsize=8)
     ax_x.set_title("against time (shading: preparatory / lifting / landing)")
     if title:
         fig.suptitle(title)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
