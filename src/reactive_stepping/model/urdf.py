@@ -477,9 +477,16 @@ def _write_exact_poses(
         body.insert(0, inertial)
         for joint in body.findall("joint"):
             j = compiled.joint(joint.get("name"))
-            if j.type[0] in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            if int(j.type[0]) in (
+                int(mujoco.mjtJoint.mjJNT_HINGE),
+                int(mujoco.mjtJoint.mjJNT_SLIDE),
+            ):
                 joint.set("pos", _fmt(j.pos))
                 joint.set("axis", _fmt(j.axis))
+                if j.limited[0]:
+                    joint.set("range", _fmt(j.range))
+                if compiled.jnt_actfrclimited[j.id]:
+                    joint.set("actuatorfrcrange", _fmt(compiled.jnt_actfrcrange[j.id]))
         for site in body.findall("site"):
             s = compiled.site(site.get("name"))
             site.set("pos", _fmt(s.pos))
