@@ -11,9 +11,9 @@ from collections.abc import Callable
 from functools import cache
 from typing import Any
 
-from ..errors import InvalidInputError
+from ..errors import InvalidInputError, UnknownNameError
 from ..experiments.scenario import DEFAULT_ROBOT
-from ..model.description import available_robots, load_robot
+from ..model.description import available_robots, check_robot, load_robot
 
 
 def number(option: str, minimum: float | None = None) -> Callable[[str], float]:
@@ -62,20 +62,22 @@ def count(option: str, minimum: int = 0) -> Callable[[str], int]:
 
 
 def robot(text: str) -> str:
-    """A shipped robot's name."""
-    robots = available_robots()
-    if text not in robots:
-        raise argparse.ArgumentTypeError(f"unknown robot {text!r}; allowed: {', '.join(robots)}")
-    return text
+    """A shipped robot's name, or the path of a robot TOML file (docs/robots.md)."""
+    try:
+        return check_robot(text)
+    except UnknownNameError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def add_robot(p: argparse.ArgumentParser) -> None:
-    """``--robot NAME`` (default: the paper's robot)."""
+    """``--robot NAME`` or ``--robot PATH.toml`` (default: the paper's robot)."""
     p.add_argument(
         "--robot",
         type=robot,
         default=DEFAULT_ROBOT,
-        help=f"shipped robot ({', '.join(available_robots())}; default {DEFAULT_ROBOT})",
+        metavar="NAME|PATH.toml",
+        help=f"a shipped robot ({', '.join(available_robots())}; default {DEFAULT_ROBOT}) "
+        "or the path of a robot TOML file",
     )
 
 

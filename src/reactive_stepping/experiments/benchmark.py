@@ -60,8 +60,8 @@ from typing import Any
 import numpy as np
 
 from ..control.stepping import Phase
-from ..errors import InvalidInputError, UnknownNameError
-from ..model.description import available_robots, load_robot
+from ..errors import InvalidInputError
+from ..model.description import check_robot, load_robot
 from ..sim.disturbances import Push
 from ..sim.mujoco_backend import MujocoSimulation
 from .closed_loop import build_controller, run_scenario
@@ -350,8 +350,7 @@ def benchmark(robot: str, quick: bool = False, repeats: int = 1) -> dict[str, An
     machine's run-to-run spread is ±10 %); ``repeat_ranges`` gives the smallest and largest
     value of the figures of :data:`RANGE_KEYS`.
     """
-    if robot not in available_robots():
-        raise UnknownNameError("robot", robot, available_robots())
+    check_robot(robot)
     if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
         raise InvalidInputError(f"repeats must be an integer >= 1, got {repeats!r}")
     plan = QUICK_PLAN if quick else FULL_PLAN

@@ -202,10 +202,9 @@ class SweepSettings:
     config_overrides: dict[str, Any] = field(default_factory=dict)
 
     def validate(self) -> None:
-        from ..model.description import available_robots
+        from ..model.description import check_robot
 
-        if self.robot not in available_robots():
-            raise UnknownNameError("robot", self.robot, available_robots())
+        check_robot(self.robot)
         require_positive("duration (s)", self.duration_s)
         require_non_negative("start (s)", self.start_s)
         require_positive("sim_time (s)", self.sim_time_s)

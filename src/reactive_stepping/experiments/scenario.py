@@ -31,7 +31,7 @@ from typing import Any
 from ..config import flatten, load_toml
 from ..control.controller import CONTROLLER_KINDS
 from ..errors import InvalidInputError, UnknownNameError, require_positive
-from ..model.description import available_robots
+from ..model.description import check_robot
 from ..sim.disturbances import BoxThrow, Push
 
 DEFAULT_ROBOT = "paper_humanoid"
@@ -59,8 +59,7 @@ class Scenario:
     stop_on_fall_s: float = 0.5
 
     def __post_init__(self) -> None:
-        if self.robot not in available_robots():
-            raise UnknownNameError("robot", self.robot, available_robots())
+        check_robot(self.robot)
         if self.controller not in CONTROLLER_KINDS:
             raise UnknownNameError("controller", self.controller, CONTROLLER_KINDS)
         require_positive("sim_time", self.sim_time_s)
