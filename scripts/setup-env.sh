@@ -44,7 +44,7 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 
 echo "setup: installing reactive-stepping[test] into $VENV" >&2
-"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -e "$ROOT[test]"
+"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -e "$ROOT[test,robots]"
 
 export MUJOCO_GL="${MUJOCO_GL:-osmesa}"
 export PATH="$VENV/bin:$PATH"
