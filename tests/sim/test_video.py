@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from pathlib import Path
 
@@ -12,7 +13,11 @@ from reactive_stepping.errors import UnknownNameError
 from reactive_stepping.model import RobotDescription
 from reactive_stepping.sim.disturbances import Push
 from reactive_stepping.sim.mujoco_backend import MujocoSimulation
-from reactive_stepping.viz.video import RenderingUnavailableError, VideoRecorder
+from reactive_stepping.viz.video import (
+    RenderingUnavailableError,
+    VideoRecorder,
+    side_view_azimuth_deg,
+)
 
 WIDTH, HEIGHT = 240, 180
 
@@ -78,3 +83,42 @@ def test_unknown_camera_lists_the_cameras(robot: RobotDescription, tmp_path: Pat
     sim = MujocoSimulation(robot)
     with pytest.raises(UnknownNameError, match=r"unknown camera 'nope'.*track"):
         VideoRecorder(sim, tmp_path / "x.mp4", camera="nope")
+
+
+@pytest.mark.parametrize("direction_deg", [0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0])
+def test_side_view_is_across_the_push_from_the_front(direction_deg: float) -> None:
+    azimuth = side_view_azimuth_deg(direction_deg)
+    # perpendicular to the push (the camera looks along its azimuth) ...
+    assert math.cos(math.radians(azimuth - direction_deg)) == pytest.approx(0.0, abs=1e-12)
+    # ... from the robot's front half (the camera stands at azimuth + 180°)
+    assert math.cos(math.radians(azimuth + 180.0)) >= -1e-12
+
+
+def _arrow_pixels(
+    robot: RobotDescription, direction_deg: float, camera: str | None, path: Path
+) -> int:
+    """Red pixels the arrow of a 120 N push toward ``direction_deg`` adds to the view."""
+    sim = MujocoSimulation(robot, pushes=[Push(120.0, 0.5, direction_deg, start_s=0.0)])
+    sim.reset()
+    sim.step(np.zeros(len(robot.joint_names)))  # the push is active
+    recorder = VideoRecorder(sim, path, width=WIDTH, height=HEIGHT, camera=camera)
+    try:
+        recorder.open()
+    except RenderingUnavailableError as exc:
+        pytest.skip(f"offscreen rendering unavailable: {exc}")
+    try:
+        return _red_pixels(recorder.render()) - _red_pixels(recorder.render(draw_pushes=False))
+    finally:
+        recorder.close()
+
+
+@pytest.mark.parametrize("direction_deg", [0.0, 45.0, 90.0, 225.0])
+def test_the_push_arrow_is_in_view(
+    robot: RobotDescription, direction_deg: float, tmp_path: Path
+) -> None:
+    """The default view shows the arrow whatever the direction; the robot's fixed camera looked
+    straight down the demo's 45° push, the body hiding the arrow."""
+    shown = _arrow_pixels(robot, direction_deg, None, tmp_path / "side.mp4")
+    assert shown > 40, shown
+    if direction_deg == 45.0:
+        assert _arrow_pixels(robot, direction_deg, "track", tmp_path / "track.mp4") < shown / 4

@@ -1,5 +1,10 @@
 """MP4 videos of a MuJoCo run, with the active pushes drawn as red arrows.
 
+The default view of a pushed run follows the robot's CoM from the side of the (first) push:
+the camera looks perpendicular to the push direction, from the robot's front half, so that the
+arrow crosses the image instead of pointing at the camera with the body in front of it. A run
+without pushes is filmed by the robot's MJCF camera ``track`` when it has one.
+
 Usage::
 
     with VideoRecorder(sim, "run.mp4") as video:
@@ -15,6 +20,7 @@ on a plain CPU, so keep videos short or small.
 from __future__ import annotations
 
 import importlib
+import math
 import os
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
@@ -29,12 +35,42 @@ import numpy as np
 from ..errors import InvalidInputError, ReactiveSteppingError, UnknownNameError
 from ..sim.mujoco_backend import MujocoSimulation
 
-#: Arrow length per newton of push force (m/N): 170 N draws a 0.6 m arrow.
+#: Arrow length per newton of push force (m/N): 170 N makes a 0.6 m connector. (MuJoCo 4.1's
+#: renderer draws an arrow geom about half its connector's length, measured: ~0.3 m on screen.)
 ARROW_LENGTH_M_PER_N = 0.6 / 170.0
 ARROW_WIDTH_M = 0.025
 #: The arrow's tip stops this far short of the CoM, so that the body does not hide its head.
 ARROW_GAP_M = 0.12
 ARROW_RGBA = np.array([0.9, 0.05, 0.05, 1.0], dtype=np.float32)
+#: The side view of a pushed run: distance from the robot's CoM (m) and elevation (deg; negative
+#: looks down on it).
+SIDE_CAMERA_DISTANCE_M = 2.6
+SIDE_CAMERA_ELEVATION_DEG = -12.0
+#: The MJCF camera a run without pushes is filmed with, if the robot has it.
+DEFAULT_MJCF_CAMERA = "track"
+
+
+def side_view_azimuth_deg(push_direction_deg: float) -> float:
+    """MuJoCo camera azimuth (the direction it looks, deg) perpendicular to a push direction,
+    of the two choosing the one whose camera stands on the robot's front side (+x), the first on
+    a tie (a push straight forward or backward: the camera on the robot's right)."""
+    candidates = (push_direction_deg + 90.0, push_direction_deg - 90.0)
+    # the camera stands at azimuth + 180°: in front of the robot when cos(azimuth) < 0
+    best = min(candidates, key=lambda az: round(math.cos(math.radians(az)), 9))
+    return best % 360.0
+
+
+def side_camera(sim: MujocoSimulation, push_direction_deg: float) -> mujoco.MjvCamera:
+    """A camera tracking the robot's CoM, looking across ``push_direction_deg``."""
+    camera = mujoco.MjvCamera()
+    camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    camera.trackbodyid = int(
+        mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, sim.description.pelvis_body)
+    )
+    camera.distance = SIDE_CAMERA_DISTANCE_M
+    camera.azimuth = side_view_azimuth_deg(push_direction_deg)
+    camera.elevation = SIDE_CAMERA_ELEVATION_DEG
+    return camera
 
 
 def _sync_gl_backend() -> None:
@@ -68,7 +104,8 @@ class VideoRecorder:
         fps: frames per second of sim time.
         width, height: frame size in pixels (even numbers; the model's offscreen buffer is
             enlarged if needed).
-        camera: name of an MJCF camera.
+        camera: name of an MJCF camera; None (default): the side view of the first push
+            (:func:`side_camera`), or the MJCF camera ``track`` in a run without pushes.
 
     Use as a context manager; :meth:`capture` after every physics step. On an exception the
     partial file is removed.
@@ -81,23 +118,32 @@ class VideoRecorder:
         fps: int = 30,
         width: int = 640,
         height: int = 480,
-        camera: str = "track",
+        camera: str | None = None,
     ) -> None:
         if not (isinstance(fps, int | float) and np.isfinite(fps) and 1 <= fps <= 240):
             raise InvalidInputError(f"fps must be a number in [1, 240], got {fps!r}")
         for label, value in (("width", width), ("height", height)):
             if not isinstance(value, int) or value < 16 or value % 2:
                 raise InvalidInputError(f"{label} must be an even integer >= 16, got {value!r}")
-        camera_id = int(mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_CAMERA, camera))
-        if camera_id < 0:
-            cameras = [sim.model.camera(i).name for i in range(sim.model.ncam)]
-            raise UnknownNameError("camera", camera, cameras)
+        view: int | mujoco.MjvCamera
+        if camera is None and not sim.pushes:
+            camera_id = int(
+                mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_CAMERA, DEFAULT_MJCF_CAMERA)
+            )
+            view = camera_id if camera_id >= 0 else side_camera(sim, 0.0)
+        elif camera is None:
+            view = side_camera(sim, sim.pushes[0].direction_deg)
+        else:
+            view = int(mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_CAMERA, camera))
+            if view < 0:
+                cameras = [sim.model.camera(i).name for i in range(sim.model.ncam)]
+                raise UnknownNameError("camera", camera, cameras)
         self._sim = sim
         self._path = Path(path)
         self._fps = float(fps)
         self._width = width
         self._height = height
-        self._camera_id = camera_id
+        self._camera = view
         self._renderer: mujoco.Renderer | None = None
         self._writer: Any = None
         self._frames = 0
@@ -194,7 +240,7 @@ class VideoRecorder:
         renderer = self._renderer
         if renderer is None:
             raise ReactiveSteppingError("VideoRecorder.render() before open() / 'with'")
-        renderer.update_scene(self._sim.data, camera=self._camera_id)
+        renderer.update_scene(self._sim.data, camera=self._camera)
         if draw_pushes:
             self._draw_pushes(renderer.scene)
         return np.asarray(renderer.render())
