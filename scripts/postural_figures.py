@@ -42,8 +42,10 @@ def main() -> None:
         push = Push(50.0, 0.5, float(direction))
         r = summary(run_scenario(Scenario(controller="postural", sim_time_s=3.5, pushes=(push,))))
         print(
-            f"postural 50 N × 0.5 s at {direction:3d}°: fell {r['fell']}, recovered "
-            f"{r['recovered']}, steps {r['steps']}, max CoM speed {r['max_com_speed']:.2f} m/s"
+            f"postural 50 N × 0.5 s at {direction:3d}°: fell {r['fell']}, survived "
+            f"{r['survived']}, recovered {r['recovered']} (settle {r['settle_time_s']}, trunk "
+            f"{r['final_trunk_tilt_deg']:.1f}°), steps {r['steps']}, max CoM speed "
+            f"{r['max_com_speed']:.2f} m/s"
         )
     push = Push(170.0, 0.5, 0.0)
     r = summary(run_scenario(Scenario(controller="postural", sim_time_s=3.0, pushes=(push,))))

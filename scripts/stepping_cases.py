@@ -44,11 +44,16 @@ def main() -> None:
         lengths = ", ".join(f"{x:.2f}" for x in r["step_lengths"])
         print(
             f"{force:5.0f} N {direction:5.0f}°  recovered {r['recovered']!s:5}"
-            f"  fell {r['fell']!s:5}"
+            f"  survived {r['survived']!s:5}  fell {r['fell']!s:5}"
+            f"  settle {'-' if r['settle_time_s'] is None else format(r['settle_time_s'], '.2f')}"
+            f"  trunk {r['final_trunk_tilt_deg']:4.1f}°  pelvis {r['final_pelvis_tilt_deg']:4.1f}°"
             f"  steps {r['steps']} [{lengths}]  swing collisions {r['swing_collisions']}"
             f"  {r['fall_reason'] or ''}"
         )
-    print(f"recovered {sum(r['recovered'] for r in results)} / {len(results)}")
+    print(
+        f"recovered {sum(r['recovered'] for r in results)} / {len(results)}, "
+        f"survived {sum(r['survived'] for r in results)} / {len(results)}"
+    )
 
 
 if __name__ == "__main__":

@@ -127,8 +127,9 @@ def _add_common(p: argparse.ArgumentParser, controllers: str) -> None:
         "--criterion",
         choices=("recovered", "not_fallen"),
         default="recovered",
-        help="recovered (default): not fallen and at rest with both feet down at the end; "
-        "not_fallen: not fallen (for short runs)",
+        help="recovered (default): standing upright again over the last 0.5 s (DESIGN §1: at "
+        "rest, both soles down, trunk and pelvis within 5° of upright, ...); not_fallen: not "
+        "fallen (for short runs)",
     )
     p.add_argument(
         "--workers",
