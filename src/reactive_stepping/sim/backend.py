@@ -1,6 +1,7 @@
 """The interface between the closed loop and a physics engine.
 
-Any simulator (MuJoCo first) implements :class:`SimulationBackend`. The closed loop only ever
+Any simulator (MuJoCo, :mod:`.mujoco_backend`; Bullet, :mod:`.bullet_backend`) implements
+:class:`SimulationBackend`. The closed loop only ever
 talks to this interface: it resets, reads a :class:`~reactive_stepping.model.state.RobotState`
 (what a real robot would measure), hands joint torques to :meth:`SimulationBackend.step`, and
 asks a few ground-truth questions for metrics (contacts, whether the robot fell, sole poses).
@@ -22,12 +23,38 @@ Contract:
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from ..model.description import RobotDescription
 from ..model.state import RobotState
+
+
+@dataclass(frozen=True)
+class ContactFacts:
+    """What the current contacts say, from one pass over them (only touching ones, distance <= 0).
+
+    Per-foot tuples follow ``description.feet``; geoms are MuJoCo geom ids (every backend
+    numbers the robot's geoms as MuJoCo compiles its MJCF).
+
+    Attributes:
+        feet_in_contact: per foot, one of its sole geoms touches the floor.
+        soles_touching_other_than_floor: per foot, one of its sole geoms touches something that
+            is not the floor (a thrown box lying on the ground, the other foot): the sole's F/T
+            reading then includes that force.
+        leg_collisions: (geom of ``feet[0]``'s leg, geom of ``feet[1]``'s leg) name pairs, in
+            contact order.
+        robot_floor_geoms: the robot geoms touching the floor.
+        non_sole_on_floor: a robot geom other than a sole touches the floor.
+    """
+
+    feet_in_contact: tuple[bool, ...]
+    soles_touching_other_than_floor: tuple[bool, ...]
+    leg_collisions: tuple[tuple[str, str], ...]
+    robot_floor_geoms: frozenset[int]
+    non_sole_on_floor: bool
 
 
 @runtime_checkable
@@ -66,6 +93,10 @@ class SimulationBackend(Protocol):
         """Advance one physics step with these joint torques (``description.joint_names`` order)."""
         ...
 
+    def contact_facts(self) -> ContactFacts:
+        """Every contact fact of the current state (one pass over the contacts, cached)."""
+        ...
+
     def foot_contact_bodies(self) -> frozenset[str]:
         """Names of the robot bodies touching the floor (normally only the sole bodies)."""
         ...
@@ -76,6 +107,14 @@ class SimulationBackend(Protocol):
 
     def fallen(self) -> bool:
         """Whether the robot counts as fallen now (DESIGN §1); callers latch it if needed."""
+        ...
+
+    def pelvis_height_m(self) -> float:
+        """Height of the pelvis frame origin (m)."""
+        ...
+
+    def non_sole_floor_contacts(self) -> list[str]:
+        """Names of the robot geoms other than soles that touch the floor."""
         ...
 
     def leg_collisions(self) -> list[tuple[str, str]]:

@@ -49,6 +49,7 @@ from ..frozen import frozen_from_fields
 from ..model.description import RobotDescription
 from ..model.state import FootSensing, RobotState
 from . import kernels
+from .backend import ContactFacts
 from .disturbances import TIME_TOLERANCE_S, BoxThrow, Push
 
 #: Standing-height fraction below which the pelvis counts as fallen (DESIGN §1).
@@ -104,29 +105,6 @@ class _BoxIndex:
     qvel_adr: int
     target_body_id: int
     parking_position_m: tuple[float, float, float]
-
-
-@dataclass(frozen=True)
-class ContactFacts:
-    """What the current contacts say, from one pass over them (only touching ones, distance <= 0).
-
-    Per-foot tuples follow ``description.feet``; geoms are MuJoCo geom ids.
-
-    Attributes:
-        feet_in_contact: per foot, one of its sole geoms touches the floor.
-        soles_touching_other_than_floor: per foot, one of its sole geoms touches something that
-            is not the floor (see :meth:`MujocoSimulation.soles_touching_other_than_floor`).
-        leg_collisions: (geom of ``feet[0]``'s leg, geom of ``feet[1]``'s leg) name pairs, in
-            contact order.
-        robot_floor_geoms: the robot geoms touching the floor.
-        non_sole_on_floor: a robot geom other than a sole touches the floor.
-    """
-
-    feet_in_contact: tuple[bool, ...]
-    soles_touching_other_than_floor: tuple[bool, ...]
-    leg_collisions: tuple[tuple[str, str], ...]
-    robot_floor_geoms: frozenset[int]
-    non_sole_on_floor: bool
 
 
 class MujocoSimulation:
