@@ -10,7 +10,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -21,14 +21,15 @@ from ..control.controller import BalanceController, ControlRecord
 from ..model.description import load_robot
 from ..model.dynamics import RobotModel
 from ..model.state import FootSensing
-from ..sim.mujoco_backend import MujocoSimulation
+from ..sim.engines import make_simulation
 from .scenario import Scenario
 
 
 class StepHook(Protocol):
-    """Called after every physics step (e.g. a video recorder grabbing frames)."""
+    """Called after every physics step (e.g. a video recorder grabbing frames); ``sim`` is the
+    scenario engine's backend (a ``MujocoSimulation`` or a ``BulletSimulation``)."""
 
-    def on_step(self, sim: MujocoSimulation, record: ControlRecord) -> None: ...
+    def on_step(self, sim: Any, record: ControlRecord) -> None: ...
 
 
 @dataclass
@@ -198,10 +199,12 @@ def run_scenario(
     hooks: Sequence[StepHook] = (),
     controller: BalanceController | None = None,
 ) -> RunOutcome:
-    """Simulate ``scenario`` in MuJoCo under the balance controller."""
+    """Simulate ``scenario`` in its engine (MuJoCo or Bullet) under the balance controller."""
     description = load_robot(scenario.robot)
     ctrl = controller or build_controller(scenario, config)
-    sim = MujocoSimulation(description, pushes=scenario.pushes, boxes=scenario.boxes)
+    sim = make_simulation(
+        scenario.engine, description, pushes=scenario.pushes, boxes=scenario.boxes
+    )
     state = sim.reset()
     ctrl.reset()
     feet = description.foot_names

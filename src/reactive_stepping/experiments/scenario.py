@@ -5,6 +5,7 @@ A scenario is plain data (a frozen dataclass, or a TOML file of the same shape):
     controller = "stepping"          # postural | stepping
     sim_time = 5.0                   # s
     robot = "paper_humanoid"
+    engine = "mujoco"                # mujoco | bullet
     [[pushes]]
     force = 170.0                    # N
     duration = 0.5                   # s
@@ -33,6 +34,7 @@ from ..control.controller import CONTROLLER_KINDS
 from ..errors import InvalidInputError, UnknownNameError, require_positive
 from ..model.description import check_robot
 from ..sim.disturbances import BoxThrow, Push
+from ..sim.engines import DEFAULT_ENGINE, check_engine
 
 DEFAULT_ROBOT = "paper_humanoid"
 
@@ -48,6 +50,7 @@ class Scenario:
         pushes, boxes: disturbances.
         config_overrides: dotted controller-config overrides (``{"stepping.alpha_m": 0.05}``).
         stop_on_fall_s: stop this long after a fall is detected (the rest is not informative).
+        engine: the physics engine, "mujoco" or "bullet".
     """
 
     robot: str = DEFAULT_ROBOT
@@ -57,8 +60,10 @@ class Scenario:
     boxes: tuple[BoxThrow, ...] = ()
     config_overrides: dict[str, Any] = field(default_factory=dict)
     stop_on_fall_s: float = 0.5
+    engine: str = DEFAULT_ENGINE
 
     def __post_init__(self) -> None:
+        check_engine(self.engine)
         check_robot(self.robot)
         if self.controller not in CONTROLLER_KINDS:
             raise UnknownNameError("controller", self.controller, CONTROLLER_KINDS)
@@ -97,7 +102,7 @@ def _build(kind: str, cls: type, keys: dict[str, str], table: dict[str, Any], in
 
 def scenario_from_dict(raw: dict[str, Any]) -> Scenario:
     """Build a scenario from the TOML-shaped dict described in the module docstring."""
-    allowed = {"controller", "sim_time", "robot", "pushes", "boxes", "config"}
+    allowed = {"controller", "sim_time", "robot", "engine", "pushes", "boxes", "config"}
     unknown = sorted(set(raw) - allowed)
     if unknown:
         raise InvalidInputError(f"scenario: unknown keys {unknown}; allowed: {sorted(allowed)}")
@@ -114,6 +119,7 @@ def scenario_from_dict(raw: dict[str, Any]) -> Scenario:
         pushes=pushes,
         boxes=boxes,
         config_overrides=flatten(raw.get("config", {})),
+        engine=raw.get("engine", DEFAULT_ENGINE),
     )
 
 
