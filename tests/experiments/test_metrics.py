@@ -260,6 +260,9 @@ def test_a_run_shorter_than_the_window_is_not_recovered() -> None:
     assert not result.recovered
     assert result.settle_time_s is None
     assert metrics.recovery(standing_outcome(n_ticks=500)).recovered  # exactly the window
+    summary = metrics.summary(outcome)
+    assert summary["recovered"] is False  # a plain bool (JSON), not numpy's
+    json.dumps(summary, allow_nan=False)
 
 
 def test_settle_time_from_the_end_of_the_push() -> None:

@@ -348,7 +348,7 @@ def recovery(outcome: RunOutcome) -> Recovery:
     dt = float(np.median(np.diff(times))) if n > 1 else 0.0
     # the window: the ticks of the last RECOVERY_WINDOW_S; the run must be that long
     window = times > times[-1] - RECOVERY_WINDOW_S + 0.5 * dt
-    long_enough = times[-1] >= RECOVERY_WINDOW_S - 0.5 * dt
+    long_enough = bool(times[-1] >= RECOVERY_WINDOW_S - 0.5 * dt)
     checks = {c: bool(long_enough and np.all(conditions[c][window])) for c in RECOVERY_CONDITIONS}
     recovered = not outcome.fell and long_enough and bool(np.all(upright[window]))
     settle: float | None = None
