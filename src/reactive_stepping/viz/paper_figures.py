@@ -38,7 +38,7 @@ def _verdict(result: dict) -> str:
     """Recovered (upright again, with its settle time), survived (on its feet, not upright:
     with its final trunk tilt), fell, or neither (still moving at the end)."""
     if result["recovered"]:
-        state = f"recovered (settled {result['settle_time_s']:.2f} s after the push)"
+        state = f"recovered (settled {result['settle_time_s']:.2f} s after the disturbance)"
     elif result["fell"]:
         state = "fell"
     elif result["survived"]:
