@@ -81,6 +81,27 @@ def add_robot(p: argparse.ArgumentParser) -> None:
     )
 
 
+def engine(text: str) -> str:
+    """A physics engine's name (mujoco, bullet)."""
+    from ..sim.engines import ENGINES
+
+    if text not in ENGINES:
+        raise argparse.ArgumentTypeError(f"unknown engine {text!r}; allowed: {', '.join(ENGINES)}")
+    return text
+
+
+def add_engine(p: argparse.ArgumentParser, default: str | None = "mujoco") -> None:
+    """``--engine mujoco|bullet`` (``default`` None: the scenario file's engine)."""
+    shown = "the scenario file's, else mujoco" if default is None else default
+    p.add_argument(
+        "--engine",
+        type=engine,
+        default=default,
+        metavar="NAME",
+        help=f"physics engine: mujoco or bullet (default {shown})",
+    )
+
+
 def add_config_options(p: argparse.ArgumentParser) -> None:
     """``--config FILE`` and repeatable ``--set KEY=VALUE`` controller overrides."""
     p.add_argument("--config", metavar="FILE", help="TOML file of controller-config overrides")

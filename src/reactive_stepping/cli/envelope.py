@@ -22,6 +22,7 @@ from ..control.controller import CONTROLLER_KINDS
 from ..errors import InvalidInputError
 from ..model.description import load_robot
 from .arguments import (
+    add_engine,
     add_robot,
     check_body,
     count,
@@ -92,6 +93,7 @@ def _starts(text: str) -> tuple[str, ...]:
 # ------------------------------------------------------------------------------- parser
 def _add_common(p: argparse.ArgumentParser, controllers: str) -> None:
     add_robot(p)
+    add_engine(p)
     p.add_argument(
         "--controllers",
         type=_controllers,
@@ -278,6 +280,7 @@ def _settings(args: argparse.Namespace) -> Any:
         sim_time_s=args.sim_time,
         criterion=args.criterion,
         config_overrides=validated_overrides(parse_set_options(args.set)),
+        engine=args.engine,
     )
     settings.validate()
     return settings

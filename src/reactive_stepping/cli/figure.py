@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InvalidInputError
-from .arguments import add_config_options, count, positive_number
+from .arguments import add_config_options, add_engine, count, positive_number
 
 FIGURE_NUMBERS = ("9", "10", "11", "12")
 
@@ -37,6 +37,7 @@ def add_parser(sub: Any) -> None:
         help="simulate every run for S seconds instead of the figure's own duration",
     )
     p.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+    add_engine(p)
     add_config_options(p)
 
 
@@ -53,7 +54,7 @@ def _out_dir(args: argparse.Namespace) -> Path:
 
 def run(args: argparse.Namespace, overrides: dict[str, Any], helpers: Any) -> int:
     """Run the figure; ``helpers`` is the CLI module (atomic publishing, video hook, JSON)."""
-    from ..experiments.paper_figures import figure_spec, run_figure, with_sim_time
+    from ..experiments.paper_figures import figure_spec, run_figure, with_engine, with_sim_time
     from ..viz.paper_figures import plot_figure
 
     number = int(args.number)
@@ -61,7 +62,13 @@ def run(args: argparse.Namespace, overrides: dict[str, Any], helpers: Any) -> in
     spec = figure_spec(number, overrides)
     if args.sim_time is not None:
         spec = with_sim_time(spec, args.sim_time)
+    spec = with_engine(spec, args.engine)
     film = not args.no_video
+    if film and args.engine != "mujoco":
+        raise InvalidInputError(
+            f"the figure's videos need --engine mujoco (the renderer draws MuJoCo's scene); "
+            f"with --engine {args.engine} add --no-video"
+        )
     if film:
         from ..viz import video as _video  # noqa: F401  (fail fast without a renderer)
     out.mkdir(parents=True, exist_ok=True)
@@ -85,6 +92,7 @@ def run(args: argparse.Namespace, overrides: dict[str, Any], helpers: Any) -> in
         record = {
             "figure": number,
             "title": spec.title,
+            "engine": args.engine,
             "runs": [
                 {k: v for k, v in s.items() if k not in ("swing_collision_events",)}
                 for s in result.summaries

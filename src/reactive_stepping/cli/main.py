@@ -26,6 +26,7 @@ from ..model.description import load_robot
 from . import figure
 from .arguments import (
     add_config_options,
+    add_engine,
     add_robot,
     check_body,
     count,
@@ -94,6 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
     stand = sub.add_parser("stand", help="stand still under postural balance")
     _add_sim_time(stand, 5.0)
     add_robot(stand)
+    add_engine(stand)
     _add_outputs(stand)
 
     push = sub.add_parser("push", help="push the robot once")
@@ -139,10 +141,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="turn the stepping controller's foot-collision avoidance off",
     )
+    add_engine(push)
     _add_outputs(push)
 
     run = sub.add_parser("run", help="run a scenario TOML file")
     run.add_argument("scenario", metavar="SCENARIO.toml")
+    add_engine(run, default=None)
     _add_outputs(run)
 
     boxes = sub.add_parser("boxes", help="throw boxes at the trunk from random directions")
@@ -151,6 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_controller(boxes)
     _add_sim_time(boxes, None)
     add_robot(boxes)
+    add_engine(boxes)
     _add_outputs(boxes)
 
     bench = sub.add_parser(
@@ -174,6 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
         "headline ones (default 1; this machine's run-to-run spread is about ±10 %%)",
     )
     add_robot(bench)
+    add_engine(bench)
 
     figure.add_parser(sub)
     add_envelope_commands(sub)
@@ -225,6 +231,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
             pushes=loaded.pushes,
             boxes=loaded.boxes,
             config_overrides={**loaded.config_overrides, **overrides},
+            engine=loaded.engine if args.engine is None else args.engine,
         )
         apply_overrides(ControllerConfig(), scenario.config_overrides)
         for i, p in enumerate(scenario.pushes):
@@ -238,6 +245,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
             controller="postural",
             sim_time_s=args.sim_time,
             config_overrides=overrides,
+            engine=args.engine,
         )
     if args.command == "push":
         body = args.body if args.body is not None else load_robot(args.robot).trunk_body
@@ -254,6 +262,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
             sim_time_s=args.sim_time,
             pushes=(push,),
             config_overrides=overrides,
+            engine=args.engine,
         )
     if args.command == "boxes":
         from ..sim.disturbances import box_sim_time_s, seeded_box_throws
@@ -268,6 +277,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
             sim_time_s=sim_time,
             boxes=throws,
             config_overrides=overrides,
+            engine=args.engine,
         )
     raise AssertionError(f"unhandled command {args.command!r}")  # pragma: no cover
 
@@ -412,6 +422,11 @@ def _simulate(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
     plot = _check_output(args.plot, ".png", "--plot")
     video = _check_output(args.video, ".mp4", "--video")
+    if video is not None and scenario.engine != "mujoco":
+        raise InvalidInputError(
+            f"--video needs --engine mujoco (the renderer draws MuJoCo's scene), got engine "
+            f"{scenario.engine!r}"
+        )
     # Import the faces before simulating, so that a missing dependency fails fast.
     if plot is not None:
         from ..viz import plots as _plots  # noqa: F401
@@ -433,7 +448,7 @@ def _simulate(args: argparse.Namespace) -> int:
             video_hook = stack.enter_context(_VideoHook(video_tmp))
             hooks.append(video_hook)
         outcome = run_scenario(scenario, hooks=hooks)
-        result = make_summary(outcome)
+        result = {"engine": scenario.engine, **make_summary(outcome)}
         plot_tmp: Path | None = None
         if plot is not None:
             from ..viz.plots import plot_run
@@ -465,9 +480,15 @@ def _bench(args: argparse.Namespace) -> int:
     _route_mujoco_warnings()
 
     if not args.json:
-        return run_benchmark(robot=args.robot, quick=args.quick, as_json=False, repeats=args.repeat)
+        return run_benchmark(
+            robot=args.robot,
+            quick=args.quick,
+            as_json=False,
+            repeats=args.repeat,
+            engine=args.engine,
+        )
     with _stdout_to_stderr():
-        result = benchmark(args.robot, args.quick, args.repeat)
+        result = benchmark(args.robot, args.quick, args.repeat, args.engine)
     print_json(result)
     return EXIT_OK
 

@@ -69,8 +69,14 @@ BOUND_CURVE_STEP_DEG = 5.0
 
 # ----------------------------------------------------------------------------- one run
 def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
-    """A JSON-ready, canonical dict of a scenario (pushes only; boxes are not swept)."""
+    """A JSON-ready, canonical dict of a scenario (pushes only; boxes are not swept).
+
+    The engine is named only when it is not MuJoCo, so that the cache keys of MuJoCo runs
+    stay those of the caches made before there was a second engine.
+    """
+    engine = {} if scenario.engine == "mujoco" else {"engine": scenario.engine}
     return {
+        **engine,
         "robot": scenario.robot,
         "controller": scenario.controller,
         "sim_time_s": scenario.sim_time_s,
@@ -191,6 +197,7 @@ class SweepSettings:
         sim_time_s: simulated time of each run (must leave time to come to rest).
         criterion: "recovered" or "not_fallen".
         config_overrides: controller overrides for every run (``capture_point.*`` included).
+        engine: the physics engine of every run ("mujoco" or "bullet").
     """
 
     robot: str = DEFAULT_ROBOT
@@ -200,11 +207,14 @@ class SweepSettings:
     sim_time_s: float = 4.0
     criterion: str = "recovered"
     config_overrides: dict[str, Any] = field(default_factory=dict)
+    engine: str = "mujoco"
 
     def validate(self) -> None:
         from ..model.description import check_robot
+        from ..sim.engines import check_engine
 
         check_robot(self.robot)
+        check_engine(self.engine)
         require_positive("duration (s)", self.duration_s)
         require_non_negative("start (s)", self.start_s)
         require_positive("sim_time (s)", self.sim_time_s)
@@ -228,6 +238,7 @@ class SweepSettings:
             sim_time_s=self.sim_time_s,
             pushes=pushes,
             config_overrides=dict(self.config_overrides),
+            engine=self.engine,
         )
 
     def push(self, force_n: float, direction_deg: float, start_s: float | None = None) -> Push:
@@ -586,6 +597,7 @@ def envelope(
     return {
         "kind": "envelope",
         "robot": settings.robot,
+        "engine": settings.engine,
         "controllers": list(spec.controllers),
         "directions_deg": directions_deg(spec.directions),
         "push": {
@@ -833,6 +845,7 @@ def timing_sweep(
     return {
         "kind": "timing",
         "robot": settings.robot,
+        "engine": settings.engine,
         "controllers": list(spec.controllers),
         "direction_deg": spec.direction_deg,
         "forces_n": list(spec.forces_n),

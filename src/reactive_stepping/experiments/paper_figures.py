@@ -164,6 +164,12 @@ def run_figure(
     return out
 
 
+def with_engine(spec: FigureSpec, engine: str) -> FigureSpec:
+    """``spec`` with every run simulated in ``engine`` ("mujoco" or "bullet")."""
+    runs = tuple(replace(run, scenario=replace(run.scenario, engine=engine)) for run in spec.runs)
+    return replace(spec, runs=runs)
+
+
 def with_sim_time(spec: FigureSpec, sim_time_s: float) -> FigureSpec:
     """``spec`` with every run shortened/lengthened to ``sim_time_s`` (tests, quick looks)."""
     runs = tuple(
