@@ -2,9 +2,9 @@
 
 Two closed-loop runs on the robot, each built here from the same parts as
 :func:`~reactive_stepping.experiments.closed_loop.run_scenario` (controller from
-:func:`~reactive_stepping.experiments.closed_loop.build_controller`, a
-:class:`~reactive_stepping.sim.mujoco_backend.MujocoSimulation`), but with every part of a tick
-timed on its own:
+:func:`~reactive_stepping.experiments.closed_loop.build_controller`, the engine's backend:
+MuJoCo's by default, Bullet's with ``engine="bullet"``), but with every part of a tick timed on
+its own:
 
 - *standing*: quiet standing under postural balance;
 - *stepping*: the paper's forward push (170 N × 0.5 s on the trunk) under the stepping controller.
@@ -18,7 +18,12 @@ Per tick:
   foot Jacobians), ``stage1`` (contact wrenches), ``stage2`` (joint accelerations), ``stage3``
   (inverse dynamics), and ``other`` = the controller call minus these four (contact estimation,
   supervisor, stepping phases, the record);
-- ``physics``: ``MujocoSimulation.step`` alone; ``read_state``: reading the next measurement.
+- ``physics``: the backend's ``step`` alone; ``read_state``: reading the next measurement.
+
+Beside them, ``physics_by_engine``: every engine's physics step and state read during quiet
+standing under the postural controller (the benchmarked engine's from its standing run, the
+others' from a :data:`ENGINE_COMPARISON_S` run), so that MuJoCo's and Bullet's step costs are
+reported side by side.
 
 The same statistics are also given for the ticks of the stepping run spent in a stepping phase
 (preparatory, lifting, landing: ``stepping_phases``, the table's "steps" columns): the push run
@@ -63,7 +68,7 @@ from ..control.stepping import Phase
 from ..errors import InvalidInputError
 from ..model.description import check_robot, load_robot
 from ..sim.disturbances import Push
-from ..sim.mujoco_backend import MujocoSimulation
+from ..sim.engines import ENGINES, check_engine, make_simulation
 from .closed_loop import build_controller, run_scenario
 from .scenario import Scenario
 
@@ -71,6 +76,8 @@ from .scenario import Scenario
 STAGES = ("dynamics", "stage1", "stage2", "stage3")
 #: Ticks at the start of each run excluded from the statistics.
 WARMUP_TICKS = 10
+#: Simulated seconds of the quiet-standing run that times the other engines' physics step.
+ENGINE_COMPARISON_S = 2.0
 #: The stepping run's push: the paper's forward push (DESIGN §5: Δv = 1.52 m/s on 56 kg).
 BENCH_PUSH_FORCE_N = 170.0
 BENCH_PUSH_DURATION_S = 0.5
@@ -106,7 +113,7 @@ SWEEP_PUSH_START_S = 0.1
 SWEEP_WORKERS = (1, 2)
 
 
-def sweep_scenarios(robot: str, quick: bool = False) -> list[Scenario]:
+def sweep_scenarios(robot: str, quick: bool = False, engine: str = "mujoco") -> list[Scenario]:
     """The fixed batch of push scenarios of the sweep-throughput measurement."""
     body = load_robot(robot).trunk_body
     pushes = SWEEP_PUSHES[:SWEEP_QUICK_PUSHES] if quick else SWEEP_PUSHES
@@ -116,6 +123,7 @@ def sweep_scenarios(robot: str, quick: bool = False) -> list[Scenario]:
             controller="stepping",
             sim_time_s=SWEEP_QUICK_SIM_S if quick else SWEEP_SIM_S,
             pushes=(Push(force, duration, direction, start_s=SWEEP_PUSH_START_S, body=body),),
+            engine=engine,
         )
         for force, duration, direction in pushes
     ]
@@ -138,13 +146,15 @@ def _sweep_push(scenario: Scenario) -> tuple[bool, float]:
     return outcome.fell, float(outcome.log.time_s[-1]) if outcome.log.time_s else 0.0
 
 
-def sweep_throughput(robot: str, workers: int, quick: bool = False) -> dict[str, Any]:
+def sweep_throughput(
+    robot: str, workers: int, quick: bool = False, engine: str = "mujoco"
+) -> dict[str, Any]:
     """Pushes simulated per minute by ``workers`` processes on the fixed batch.
 
     The workers are spawned (not forked): a script calling this must guard its own top level
     with ``if __name__ == "__main__":``, as for any spawned process pool.
     """
-    scenarios = sweep_scenarios(robot, quick)
+    scenarios = sweep_scenarios(robot, quick, engine)
     context = multiprocessing.get_context("spawn")  # no fork of a process holding BLAS threads
     with ProcessPoolExecutor(
         max_workers=workers,
@@ -198,7 +208,7 @@ def _stats(values: Sequence[float]) -> dict[str, float]:
 def _run(name: str, scenario: Scenario) -> dict[str, Any]:
     """Run ``scenario`` tick by tick with every part timed; stop at a fall."""
     controller = build_controller(scenario)
-    sim = MujocoSimulation(load_robot(scenario.robot), pushes=scenario.pushes)
+    sim = make_simulation(scenario.engine, load_robot(scenario.robot), pushes=scenario.pushes)
     state = sim.reset()
     controller.reset()
     n_ticks = round(scenario.sim_time_s / sim.timestep_s)
@@ -342,7 +352,9 @@ RANGE_KEYS = (
 )
 
 
-def benchmark(robot: str, quick: bool = False, repeats: int = 1) -> dict[str, Any]:
+def benchmark(
+    robot: str, quick: bool = False, repeats: int = 1, engine: str = "mujoco"
+) -> dict[str, Any]:
     """Both runs and the combined figures, as a JSON-ready dict (see the module docstring).
 
     With ``repeats`` > 1 the whole measurement (both runs and the sweeps) is made that many
@@ -353,6 +365,7 @@ def benchmark(robot: str, quick: bool = False, repeats: int = 1) -> dict[str, An
     check_robot(robot)
     if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
         raise InvalidInputError(f"repeats must be an integer >= 1, got {repeats!r}")
+    check_engine(engine)
     plan = QUICK_PLAN if quick else FULL_PLAN
     push = Push(
         BENCH_PUSH_FORCE_N,
@@ -362,7 +375,7 @@ def benchmark(robot: str, quick: bool = False, repeats: int = 1) -> dict[str, An
         body=load_robot(robot).trunk_body,
     )
     _warm_up(robot, push)
-    results = [_measure(robot, quick, plan, push) for _ in range(repeats)]
+    results = [_measure(robot, quick, plan, push, engine) for _ in range(repeats)]
     if repeats == 1:
         return results[0]
     combined: dict[str, Any] = _median_over(results)
@@ -390,14 +403,47 @@ def _median_over(values: list[Any]) -> Any:
     return first
 
 
-def _measure(robot: str, quick: bool, plan: BenchPlan, push: Push) -> dict[str, Any]:
+def _engine_steps(robot: str, plan: BenchPlan, measured: str, run: dict[str, Any]) -> Any:
+    """Per engine, the physics step and state read of quiet standing (µs): ``run``'s for the
+    benchmarked engine, a shorter standing run (:data:`ENGINE_COMPARISON_S`) for the others."""
+    by_engine = {}
+    for engine in ENGINES:
+        if engine == measured:
+            standing = run
+        else:
+            seconds = min(plan.standing_s, ENGINE_COMPARISON_S)
+            scenario = Scenario(
+                robot=robot, controller="postural", sim_time_s=seconds, engine=engine
+            )
+            standing = _run("standing", scenario)
+            standing.pop("_raw")
+        by_engine[engine] = {
+            "physics_step_us": standing["physics_step_us"],
+            "read_state_us": standing["read_state_us"],
+            "ticks": standing["measured_ticks"],
+        }
+    return by_engine
+
+
+def _measure(
+    robot: str, quick: bool, plan: BenchPlan, push: Push, engine: str = "mujoco"
+) -> dict[str, Any]:
     """One measurement: both runs, the combined figures and the sweeps."""
     runs = [
-        _run("standing", Scenario(robot=robot, controller="postural", sim_time_s=plan.standing_s)),
+        _run(
+            "standing",
+            Scenario(
+                robot=robot, controller="postural", sim_time_s=plan.standing_s, engine=engine
+            ),
+        ),
         _run(
             "stepping",
             Scenario(
-                robot=robot, controller="stepping", sim_time_s=plan.stepping_s, pushes=(push,)
+                robot=robot,
+                controller="stepping",
+                sim_time_s=plan.stepping_s,
+                pushes=(push,),
+                engine=engine,
             ),
         ),
     ]
@@ -410,6 +456,7 @@ def _measure(robot: str, quick: bool, plan: BenchPlan, push: Push) -> dict[str, 
     physics_stats = _stats(physics_all)
     result: dict[str, Any] = {
         "robot": robot,
+        "engine": engine,
         "quick": quick,
         "warmup_ticks_excluded": WARMUP_TICKS,
         "controller_tick_us_median": controller_stats["median"],
@@ -435,7 +482,8 @@ def _measure(robot: str, quick: bool, plan: BenchPlan, push: Push) -> dict[str, 
         "median"
     ]
     result["stepping_phase_tick_us_p99"] = result["stepping_phases"]["controller_tick_us"]["p99"]
-    sweeps = [sweep_throughput(robot, workers, quick) for workers in SWEEP_WORKERS]
+    result["physics_by_engine"] = _engine_steps(robot, plan, engine, runs[0])
+    sweeps = [sweep_throughput(robot, workers, quick, engine) for workers in SWEEP_WORKERS]
     result["pushes_per_minute"] = {str(s["workers"]): s["pushes_per_minute"] for s in sweeps}
     result["sweep"] = sweeps
     return result
@@ -445,7 +493,8 @@ def format_table(result: dict[str, Any]) -> str:
     """The benchmark as a readable table (µs per tick)."""
     machine = result["machine"]
     lines = [
-        f"robot {result['robot']}{' (quick)' if result['quick'] else ''}; "
+        f"robot {result['robot']}{' (quick)' if result['quick'] else ''}, engine "
+        f"{result.get('engine', 'mujoco')}; "
         f"{machine['cpu_model']}, {machine['cpus_usable']} usable CPUs; "
         f"numpy {machine['numpy']}, mujoco {machine['mujoco']}, pinocchio {machine['pinocchio']}",
     ]
@@ -499,6 +548,17 @@ def format_table(result: dict[str, Any]) -> str:
         f"{result['physics_step_us_median']:.1f} µs; closed-loop real-time factor "
         f"{result['real_time_factor']:.2f}"
     )
+    engines = result.get("physics_by_engine", {})
+    if engines:
+        lines.append(
+            "physics step by engine (quiet standing, median / p99): "
+            + "; ".join(
+                f"{name} {e['physics_step_us']['median']:.1f} / "
+                f"{e['physics_step_us']['p99']:.1f} µs (state read "
+                f"{e['read_state_us']['median']:.1f} µs)"
+                for name, e in engines.items()
+            )
+        )
     for sweep in result["sweep"]:
         lines.append(
             f"sweep, {sweep['workers']} worker{'s' if sweep['workers'] > 1 else ''}: "
@@ -509,9 +569,11 @@ def format_table(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def run_benchmark(robot: str, quick: bool, as_json: bool, repeats: int = 1) -> int:
+def run_benchmark(
+    robot: str, quick: bool, as_json: bool, repeats: int = 1, engine: str = "mujoco"
+) -> int:
     """The ``bench`` command: print the table, or one JSON object with ``as_json``."""
-    result = benchmark(robot, quick, repeats)
+    result = benchmark(robot, quick, repeats, engine)
     if as_json:
         print(json.dumps(result))
     else:
