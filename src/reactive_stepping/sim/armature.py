@@ -8,8 +8,8 @@ with accelerations up to 30 times those planned.
 
 The correction: the engine is given ``τ' = τ − a ⊙ v̇*`` (joint rows), where ``v̇*`` are the
 accelerations the robot *with* armature would have over the step, found from the rigid-body
-dynamics with the current contacts held (every floor contact point kept still, as the engine's
-rigid contacts keep it):
+dynamics with the current contacts held (the soles' floor contact points kept still, as the
+engine's rigid contacts keep them; the engine passes only those):
 
     [M + A   Jcᵀ] [v̇*]   [Sᵀτ − b    ]
     [Jc      0  ] [λ ] = [−J̇c v      ]
@@ -22,8 +22,8 @@ within the step and no contact slides or lifts. Not reproduced: the armature's s
 reactions. Redundant contact points (four corners of a sole) make ``Jc`` rank-deficient; the
 least-squares multipliers give the same ``v̇*``.
 
-Pinocchio computes ``M``, ``b`` and the contact Jacobians from the MJCF the controller also
-uses (armature zeroed there: it is ``A``).
+Pinocchio computes it from the MJCF the controller also uses (its model holds the armature):
+ABA in the air, its KKT solver with the contact constraints otherwise.
 """
 
 from __future__ import annotations
@@ -33,11 +33,34 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-import scipy.linalg
 
 from ..errors import RobotDescriptionError
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: KKT regularisation for redundant contact rows (an edge's two ends), m/s² per N: far below
+#: the feet's own compliance to a force (about 1e-2 m/s² per N for a 56 kg robot).
+_REDUNDANCY_DAMPING = 1e-9
+#: Contact points whose spread (m²) is below this lie on a line (an edge) or a point.
+_PLANAR_AREA_M2 = 1e-6
+
+
+def _cross(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float]:
+    """a × b in plain floats (a handful per step: numpy's per-call cost would dominate)."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _spans_a_plane(points: list[tuple[float, float, float]]) -> bool:
+    """Whether three of the points are not collinear (the body then cannot move at all)."""
+    if len(points) < 3:
+        return False
+    x0, y0, z0 = points[0]
+    edges = [(x - x0, y - y0, z - z0) for x, y, z in points[1:]]
+    longest = max(edges, key=lambda e: e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    for edge in edges:
+        cx, cy, cz = _cross(longest, edge)
+        if cx * cx + cy * cy + cz * cz > _PLANAR_AREA_M2 * _PLANAR_AREA_M2:
+            return True
+    return False
 
 
 class ArmatureCompensation:
@@ -57,13 +80,13 @@ class ArmatureCompensation:
             raise RobotDescriptionError(
                 f"{Path(mjcf_path).name}: Pinocchio has {model.nv} velocities, expected 6 + {n}"
             )
-        model.armature[:] = 0.0  # M is the rigid-body inertia; A is added here
+        self._armature = np.asarray(armature, dtype=float).reshape(n)
+        model.armature[:] = np.concatenate([np.zeros(6), self._armature])  # M + A in Pinocchio
         self._model = model
         self._data = model.createData()
-        self._armature = np.asarray(armature, dtype=float).reshape(n)
-        self._a = np.concatenate([np.zeros(6), self._armature])
         self._n = n
         self._zero_v = np.zeros(model.nv)
+        self._tau = np.zeros(model.nv)
 
     @property
     def armature(self) -> np.ndarray:
@@ -89,52 +112,68 @@ class ArmatureCompensation:
     ) -> np.ndarray:
         """``v̇*`` (nv,): the armature robot's accelerations with these contact points still.
 
+        Pinocchio's ABA without contacts; with contacts its KKT solver (``forwardDynamics``),
+        one constraint per body: the body's whole 6-D motion when its points span a plane (a
+        sole flat on the floor: the same constraint as its four corners, without their
+        redundancy), else the 3-D motion of each point.
+
         Args:
             q, v: Pinocchio's configuration and velocity.
             joint_torques_nm: the motor torques (n,).
             contacts: (frame id, contact point in the world frame) of each contact point held.
         """
         model, data = self._model, self._data
-        pin.computeAllTerms(model, data, q, v)  # M (upper triangle), nle, joint Jacobians
-        mass = np.triu(data.M) + np.triu(data.M, 1).T
-        mass[np.diag_indices_from(mass)] += self._a
-        force = -data.nle
-        force[6:] += joint_torques_nm
-        factor = scipy.linalg.cho_factor(mass)
-        free = scipy.linalg.cho_solve(factor, force)
+        tau = self._tau
+        tau[6:] = joint_torques_nm
         if not contacts:
-            return np.asarray(free)
+            return np.asarray(pin.aba(model, data, q, v, tau))
+        by_frame: dict[int, list[tuple[float, float, float]]] = {}
+        for frame, point in contacts:
+            x, y, z = (float(c) for c in point)
+            by_frame.setdefault(frame, []).append((x, y, z))
         pin.forwardKinematics(model, data, q, v, self._zero_v)  # bias accelerations (v̇ = 0)
+        pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
         rows: list[np.ndarray] = []
-        bias: list[np.ndarray] = []
-        frames: dict[int, tuple[np.ndarray, ...]] = {}
-        for frame, point in contacts:
-            if frame not in frames:
-                jacobian = pin.getFrameJacobian(model, data, frame, _LWA)
-                twist = pin.getFrameVelocity(model, data, frame, _LWA)
-                acc = pin.getFrameClassicalAcceleration(model, data, frame, _LWA)
-                frames[frame] = (
-                    jacobian[:3],
-                    jacobian[3:],
-                    np.asarray(data.oMf[frame].translation),
-                    np.asarray(twist.angular),
-                    np.asarray(acc.linear),
-                    np.asarray(acc.angular),
+        drift: list[np.ndarray] = []
+        for frame, points in by_frame.items():
+            jacobian = pin.getFrameJacobian(model, data, frame, _LWA)
+            acc = pin.getFrameClassicalAcceleration(model, data, frame, _LWA)
+            if _spans_a_plane(points):
+                rows.append(jacobian)
+                drift.append(np.concatenate([acc.linear, acc.angular]))
+                continue
+            ox, oy, oz = data.oMf[frame].translation.tolist()
+            omega = pin.getFrameVelocity(model, data, frame, _LWA).angular.tolist()
+            alpha = acc.angular.tolist()
+            linear = acc.linear.tolist()
+            ax, ay, az = jacobian[3], jacobian[4], jacobian[5]
+            for px, py, pz in points:
+                rx, ry, rz = px - ox, py - oy, pz - oz
+                # the point's velocity is v_o + ω × r: J_p = J_lin − [r]× J_ang; its classical
+                # acceleration at v̇ = 0 is a_o + α × r + ω × (ω × r)
+                rows.append(
+                    np.vstack(
+                        [
+                            jacobian[0] - (ry * az - rz * ay),
+                            jacobian[1] - (rz * ax - rx * az),
+                            jacobian[2] - (rx * ay - ry * ax),
+                        ]
+                    )
                 )
-            linear, angular, origin, omega, acc_linear, alpha = frames[frame]
-            r = np.asarray(point, dtype=float) - origin
-            # the point's velocity is v_o + ω × r: J_p = J_lin − [r]× J_ang; its classical
-            # acceleration at v̇ = 0 is a_o + α × r + ω × (ω × r)
-            skew = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
-            rows.append(linear - skew @ angular)
-            bias.append(acc_linear + np.cross(alpha, r) + np.cross(omega, np.cross(omega, r)))
-        jc = np.vstack(rows)
-        rhs = jc @ free + np.concatenate(bias)
-        response = scipy.linalg.cho_solve(factor, jc.T)
-        delassus = jc @ response
-        multipliers = np.linalg.lstsq(delassus, rhs, rcond=1e-10)[0]
-        return np.asarray(free - response @ multipliers)
+                r = (rx, ry, rz)
+                tangential = _cross(alpha, r)
+                centripetal = _cross(omega, _cross(omega, r))
+                drift.append(
+                    np.array([linear[i] + tangential[i] + centripetal[i] for i in range(3)])
+                )
+        constraint = np.vstack(rows)
+        # J v̇ = −J̇ v; a tiny damping keeps redundant point rows (an edge's two ends) solvable
+        return np.asarray(
+            pin.forwardDynamics(
+                model, data, q, v, tau, constraint, np.concatenate(drift), _REDUNDANCY_DAMPING
+            )
+        )
 
     def corrected_torques(
         self,

@@ -36,8 +36,8 @@ poses, CoM, ``fallen``) describes the new state, as MuJoCo's backend does::
              stepSimulation; foot sensing from the step's contact forces;
              performCollisionDetection (the contact facts of the new state)
 
-Same construction + same torques => bit-identical runs; :meth:`BulletSimulation.reset` restores
-a snapshot taken at construction (contacts and solver caches included).
+Same construction + same torques => bit-identical runs; :meth:`BulletSimulation.reset` builds
+the world afresh after a run (Bullet's contact and solver caches survive ``restoreState``).
 """
 
 from __future__ import annotations
@@ -235,7 +235,24 @@ class BulletSimulation:
         # --- the physics server -----------------------------------------------------------
         with _silenced(sys.stdout):
             self._client = pb.connect(pb.DIRECT)
+        self._box_throws = box_throws
+        self._build_world()
+        self._initial = self._compute_initial_state(model)
+        self._place_initial()
+        self._stepped = False
+        self.reset()
+
+    def _build_world(self) -> None:
+        """Create the Bullet world afresh (floor, robot, boxes, settings), at the reset state.
+
+        Done at construction and by :meth:`reset` after a run: Bullet keeps contact manifolds,
+        warm-start impulses and broadphase pairs that ``restoreState`` does not clear, so only a
+        fresh world replays a run bit for bit.
+        """
         cid = self._client
+        pb.resetSimulation(physicsClientId=cid)
+        model, description, export = self._mj_model, self._description, self._export
+        timestep_s, box_throws = self._timestep, self._box_throws
         gravity = model.opt.gravity.tolist()
         pb.setGravity(*gravity, physicsClientId=cid)
         self._gravity = np.array(gravity)
@@ -433,18 +450,18 @@ class BulletSimulation:
             [model.dof_armature[model.jnt_dofadr[model.joint(n).id]] for n in names]
         )
         self._armature: ArmatureCompensation | None = None
-        self._frame_of_link: dict[int, int] = {}
+        self._sole_frame_of_link: dict[int, int] = {}
         if self._settings.armature and armature.any():
             self._armature = ArmatureCompensation(description.mjcf_path, names, armature)
-            for g in export.geom_links:
-                self._frame_of_link[self._link_index[g.link]] = self._armature.frame_id(g.body)
+            for links in self._sole_links:
+                for link in links:
+                    body = self._mj_model.body(
+                        int(self._mj_model.geom_bodyid[self._geom_of_link[link]])
+                    ).name
+                    self._sole_frame_of_link[link] = self._armature.frame_id(body)
 
-        # --- the initial state, kept for reset ----------------------------------------------
-        self._initial = self._compute_initial_state(model)
-        self._snapshot = -1
-        self._place_initial()
-        self._snapshot = pb.saveState(physicsClientId=cid)
-        self.reset()
+        if hasattr(self, "_initial"):
+            self._place_initial()
 
     # ------------------------------------------------------------------ lifetime
     def close(self) -> None:
@@ -461,8 +478,10 @@ class BulletSimulation:
         self.close()
 
     def __del__(self) -> None:
-        with contextlib.suppress(Exception):  # interpreter shutdown
+        try:  # noqa: SIM105 - at interpreter shutdown even contextlib may be gone
             self.close()
+        except Exception:
+            pass
 
     # ------------------------------------------------------------------ properties
     @property
@@ -586,10 +605,12 @@ class BulletSimulation:
     def reset(self) -> RobotState:
         """Default pose, identity base orientation, soles flat on the ground, at rest, t = 0.
 
-        Restores the snapshot taken at construction (Bullet's contact caches included), so that a
-        run after ``reset`` replays bit for bit.
+        After a run the world is built afresh (:meth:`_build_world`), so that a run after
+        ``reset`` replays bit for bit.
         """
-        pb.restoreState(stateId=self._snapshot, physicsClientId=self._client)
+        if self._stepped:
+            self._build_world()
+            self._stepped = False
         self._time = 0.0
         self._box_launched = [False] * len(self._boxes)
         self._after_teleport()
@@ -607,6 +628,7 @@ class BulletSimulation:
         n = self._n_joints
         if state.joint_positions_rad.shape != (n,) or state.joint_velocities_radps.shape != (n,):
             raise InvalidInputError(f"set_state: joint arrays must have shape ({n},)")
+        self._stepped = True  # the world is no longer the fresh one
         quat = np.asarray(state.base_orientation_xyzw, dtype=float)
         rotation = _rotation_of(quat / np.linalg.norm(quat))
         self._set_robot(
@@ -770,6 +792,7 @@ class BulletSimulation:
                     physicsClientId=cid,
                 )
         pb.stepSimulation(physicsClientId=cid)
+        self._stepped = True
         self._time = t1
         self._read_foot_sensors()
         self._new_state()
@@ -786,13 +809,15 @@ class BulletSimulation:
         return self._engine_torques.copy()
 
     def _with_armature(self, motor_torques: np.ndarray) -> np.ndarray:
-        """The motor torques corrected for the joints' armature (:mod:`.armature`), with every
-        touching robot-floor contact point of the current state held still."""
+        """The motor torques corrected for the joints' armature (:mod:`.armature`), with the
+        soles' touching floor contact points of the current state held still (a robot lying on
+        the floor, its other contacts are not held: its run is over, and many contact points on
+        a chain of bodies make the held-contact problem inconsistent)."""
         compensation = self._armature
         if compensation is None:
             return motor_torques
         q, v = to_pinocchio(self._state)
-        robot, floor, frames = self._robot, self._floor, self._frame_of_link
+        robot, floor, frames = self._robot, self._floor, self._sole_frame_of_link
         held = []
         for cp in self._contacts:
             if cp[8] > 0.0:
