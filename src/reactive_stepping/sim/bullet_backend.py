@@ -350,14 +350,15 @@ class BulletSimulation:
                 spinningFriction=0.0,
                 rollingFriction=0.0,
                 restitution=0.0,
-                maxJointVelocity=1e4,
                 physicsClientId=cid,
             )
+        # (a changeDynamics call that also sets maxJointVelocity ignores lateralFriction)
         for name, j in zip(names, self._joints, strict=True):
             dof = int(model.jnt_dofadr[model.joint(name).id])
             pb.changeDynamics(
                 robot, j, jointDamping=float(model.dof_damping[dof]), physicsClientId=cid
             )
+            pb.changeDynamics(robot, j, maxJointVelocity=1e4, physicsClientId=cid)
 
         # --- geoms: collision bits, MuJoCo's parent filter ---------------------------------
         self._geom_of_link: dict[int, int] = {}
