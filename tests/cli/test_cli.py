@@ -23,6 +23,13 @@ SHORT = ["--sim-time", "0.6"]
 SUMMARY_KEYS = {
     "fell",
     "recovered",
+    "survived",
+    "settle_time_s",
+    "final_trunk_tilt_deg",
+    "final_pelvis_tilt_deg",
+    "upper_body_pose_error_deg",
+    "com_height_error",
+    "foot_events",
     "steps",
     "step_lengths",
     "impulse",
@@ -295,7 +302,7 @@ def test_bench_quick_json(tmp_path):
     assert result["controller_tick_us_p99"] >= result["controller_tick_us_median"]
     for run in ("standing", "stepping"):
         stages = result[run]["stages_us"]
-        for stage in ("dynamics", "stage1", "stage2", "stage3"):
+        for stage in ("dynamics", "build", "solve", "torques"):
             assert stages[stage]["median"] > 0, (run, stage)
             assert stages[stage]["p99"] >= stages[stage]["median"], (run, stage)
         assert result[run]["ticks"] > 100

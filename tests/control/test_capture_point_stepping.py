@@ -24,9 +24,9 @@ from reactive_stepping.control.behaviors.capture_point import (
     predicted_capture_point,
     split_overrides,
 )
+from reactive_stepping.control.behaviors.stepping import Phase
 from reactive_stepping.control.controller import CONTROLLER_KINDS, ControlOutput
 from reactive_stepping.control.inputs import RespectedMomentum
-from reactive_stepping.control.behaviors.stepping import Phase
 from reactive_stepping.errors import InvalidInputError, UnknownNameError
 from reactive_stepping.model.description import load_robot
 from reactive_stepping.model.dynamics import RobotModel

@@ -10,8 +10,8 @@ from reactive_stepping.control.behaviors.collision_avoidance import (
 )
 from reactive_stepping.control.config import IndicatorGains
 from reactive_stepping.control.geometry.desired_cop import desired_cop
-from reactive_stepping.model.dynamics import STANDARD_GRAVITY
 from reactive_stepping.control.geometry.support_polygon import SupportPolygon
+from reactive_stepping.model.dynamics import STANDARD_GRAVITY
 
 SQUARE = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0], [0.2, 0.1]])
 
@@ -116,5 +116,3 @@ def test_avoidance_keeps_the_side_it_chose():
 def _random_rotation(rng: np.random.Generator) -> np.ndarray:
     q, r = np.linalg.qr(rng.normal(size=(3, 3)))
     return q * np.sign(np.diag(r))
-
-

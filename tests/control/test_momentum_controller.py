@@ -17,8 +17,6 @@ state (random joint offsets and velocities) and checks the math of DESIGN.md §3
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -247,17 +245,6 @@ def test_support_feet_do_not_accelerate(model, controller, seed):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_support_feet_do_not_accelerate(model, controller, seed):
-    for label, inputs in _cases(model, seed):
-        dynamics = perturbed_dynamics(model, seed)
-        result = controller.compute(dynamics, inputs)
-        for name in inputs.support_feet:
-            kin = dynamics.feet[name]
-            acceleration = kin.jacobian @ result.joint_accelerations + kin.bias_acceleration
-            assert np.max(np.abs(acceleration)) <= 1e-6, f"{label}: {name} {acceleration}"
-
-
-@pytest.mark.parametrize("seed", SEEDS)
 def test_inverse_dynamics_is_consistent_and_within_limits(model, controller, seed):
     for label, inputs in _cases(model, seed):
         dynamics = perturbed_dynamics(model, seed)
@@ -297,7 +284,9 @@ def test_a_knee_straightening_fast_onto_its_stop_is_braked(model, controller):
         q[k + 1] = 0.05
         v[k] = -3.0
     dynamics = model.compute(q, v)
-    inputs = make_inputs(model, ADMISSIBLE_LINEAR_N, ADMISSIBLE_ANGULAR_NM, RespectedMomentum.LINEAR)
+    inputs = make_inputs(
+        model, ADMISSIBLE_LINEAR_N, ADMISSIBLE_ANGULAR_NM, RespectedMomentum.LINEAR
+    )
     result = controller.compute(dynamics, inputs)
     for foot in ("left", "right"):
         k = model.joint_velocity_index(f"{foot}_knee")
@@ -334,7 +323,9 @@ def test_daqp_and_proxqp_find_the_same_solution(model, seed):
         a = daqp.compute(dynamics, inputs)
         b = proxqp.compute(dynamics, inputs)
         assert a.relaxed == b.relaxed, label
-        assert np.allclose(a.torques_nm, b.torques_nm, atol=1e-3 * np.max(model.torque_limits_nm)), label
+        assert np.allclose(
+            a.torques_nm, b.torques_nm, atol=1e-3 * np.max(model.torque_limits_nm)
+        ), label
 
 
 def test_the_same_inputs_give_the_same_torques_bit_for_bit(model, controller):
@@ -463,7 +454,9 @@ def test_unknown_solver_is_a_clear_error(model):
     from reactive_stepping.errors import InvalidInputError
 
     controller = MomentumController(model, MomentumControllerConfig(solver="quadprog"))
-    inputs = make_inputs(model, ADMISSIBLE_LINEAR_N, ADMISSIBLE_ANGULAR_NM, RespectedMomentum.LINEAR)
+    inputs = make_inputs(
+        model, ADMISSIBLE_LINEAR_N, ADMISSIBLE_ANGULAR_NM, RespectedMomentum.LINEAR
+    )
     with pytest.raises(InvalidInputError, match="daqp"):
         controller.compute(perturbed_dynamics(model, 0), inputs)
 

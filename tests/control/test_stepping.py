@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from reactive_stepping.config import apply_overrides
-from reactive_stepping.control.config import ControllerConfig
-from reactive_stepping.control.inputs import RespectedMomentum
 from reactive_stepping.control.behaviors.stepping import Phase, ReactiveStep
 from reactive_stepping.control.behaviors.supervisor import needs_step
+from reactive_stepping.control.config import ControllerConfig
+from reactive_stepping.control.inputs import RespectedMomentum
 from reactive_stepping.model.description import load_robot
 from reactive_stepping.model.dynamics import DynamicsSnapshot, RobotModel
 

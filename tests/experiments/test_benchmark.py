@@ -47,12 +47,12 @@ def test_quick_benchmark_reports_every_figure(quick_result: dict) -> None:
     assert all(value > 0 for value in result["pushes_per_minute"].values())
     assert [s["workers"] for s in result["sweep"]] == list(SWEEP_WORKERS)
     for run in ("standing", "stepping"):
-        assert result[run]["stages_us"]["stage1"]["median"] > 0
+        assert result[run]["stages_us"]["solve"]["median"] > 0
     # The push run reaches the stepping phases; their ticks are also reported on their own.
     steps = result["stepping_phases"]
     assert 0 < steps["ticks"] < result["stepping"]["measured_ticks"]
     assert result["stepping_phase_tick_us_median"] == steps["controller_tick_us"]["median"] > 0
-    assert steps["stages_us"]["stage3"]["median"] > 0
+    assert steps["stages_us"]["torques"]["median"] > 0
 
 
 def test_table_lists_the_sweep(quick_result: dict) -> None:

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-import pytest
 
 from reactive_stepping.model import RobotModel
 

@@ -22,6 +22,7 @@ from ..control.controller import CONTROLLER_KINDS
 from ..errors import InvalidInputError
 from ..model.description import load_robot
 from .arguments import (
+    add_engine,
     add_robot,
     check_body,
     count,
@@ -92,6 +93,7 @@ def _starts(text: str) -> tuple[str, ...]:
 # ------------------------------------------------------------------------------- parser
 def _add_common(p: argparse.ArgumentParser, controllers: str) -> None:
     add_robot(p)
+    add_engine(p)
     p.add_argument(
         "--controllers",
         type=_controllers,
@@ -127,8 +129,9 @@ def _add_common(p: argparse.ArgumentParser, controllers: str) -> None:
         "--criterion",
         choices=("recovered", "not_fallen"),
         default="recovered",
-        help="recovered (default): not fallen and at rest with both feet down at the end; "
-        "not_fallen: not fallen (for short runs)",
+        help="recovered (default): standing upright again over the last 0.5 s (DESIGN §1: at "
+        "rest, both soles down, trunk and pelvis within 5° of upright, ...); not_fallen: not "
+        "fallen (for short runs)",
     )
     p.add_argument(
         "--workers",
@@ -277,6 +280,7 @@ def _settings(args: argparse.Namespace) -> Any:
         sim_time_s=args.sim_time,
         criterion=args.criterion,
         config_overrides=validated_overrides(parse_set_options(args.set)),
+        engine=args.engine,
     )
     settings.validate()
     return settings

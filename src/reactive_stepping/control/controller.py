@@ -17,12 +17,12 @@ from ..errors import ControllerError, InvalidInputError
 from ..frozen import LazyFields, frozen_from_fields, frozen_with_lazy_fields
 from ..model.dynamics import DynamicsSnapshot, RobotModel
 from ..model.state import RobotState, checked_to_pinocchio
-from .config import ControllerConfig, IndicatorsConfig
-from .contact_estimation import ContactEstimator
 from .behaviors.postural import postural_inputs
 from .behaviors.stepping import Phase, ReactiveStep, StepTick
 from .behaviors.supervisor import needs_step
 from .behaviors.upper_body import UpperBodyPose
+from .config import ControllerConfig, IndicatorsConfig
+from .contact_estimation import ContactEstimator
 from .geometry.desired_cop import desired_cops
 from .geometry.support_polygon import SupportPolygon, soles_polygon
 from .inputs import MomentumInputs

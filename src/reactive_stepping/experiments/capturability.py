@@ -43,8 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.dynamics import STANDARD_GRAVITY
 from ..errors import InvalidInputError, require_non_negative, require_positive
+from ..model.dynamics import STANDARD_GRAVITY
 
 #: Step counts the bounds are reported for (``None`` = unlimited).
 STEP_COUNTS: tuple[int | None, ...] = (0, 1, 2, None)

@@ -19,12 +19,11 @@ from collections.abc import Sequence
 import numpy as np
 
 from ...frozen import frozen_from_fields
-from ...model.dynamics import DynamicsSnapshot
+from ...model.dynamics import STANDARD_GRAVITY, DynamicsSnapshot
 from ..config import PosturalConfig
-from ...model.dynamics import STANDARD_GRAVITY
+from ..geometry.support_polygon import SupportPolygon
 from ..inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
 from ..momentum.tasks.pelvis_orientation import level_heading_rotation
-from ..geometry.support_polygon import SupportPolygon
 
 #: An airborne foot is put down where it is if within this distance of the support foot.
 SETTLE_REACH_M = 0.45
@@ -65,7 +64,9 @@ def postural_inputs(
     ``stance_offsets[(foot, support)]`` is where ``foot`` stands relative to ``support`` in the
     standing pose, in the support sole's frame; an airborne foot is put down there.
     """
-    l_rate_n, k_rate_n = _postural_rates(dynamics, support_feet, com_height_m, config, support_polygon)
+    l_rate_n, k_rate_n = _postural_rates(
+        dynamics, support_feet, com_height_m, config, support_polygon
+    )
     airborne = [f for f in dynamics.feet if f not in support_feet]
     swing = None
     if airborne and support_feet:

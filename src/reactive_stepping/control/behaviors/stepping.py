@@ -34,13 +34,13 @@ import numpy as np
 
 from ...frozen import frozen_from_fields
 from ...model.dynamics import DynamicsSnapshot
-from .collision_avoidance import avoid_support_foot, keep_clear_of_support
 from ..config import ControllerConfig
 from ..geometry.desired_cop import desired_cop
+from ..geometry.support_polygon import soles_polygon
 from ..inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
 from ..momentum.tasks.pelvis_orientation import level_heading_rotation
+from .collision_avoidance import avoid_support_foot, keep_clear_of_support
 from .postural import feet_midpoint_xy
-from ..geometry.support_polygon import soles_polygon
 
 #: Feet whose distances to the target stepping point differ by less than this are a tie, broken
 #: by name (the last in alphabetical order swings: "right" for the shipped robots).

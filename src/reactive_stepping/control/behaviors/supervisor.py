@@ -21,8 +21,7 @@ def needs_step(
     corners_in_sole: dict[str, np.ndarray],
     config: ControllerConfig,
 ) -> bool:
-    """Whether the trigger indicator lies outside the support polygon of ``support_feet``.
-    """
+    """Whether the trigger indicator lies outside the support polygon of ``support_feet``."""
     if not support_feet:
         return False
     trigger = desired_cop(

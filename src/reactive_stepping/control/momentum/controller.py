@@ -28,6 +28,7 @@ from ...errors import ControllerError
 from ...model.dynamics import STANDARD_GRAVITY, DynamicsSnapshot, RobotModel
 from ..config import MomentumControllerConfig
 from ..inputs import MomentumInputs
+from .admissible import admissible_momentum_rate
 from .contact import (
     ContactBasis,
     FootReaction,
@@ -36,7 +37,6 @@ from .contact import (
     friction_pyramid_edges,
     inset_sole_corners,
 )
-from .admissible import admissible_momentum_rate
 from .context import RobotConstants, TickContext
 from .inverse_dynamics import InverseDynamicsResult, inverse_dynamics
 from .limits import HARD, RELAXABLE
@@ -163,7 +163,6 @@ class MomentumController:
         self.check_inputs(inputs)
         t0 = time.perf_counter()
         context = self.context(dynamics, inputs)
-        n = context.variables.size
         objectives = self.objectives(context)
         hard = [c for c in (limit(context) for limit in HARD) if c is not None]
         relaxable = [c for c in (limit(context) for limit in RELAXABLE) if c is not None]

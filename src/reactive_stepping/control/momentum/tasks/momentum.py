@@ -28,6 +28,7 @@ def objective(context: TickContext) -> Objective | None:
         return None
     if not cfg.two_stage:
         from ..admissible import respected_weights
+
         w = respected_weights(context.inputs.respected, cfg.respected_weight) * cfg.single_scale
         if context.inputs.respected is not RespectedMomentum.LINEAR:
             w[3:5] = cfg.realize_weights_angular[3:5]

@@ -19,7 +19,8 @@ def objective(context: TickContext) -> Objective | None:
     n_j = context.variables.nv - 6
     rows = np.zeros((n_j, context.variables.size))
     rows[:, context.variables.joint_acceleration] = np.eye(n_j)
-    target = cfg.posture_kp * (
-        context.robot.default_joint_positions_rad - context.joint_positions_rad
-    ) - cfg.posture_kd * context.joint_velocities_radps
+    target = (
+        cfg.posture_kp * (context.robot.default_joint_positions_rad - context.joint_positions_rad)
+        - cfg.posture_kd * context.joint_velocities_radps
+    )
     return Objective("posture", rows, target, np.full(n_j, cfg.posture_weight))
