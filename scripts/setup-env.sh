@@ -65,17 +65,16 @@ echo "setup: installing reactive-stepping[test] into $VENV (the first time: seve
 export MUJOCO_GL="${MUJOCO_GL:-osmesa}"
 export PATH="$VENV/bin:$PATH"
 
-# The controller's kernels are compiled by numba on first use and cached (*.nbi / *.nbc beside
+# The simulator bookkeeping kernels (sim/kernels.py) are compiled by numba on first use and cached (*.nbi / *.nbc beside
 # the sources in __pycache__, or in NUMBA_CACHE_DIR). Without a cache, compile them now, with a
 # short pushed run through every phase of a step, so that the first real run is not mostly
 # compilation.
 export REACTIVE_STEPPING_FIRST_RUN=0
 _numba_cache="${NUMBA_CACHE_DIR:-$ROOT/src/reactive_stepping}"
-if [ "${REACTIVE_STEPPING_JIT:-1}" != 0 ] \
-    && [ -z "$(find "$_numba_cache" -name '*.nbi' -print -quit 2>/dev/null)" ]; then
+if [ -z "$(find "$_numba_cache" -name '*.nbi' -print -quit 2>/dev/null)" ]; then
     REACTIVE_STEPPING_FIRST_RUN=1
-    echo "setup: first run: compiling the controller's kernels (numba, once; cached for later" \
-        "runs; a few minutes)" >&2
+    echo "setup: first run: compiling the simulator's kernels (numba, once; cached for later" \
+        "runs; about a minute)" >&2
     "$VENV/bin/python" - <<'PY' >&2
 from reactive_stepping.experiments.closed_loop import run_scenario
 from reactive_stepping.experiments.scenario import Scenario
