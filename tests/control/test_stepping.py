@@ -182,7 +182,6 @@ def test_target_is_kept_on_the_swing_side_of_the_support_foot(model, corners):
     assert tick.target_step_in_world_m[1] == pytest.approx(left_y - 0.12, abs=1e-9)
 
 
-@pytest.mark.parametrize("speed", [0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.6])
 def test_record_lazy_fields_equal_the_eager_values_and_the_record_is_frozen(model):
     """The record's lazily computed fields are the tick's values; the record cannot be changed,
     and pickles and copies as a plain record."""

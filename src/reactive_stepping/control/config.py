@@ -100,7 +100,7 @@ class MomentumControllerConfig:
     posture_kp: float = 25.0
     posture_kd: float = 10.0
     joint_limit_margin_rad: float = 0.03
-    joint_limit_time_constant_s: float = 0.02
+    joint_limit_time_constant_s: float = 0.05
     joint_limit_response_s: float = 0.02
     solver: str = "daqp"
     two_stage: bool = True

@@ -82,14 +82,28 @@ class SupportPolygon:
         return nearest if outside else p
 
 
+#: Sole corners are rounded to this (m) before their hull is taken, so that feet standing still
+#: (whose poses jitter at the solver's 1e-9 m) reuse one hull instead of calling Qhull every tick.
+HULL_RESOLUTION_M = 1e-4
+_HULLS: dict[bytes, SupportPolygon] = {}
+
+
 def soles_polygon(
     positions: Sequence[np.ndarray],
     rotations: Sequence[np.ndarray],
     corners_in_sole: Sequence[np.ndarray],
 ) -> SupportPolygon:
-    """The convex hull of the sole corners ``p_i + R_i c_ij`` of one or more soles."""
-    return SupportPolygon.from_points(
-        np.concatenate(
-            [p + c @ r.T for p, r, c in zip(positions, rotations, corners_in_sole, strict=True)]
-        )
-    )
+    """The convex hull of the sole corners ``p_i + R_i c_ij`` of one or more soles, the corners
+    rounded to :data:`HULL_RESOLUTION_M` (a pure function of them, cached)."""
+    corners = np.concatenate(
+        [p + c @ r.T for p, r, c in zip(positions, rotations, corners_in_sole, strict=True)]
+    )[:, :2]
+    rounded = np.round(corners / HULL_RESOLUTION_M) * HULL_RESOLUTION_M
+    key = rounded.tobytes()
+    polygon = _HULLS.get(key)
+    if polygon is None:
+        polygon = SupportPolygon.from_points(rounded)
+        if len(_HULLS) >= 256:
+            _HULLS.clear()
+        _HULLS[key] = polygon
+    return polygon

@@ -89,10 +89,22 @@ class ContactBasis:
         out = {}
         for i, foot in enumerate(self.feet):
             force, torque = wrenches[i, :3], wrenches[i, 3:]
-            normal = self.sole_normals_in_world[i]
-            fn = float(normal @ force)
-            # The point of the sole plane about which the tangential moment vanishes.
-            offset = np.cross(normal, torque) / fn if fn > 1e-9 else np.zeros(3)
+            nx, ny, nz = self.sole_normals_in_world[i]
+            fn = nx * force[0] + ny * force[1] + nz * force[2]
+            # The point of the sole plane about which the tangential moment vanishes:
+            # o + (n × τ) / (n · f).
+            offset = (
+                np.array(
+                    [
+                        ny * torque[2] - nz * torque[1],
+                        nz * torque[0] - nx * torque[2],
+                        nx * torque[1] - ny * torque[0],
+                    ]
+                )
+                / fn
+                if fn > 1e-9
+                else np.zeros(3)
+            )
             out[foot] = FootReaction(force, torque, self.sole_origins_in_world_m[i] + offset)
         return out
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -215,30 +216,9 @@ class MomentumController:
         the relaxable limits become soft one after the other, from the last (slack variables,
         weight ``soft_limit_weight``): the joint limits first, then the torque limits."""
         n = context.variables.size
-        weight = self.config.soft_limit_weight
-        attempts: list[tuple[tuple[str, ...], list[Objective], list[Constraint | Bounds], int]] = [
-            ((), objectives, hard + relaxable, n)
-        ]
-        soft_objectives = list(objectives)
-        soft_limits: list[Constraint | Bounds] = []
-        still_hard = list(relaxable)
-        width = n
-        while still_hard:
-            limit = still_hard.pop()
-            constraint, slack_bounds, cost = soften(limit, width, weight)
-            soft_limits += [constraint, slack_bounds]
-            soft_objectives = [*soft_objectives, cost]
-            width += slack_bounds.indices.size
-            attempts.append(
-                (
-                    tuple(c.name for c in soft_limits if isinstance(c, Constraint)),
-                    soft_objectives,
-                    hard + still_hard + soft_limits,
-                    width,
-                )
-            )
         solve_time = 0.0
-        for relaxed, objs, limits, size in attempts:
+        relaxed: tuple[str, ...] = ()
+        for relaxed, objs, limits, size in self._attempts(objectives, hard, relaxable, n):
             problem = assemble(
                 size,
                 objs,
@@ -251,4 +231,28 @@ class MomentumController:
             solve_time += time.perf_counter() - start
             if solution.solved and solution.x is not None and np.isfinite(solution.x).all():
                 return solution.x[:n], relaxed, solve_time
-        return None, attempts[-1][0], solve_time
+        return None, relaxed, solve_time
+
+    def _attempts(
+        self,
+        objectives: list[Objective],
+        hard: list[Constraint | Bounds],
+        relaxable: list[Constraint | Bounds],
+        n: int,
+    ) -> Iterator[tuple[tuple[str, ...], list[Objective], list[Constraint | Bounds], int]]:
+        """(relaxed names, objectives, limits, number of variables) of each attempt, built only
+        when the one before has failed."""
+        yield (), objectives, hard + relaxable, n
+        weight = self.config.soft_limit_weight
+        soft_objectives = list(objectives)
+        soft_limits: list[Constraint | Bounds] = []
+        still_hard = list(relaxable)
+        width = n
+        while still_hard:
+            limit = still_hard.pop()
+            constraint, slack_bounds, cost = soften(limit, width, weight)
+            soft_limits += [constraint, slack_bounds]
+            soft_objectives = [*soft_objectives, cost]
+            width += slack_bounds.indices.size
+            names = tuple(c.name for c in soft_limits if isinstance(c, Constraint))
+            yield names, soft_objectives, hard + still_hard + soft_limits, width
