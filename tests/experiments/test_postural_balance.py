@@ -32,7 +32,9 @@ SMALL_PUSH_FORCE_N = 50.0
 PUSH_DURATION_S = 0.5
 PUSH_START_S = 0.5
 #: Long enough to come back to rest after the push (survived needs < 0.05 m/s at the end).
-SMALL_PUSH_RUN_S = 3.5
+SMALL_PUSH_RUN_S = 4.0
+#: Postural balance is upright again within this long after a small push ends (issue 13).
+SMALL_PUSH_SETTLE_MAX_S = 2.5
 PAPER_PUSH_FORCE_N = 170.0
 
 
@@ -134,8 +136,10 @@ def test_postural_balance_absorbs_a_small_push_in_place(direction_deg):
     assert not result["fell"]
     assert truth.both_feet_always_down(), f"a foot lifted: {truth.first_lift()}"
     assert result["steps"] == 0
-    # TODO(issue 13): recovered once the posture fix lands
-    assert result["survived"], f"final CoM speed {result['final_com_speed']:.3f} m/s"
+    assert result["recovered"], result["recovery_checks"]
+    assert result["final_trunk_tilt_deg"] <= 5.0
+    assert result["settle_time_s"] is not None
+    assert result["settle_time_s"] <= SMALL_PUSH_SETTLE_MAX_S, result["settle_time_s"]
     assert np.all(np.isfinite(outcome.log.array("torques_nm")))
     assert max_torque_ratio(outcome) <= 1.0
 

@@ -777,6 +777,20 @@ class MujocoSimulation:
         geoms = self.contact_facts().robot_floor_geoms - self._all_sole_geoms
         return [self._geom_names[g] for g in sorted(geoms)]
 
+    def joints_at_limit(self) -> list[str]:
+        """Joints held at a position stop now: MuJoCo's active joint-limit constraint rows."""
+        data = self._data
+        rows = data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT
+        if not rows.any():
+            return []
+        ids = sorted(set(data.efc_id[: data.nefc][rows].tolist()))
+        return [mujoco.mj_id2name(self._model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in ids]
+
+    def actuator_torques_nm(self) -> np.ndarray:
+        """The joint torques the motors applied in the last step (MuJoCo's actuator forces times
+        their gears), in ``description.joint_names`` order."""
+        return self._data.actuator_force[self._actuator_ids] * self._gear
+
     def pelvis_height_m(self) -> float:
         return float(self._xpos[self._pelvis_id, 2])
 
