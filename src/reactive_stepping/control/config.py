@@ -34,7 +34,10 @@ class MomentumControllerConfig:
         realize_weights_linear / realize_weights_angular: per row of ḣ (l̇_x, l̇_y, l̇_z, k̇_x,
             k̇_y, k̇_z), the stage-2 weight of realising stage 1's ḣ_a (per N², (N·m)²) when
             the linear (postural) or angular (stepping) momentum is respected. 1e3 is, against
-            the motion tasks, the paper's hard constraint. While stepping k̇_x and k̇_y are soft
+            the motion tasks, the paper's hard constraint. Under postural balance k̇ is soft
+            (0.1): the pelvis and upper-body tasks then bring the trunk back upright within about
+            a second (with 1, in about three; hard, never: docs/momentum-controller.md). While
+            stepping k̇_x and k̇_y are soft
             (1): with every row hard a fast swing leg must be balanced by whipping the upper
             body at several times its torque limits; soft, the contact forces are re-fitted to
             the motion (stage 3 stays consistent) and the trunk takes the swing's reaction. Yaw
@@ -73,9 +76,9 @@ class MomentumControllerConfig:
         100.0,
         100.0,
         100.0,
-        1.0,
-        1.0,
-        1.0,
+        0.1,
+        0.1,
+        0.1,
     )
     realize_weights_angular: tuple[float, float, float, float, float, float] = (
         100.0,
