@@ -107,13 +107,20 @@ def weight_n(model: RobotModel) -> float:
 @pytest.mark.parametrize("respected", list(RespectedMomentum))
 @pytest.mark.parametrize("seed", SEEDS)
 def test_admissible_momentum_rate_is_achieved(model, controller, seed, respected):
+    """Stage 1 meets an admissible ḣ_d (to its regularisation); the motion realises the
+    respected rows of it (weight 100 against the tasks), and trades the given-up ones (0.1 under
+    postural balance, 1 while stepping) for the posture tasks by at most a few tens of N·m."""
     dynamics = perturbed_dynamics(model, seed)
     inputs = make_inputs(model, ADMISSIBLE_LINEAR_N, ADMISSIBLE_ANGULAR_NM, respected)
+    context = controller.context(dynamics, inputs)
+    assert context.admissible is not None
+    stage1_error = context.admissible[1] - inputs.momentum_rate
+    assert np.max(np.abs(stage1_error)) <= 1e-3 * weight_n(model), f"ḣ_a − ḣ_d = {stage1_error}"
     result = controller.compute(dynamics, inputs)
     error = achieved_momentum_rate(dynamics, result) - inputs.momentum_rate
-    # Stage 1 meets an admissible ḣ_d to its regularisation; stage 2 trades the given-up rows
-    # (weight 1) against the motion tasks, the respected ones (weight 100) only slightly.
-    assert np.max(np.abs(error)) <= 0.01 * weight_n(model), f"ḣ − ḣ_d = {error}"
+    kept = [0, 1, 2] if respected is RespectedMomentum.LINEAR else [2, 5]
+    assert np.max(np.abs(error[kept])) <= 0.01 * weight_n(model), f"ḣ − ḣ_d = {error}"
+    assert np.max(np.abs(error)) <= 0.1 * weight_n(model), f"ḣ − ḣ_d = {error}"
 
 
 @pytest.mark.parametrize("seed", SEEDS)

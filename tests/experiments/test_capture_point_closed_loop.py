@@ -7,7 +7,6 @@ It recovers a push that postural balance cannot: 100 N × 0.5 s backward (Δv = 
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from reactive_stepping.experiments.closed_loop import build_controller, run_scenario
 from reactive_stepping.experiments.metrics import summary
@@ -28,11 +27,6 @@ def test_build_controller_makes_the_baseline_with_its_overrides():
     assert controller.cp_config.swing_duration_s == 0.35
 
 
-@pytest.mark.xfail(
-    reason="the capture-point baseline falls on the 100 N backward push on the new momentum "
-    "controller: its swing and LIP timing were set on the old one (issue 15)",
-    strict=True,
-)
 def test_capture_point_stepping_recovers_a_push_postural_balance_cannot():
     postural = summary(
         run_scenario(Scenario(controller="postural", sim_time_s=3.0, pushes=(BACKWARD,)))

@@ -160,9 +160,10 @@ def test_postural_controller_falls_where_stepping_recovers(force_n, direction_de
 
 @FORWARD_FALLS
 def test_step_length_grows_with_the_forward_push():
-    """Paper Fig. 9: the first step is longer the harder the push (110 < 140 < 170 N)."""
+    """Paper Fig. 9: the first step is longer the harder the push (110 < 140 < 170 N), by at
+    least a centimetre each (today all three reach the leg's limit, about 0.57 m)."""
     first = [stepping_run(force, 0.0)["step_lengths"][0] for force in (110.0, 140.0, 170.0)]
-    assert first[0] < first[1] < first[2], first
+    assert first[1] - first[0] >= 0.01 and first[2] - first[1] >= 0.01, first
 
 
 @FORWARD_FALLS
