@@ -291,7 +291,7 @@ def _write_outputs(
     out: Path, files: dict[str, bytes], plot: Callable[[Path], None], png: str
 ) -> None:
     """Write every output to a temporary file first, then rename them all into place."""
-    from ..experiments.envelope import write_atomic
+    from ..atomic import write_atomic
 
     out.mkdir(parents=True, exist_ok=True)
     tmp_png = out / f".{png}.tmp.png"

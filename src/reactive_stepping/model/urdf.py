@@ -52,7 +52,6 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -60,6 +59,7 @@ from typing import Any
 
 import numpy as np
 
+from ..atomic import write_atomic
 from ..errors import RobotDescriptionError
 from .packages import resolve_uri
 
@@ -204,22 +204,6 @@ def cache_key(spec: UrdfModelSpec) -> str:
     return digest.hexdigest()
 
 
-def write_atomically(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same directory and a rename,
-    so that a reader sees either no file or the whole file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def cached_mjcf(spec: UrdfModelSpec) -> Path:
     """The generated MJCF of ``spec``: from the cache, or generated and cached now."""
     if not spec.urdf_path.is_file():
@@ -229,7 +213,7 @@ def cached_mjcf(spec: UrdfModelSpec) -> Path:
         return path
     text = generate_mjcf(spec)
     try:
-        write_atomically(path, text)
+        write_atomic(path, text)
     except OSError as exc:
         raise RobotDescriptionError(
             f"{spec.name}: cannot write the generated model to {path} ({exc}); set "
