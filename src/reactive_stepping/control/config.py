@@ -106,8 +106,6 @@ class MomentumControllerConfig:
     joint_limit_time_constant_s: float = 0.05
     joint_limit_response_s: float = 0.02
     solver: str = "daqp"
-    two_stage: bool = True
-    single_scale: float = 1.0
     soft_limit_weight: float = 1.0e4
 
 

@@ -18,7 +18,7 @@ from ..frozen import LazyFields, frozen_from_fields, frozen_with_lazy_fields
 from ..model.dynamics import DynamicsSnapshot, RobotModel
 from ..model.state import RobotState, checked_to_pinocchio
 from .behaviors.postural import postural_inputs
-from .behaviors.stepping import Phase, ReactiveStep, StepTick
+from .behaviors.stepping import Phase, ReactiveStep, StepTick, sole_corners_xyz
 from .behaviors.supervisor import needs_step
 from .behaviors.upper_body import UpperBodyPose
 from .config import ControllerConfig, IndicatorsConfig
@@ -273,10 +273,8 @@ class BalanceController:
         )
 
     def _lowest_corner_z(self, dynamics: DynamicsSnapshot, name: str) -> float:
-        """Height of the foot's lowest sole corner: p_z + min_j R₂ · c_j."""
-        kin = dynamics.feet[name]
-        corners = kin.position_in_world_m + self.corners_in_sole[name] @ kin.rotation_in_world.T
-        return float(np.min(corners[:, 2]))
+        """Height of the foot's lowest sole corner."""
+        return float(np.min(sole_corners_xyz(dynamics, self.corners_in_sole, name)[:, 2]))
 
     def _maybe_start_step(
         self,

@@ -108,6 +108,14 @@ def sole_corners_xyz(
     return kin.position_in_world_m + corners_in_sole[foot] @ kin.rotation_in_world.T
 
 
+def within_step_length(target_xy: np.ndarray, support_xy: np.ndarray, limit_m: float) -> np.ndarray:
+    """``target_xy`` moved toward ``support_xy`` until at most ``limit_m`` from it (the legs'
+    reach, SteppingConfig.max_step_length_m)."""
+    reach = target_xy - support_xy
+    distance = math.sqrt(float(reach @ reach))
+    return support_xy + reach * (limit_m / distance) if distance > limit_m else target_xy.copy()
+
+
 def _lateral_axis(rotation_in_world: np.ndarray) -> np.ndarray:
     """The ground-plane unit vector 90° left of a frame's heading (its x axis projected)."""
     heading = rotation_in_world[:2, 0]
@@ -278,11 +286,11 @@ class ReactiveStep:
             # farther foot then steps, kept clear of the other by the collision avoidance.
             # Where the nearer foot would step: the target kept within the step length of the
             # other (then supporting) foot, as in the swing.
-            support_xy = dynamics.feet[farther].position_in_world_m[:2]
-            reach = target[:2] - support_xy
-            length = float(np.linalg.norm(reach))
-            limit = config.stepping.max_step_length_m
-            landing = support_xy + (reach * (limit / length) if length > limit else reach)
+            landing = within_step_length(
+                target[:2],
+                dynamics.feet[farther].position_in_world_m[:2],
+                config.stepping.max_step_length_m,
+            )
             step = float(np.linalg.norm(landing - dynamics.feet[nearer].position_in_world_m[:2]))
             sole_length = float(np.ptp(corners_in_sole[nearer][:, 0]))
             if step >= config.stepping.min_useful_step_sole_lengths * sole_length:
@@ -495,10 +503,7 @@ class ReactiveStep:
         avoided = False
         support_pos = dynamics.feet[self.support_foot].position_in_world_m
         swing_pos = dynamics.feet[self.swing_foot].position_in_world_m
-        reach = target[:2] - support_pos[:2]
-        distance = math.sqrt(reach.dot(reach))
-        if distance > cfg.max_step_length_m:
-            target[:2] = support_pos[:2] + reach * (cfg.max_step_length_m / distance)
+        target[:2] = within_step_length(target[:2], support_pos[:2], cfg.max_step_length_m)
         if cfg.min_step_width_m > 0.0 and cfg.swing_foot_rule == "no_crossover":
             target[:2] = self._keep_on_swing_side(dynamics, target[:2], cfg.min_step_width_m)
         if self._liftoff_xy is None:
@@ -546,14 +551,9 @@ class ReactiveStep:
         would otherwise run into it, which the paper's triangle, a test on the target alone,
         does not see."""
         cfg = self.config.stepping
-        support = dynamics.feet[self.support_foot]
-        heading = support.rotation_in_world[:2, 0]
-        heading = heading / max(float(np.linalg.norm(heading)), 1e-9)
-        lateral = np.array([-heading[1], heading[0]])
-        origin = support.position_in_world_m[:2]
-        reference = self._liftoff_xy if self._liftoff_xy is not None else swing_xy
-        if float(lateral @ (reference - origin)) < 0.0:
-            lateral = -lateral
+        origin, lateral = self._swing_side_axis(dynamics)
+        heading = _lateral_axis(dynamics.feet[self.support_foot].rotation_in_world)
+        heading = np.array([heading[1], -heading[0]])
         half_length, half_width = self._sole_half_sizes[self.support_foot]
         clearance = cfg.landing_clearance_m
         swing_along = float(heading @ (swing_xy - origin))
@@ -566,12 +566,9 @@ class ReactiveStep:
             return target_xy
         return origin + target_along * heading + width * lateral
 
-    def _keep_on_swing_side(
-        self, dynamics: DynamicsSnapshot, target_xy: np.ndarray, width_m: float
-    ) -> np.ndarray:
-        """``target_xy`` moved, across the support sole's heading, to at least ``width_m`` on the
-        side of the support foot where the swing foot lifted off: y_s = max(y_s, w) with y_s the
-        lateral coordinate toward that side."""
+    def _swing_side_axis(self, dynamics: DynamicsSnapshot) -> tuple[np.ndarray, np.ndarray]:
+        """(support sole centre, ground unit vector across its heading toward the side where the
+        swing foot lifted off)."""
         support = dynamics.feet[self.support_foot]
         lateral = _lateral_axis(support.rotation_in_world)
         origin = support.position_in_world_m[:2]
@@ -582,6 +579,15 @@ class ReactiveStep:
         )
         if float(lateral @ (reference - origin)) < 0.0:
             lateral = -lateral
+        return origin, lateral
+
+    def _keep_on_swing_side(
+        self, dynamics: DynamicsSnapshot, target_xy: np.ndarray, width_m: float
+    ) -> np.ndarray:
+        """``target_xy`` moved, across the support sole's heading, to at least ``width_m`` on the
+        side of the support foot where the swing foot lifted off: y_s = max(y_s, w) with y_s the
+        lateral coordinate toward that side."""
+        origin, lateral = self._swing_side_axis(dynamics)
         across = float(lateral @ (target_xy - origin))
         if across >= width_m:
             return target_xy

@@ -14,8 +14,9 @@ from __future__ import annotations
 import numpy as np
 
 from ...model.dynamics import STANDARD_GRAVITY
-from ..inputs import RespectedMomentum
-from .context import TickContext
+from ..config import MomentumControllerConfig
+from ..inputs import MomentumInputs, RespectedMomentum
+from .contact import ContactBasis
 from .problem import QuadraticProgram
 from .solver import solve
 
@@ -33,13 +34,13 @@ def gravity_wrench(mass_kg: float) -> np.ndarray:
     return np.array([0.0, 0.0, -mass_kg * STANDARD_GRAVITY, 0.0, 0.0, 0.0])
 
 
-def admissible_momentum_rate(context: TickContext) -> tuple[np.ndarray, np.ndarray] | None:
+def admissible_momentum_rate(
+    basis: ContactBasis, inputs: MomentumInputs, cfg: MomentumControllerConfig, mass_kg: float
+) -> tuple[np.ndarray, np.ndarray] | None:
     """(ρ, ḣ_a) of stage 1, or None if the solver fails (no support: None)."""
-    basis = context.basis
     if basis.size == 0:
         return None
-    inputs, cfg = context.inputs, context.config
-    target = inputs.momentum_rate - gravity_wrench(context.dynamics.mass_kg)
+    target = inputs.momentum_rate - gravity_wrench(mass_kg)
     weights = respected_weights(inputs.respected, cfg.respected_weight)
     phi = basis.about_com
     weighted = phi.T * weights
@@ -59,4 +60,4 @@ def admissible_momentum_rate(context: TickContext) -> tuple[np.ndarray, np.ndarr
     if not solution.solved or solution.x is None:
         return None
     rho = solution.x
-    return rho, phi @ rho + gravity_wrench(context.dynamics.mass_kg)
+    return rho, phi @ rho + gravity_wrench(mass_kg)

@@ -18,7 +18,6 @@ acceleration and the result says so.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -136,13 +135,19 @@ class MomentumController:
             raise ControllerError("momentum-controller inputs contain NaN or infinite values")
 
     def context(self, dynamics: DynamicsSnapshot, inputs: MomentumInputs) -> TickContext:
-        """The tick's :class:`TickContext` (tasks and limits read it)."""
+        """The tick's :class:`TickContext` (tasks and limits read it), stage 1 solved."""
+        return self._context(dynamics, inputs)[0]
+
+    def _context(
+        self, dynamics: DynamicsSnapshot, inputs: MomentumInputs
+    ) -> tuple[TickContext, float]:
+        """(the tick's context, stage 1's solver time in s)."""
         basis: ContactBasis = contact_basis(
-            dynamics,
-            inputs.support_feet,
-            self._soles,
-            self.config.min_normal_force_n,
+            dynamics, inputs.support_feet, self._soles, self.config.min_normal_force_n
         )
+        start = time.perf_counter()
+        admissible = admissible_momentum_rate(basis, inputs, self.config, dynamics.mass_kg)
+        stage1_s = time.perf_counter() - start
         context = TickContext(
             dynamics=dynamics,
             inputs=inputs,
@@ -150,10 +155,9 @@ class MomentumController:
             robot=self.robot,
             variables=Variables(self.model.nv, basis.size),
             basis=basis,
+            admissible=admissible,
         )
-        if not self.config.two_stage:
-            return context
-        return dataclasses.replace(context, admissible=admissible_momentum_rate(context))
+        return context, stage1_s
 
     def objectives(self, context: TickContext) -> list[Objective]:
         """Every task's objective this tick."""
@@ -163,12 +167,13 @@ class MomentumController:
         """Torques realising ``inputs`` as closely as the contacts and limits allow."""
         self.check_inputs(inputs)
         t0 = time.perf_counter()
-        context = self.context(dynamics, inputs)
+        context, stage1_s = self._context(dynamics, inputs)
         objectives = self.objectives(context)
         hard = [c for c in (limit(context) for limit in HARD) if c is not None]
         relaxable = [c for c in (limit(context) for limit in RELAXABLE) if c is not None]
         t1 = time.perf_counter()
-        x, relaxed, solve_time = self._solve(context, objectives, hard, relaxable)
+        x, relaxed, stage2_s = self._solve(context, objectives, hard, relaxable)
+        solve_time = stage1_s + stage2_s
         t2 = time.perf_counter()
         limits_nm = self.robot.torque_limits_nm
         if x is None:
@@ -180,8 +185,9 @@ class MomentumController:
             rho = x[context.variables.forces]
             contact_force = context.generalized_contact_force @ rho
         torques = inverse_dynamics(dynamics, vdot, contact_force, limits_nm)
-        fallback = x is None or not np.isfinite(torques.torques_nm).all()
-        if fallback and not np.isfinite(torques.torques_nm).all():
+        fallback = x is None
+        if not np.isfinite(torques.torques_nm).all():
+            fallback = True
             zero = np.zeros(limits_nm.shape)
             torques = InverseDynamicsResult(zero, zero, float("nan"), False)
         reactions = context.basis.reactions(rho) if inputs.support_feet else {}

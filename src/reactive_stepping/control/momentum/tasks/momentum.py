@@ -24,18 +24,6 @@ from ..problem import Objective
 
 def objective(context: TickContext) -> Objective | None:
     cfg = context.config
-    if not context.inputs.support_feet:
-        return None
-    if not cfg.two_stage:
-        from ..admissible import respected_weights
-
-        w = respected_weights(context.inputs.respected, cfg.respected_weight) * cfg.single_scale
-        if context.inputs.respected is not RespectedMomentum.LINEAR:
-            w[3:5] = cfg.realize_weights_angular[3:5]
-        target = context.inputs.momentum_rate - gravity_wrench(context.dynamics.mass_kg)
-        return Objective(
-            "momentum", context.variables.on_forces(context.basis.about_com), target, w
-        )
     if context.admissible is None:
         return None
     weights = np.asarray(
