@@ -73,7 +73,7 @@ def assert_upright_recovery(result: dict, push_end_s: float) -> None:
         (100.0, 270.0),
         (120.0, 45.0),
         (120.0, 315.0),
-        pytest.param(110.0, 0.0, marks=FORWARD_FALLS),
+        (110.0, 0.0),
         pytest.param(140.0, 0.0, marks=FORWARD_FALLS),
         pytest.param(170.0, 0.0, marks=FORWARD_FALLS),
     ],
@@ -117,15 +117,7 @@ class _StopsAndMotors:
         (100.0, 180.0),
         (100.0, 90.0),
         (120.0, 45.0),
-        pytest.param(
-            110.0,
-            0.0,
-            marks=pytest.mark.xfail(
-                reason="the 110 N forward run shuffles and falls, with joints at a stop on "
-                "several % of its ticks (issue 15)",
-                strict=True,
-            ),
-        ),
+        (110.0, 0.0),
     ],
 )
 def test_no_joint_is_held_at_its_stop_and_no_motor_exceeds_its_limit(force_n, direction_deg):
@@ -191,10 +183,6 @@ def test_diagonal_push_without_collision_avoidance_hits_the_support_leg():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="box volley seed 0 falls (a hand on the ground) since the redesign (issue 15)",
-    strict=True,
-)
 def test_ten_seeded_boxes_from_random_directions_leave_the_robot_standing():
     """Paper Fig. 11: 10 boxes (2-4 kg, 4-6 m/s) thrown at the trunk, seed 0."""
     boxes = seeded_box_throws(10, 0)

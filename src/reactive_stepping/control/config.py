@@ -57,6 +57,8 @@ class MomentumControllerConfig:
             joint position limit of the QP (momentum/limits/joint_position.py): joints stop this
             far short of their stops, approaching them no faster than a first-order decay of this
             time constant, the velocity bound met within the response time.
+        joint_limit_braking_fraction: the share β of a joint's torque limit that the joint
+            position limit counts on for braking its own inertia before the stop (0.5).
         solver: the QP solver by name ("daqp" or "proxqp", momentum/solver.py).
         soft_limit_weight: when the joint limits make the QP infeasible, they are kept as soft
             bounds with this weight on their violation (per (rad/s²)²).
@@ -105,6 +107,7 @@ class MomentumControllerConfig:
     joint_limit_margin_rad: float = 0.03
     joint_limit_time_constant_s: float = 0.05
     joint_limit_response_s: float = 0.02
+    joint_limit_braking_fraction: float = 0.5
     solver: str = "daqp"
     soft_limit_weight: float = 1.0e4
 
@@ -171,10 +174,12 @@ class SteppingConfig:
             behind its heel), far enough for a 0.22 m foot to pass the support foot.
         crossover_min_angle_deg: with "no_crossover", a step counts as a cross-over only when
             its target's direction from the support foot is at least this far off the pelvis
-            heading (20°). After a forward step the feet are split front and back and the
-            target lies well ahead of the front foot: a target a few cm across is then reached
-            by the rear foot passing beside the front one, and calling it a cross-over makes
-            the front foot hop forward again (the 170 N push fell that way with 0°).
+            heading. 0 (default): any target more than the margin across. 20° was used to let
+            the rear foot of a front-to-back stance pass beside the front one to a target a few
+            cm across; it also let the right foot cross in front of the left one for a 120 N
+            push at 45° (17° at the trigger), which fell. Since ``skip_useless_steps`` no step
+            is forced when neither foot can usefully step, and 0 recovers more of the case set
+            and of a random campaign (docs/stepping-robustness.md).
         crossover_margin_m: with "no_crossover", a step counts as a cross-over only when its
             target lies more than this far across the line through the support foot along the
             pelvis heading: half a sole width (0.055 m). A forward step that drifts a little
@@ -191,9 +196,9 @@ class SteppingConfig:
             legs' reach; DESIGN §5's l_max). The desired CoP of a strong push can lie a metre
             ahead, where the swing foot hovers at full extension while the body falls; a
             reachable step lands sooner and another step follows if needed. Large = paper.
-        min_useful_step_sole_lengths: with "no_crossover", the nearer foot takes the side step
-            only if it lies at least this many sole lengths from the target; closer, its step
-            would change nothing (it stands at the target already) and the farther foot steps.
+        skip_useless_steps: with "no_crossover", no step starts while the farther foot's step
+            would cross over and the nearer foot's would not be useful (ReactiveStep.swing_choice):
+            the robot brakes on its feet under postural balance until a useful step exists.
         rechoose_swing_in_preparatory: re-apply the swing-foot rule every preparatory tick
             (both feet are still down) instead of only at the trigger: the target stepping
             point keeps moving while the weight shifts, and a choice made at the trigger can
@@ -277,9 +282,9 @@ class SteppingConfig:
     min_step_width_m: float = 0.0
     max_step_length_m: float = 0.6
     swing_foot_rule: str = "no_crossover"
-    crossover_min_angle_deg: float = 20.0
+    crossover_min_angle_deg: float = 0.0
     crossover_margin_m: float = 0.055
-    min_useful_step_sole_lengths: float = 0.5
+    skip_useless_steps: bool = True
     com_stiffness: Vec3 = (10.0, 10.0, 40.0)
     angular_damping: Vec3 = (10.0, 10.0, 10.0)
     preparatory_com_stiffness: Vec3 = (40.0, 40.0, 40.0)

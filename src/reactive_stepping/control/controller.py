@@ -289,6 +289,9 @@ class BalanceController:
             return None
         if not needs_step(dynamics, in_contact, self.corners_in_sole, self.config):
             return None
+        _, _, useful = ReactiveStep.swing_choice(dynamics, self.config, self.corners_in_sole)
+        if not useful:  # no step can help now: brake on the feet (postural) and test again
+            return None
         return self._start_step(dynamics, contacts, upper, time_s)
 
     def _start_step(

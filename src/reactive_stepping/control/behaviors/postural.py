@@ -142,9 +142,14 @@ def clamp_horizontal_rate(
     """l̇_xy limited to what a CoP inside ``polygon`` gives without pitching the body.
 
     With k̇ = 0 the CoP is p = r_xy − r_z l̇_xy / f_z (f_z = l̇_z + m g). If that p lies outside the
-    polygon it is moved to the nearest boundary point and l̇_xy = (r_xy − p) f_z / r_z. Asking for
-    more, with the linear momentum respected, is paid for in pitch: the body leans into the
-    braking and its angular momentum grows without bound.
+    polygon it is moved back toward r_xy, along the line from r_xy, to where that line leaves the
+    polygon, and l̇_xy = (r_xy − p) f_z / r_z: the rate keeps its direction and loses magnitude.
+    (Moving p to the nearest boundary point instead turns the rate: in a front-to-back stance
+    after a step the nearest point is a corner of the front sole, and braking toward it pushes
+    the CoM sideways across the narrow polygon, which triggers a needless step.) With r_xy itself
+    outside the polygon, p goes to the nearest boundary point. Asking for more, with the linear
+    momentum respected, is paid for in pitch: the body leans into the braking and its angular
+    momentum grows without bound.
     """
     fz = max(float(linear_rate_n[2]) + mass_kg * STANDARD_GRAVITY, 1e-6)
     # Plain floats, element by element the arithmetic of the vector form (speed).
@@ -154,7 +159,7 @@ def clamp_horizontal_rate(
         rx - height * float(linear_rate_n[0]) / fz,
         ry - height * float(linear_rate_n[1]) / fz,
     )
-    cx, cy = polygon.clamp(cop).tolist()
+    cx, cy = polygon.clamp_along_ray((rx, ry), cop).tolist()
     return np.array([(rx - cx) * fz / height, (ry - cy) * fz / height])
 
 

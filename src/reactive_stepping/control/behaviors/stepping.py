@@ -256,6 +256,23 @@ class ReactiveStep:
         """(swing, support) by ``stepping.swing_foot_rule``: "farther", the foot farther from the
         target stepping point (paper); "nearer"; or "no_crossover", the farther foot unless that
         step would cross over the other foot, then the nearer one (a side step)."""
+        swing, support, _ = ReactiveStep.swing_choice(dynamics, config, corners_in_sole)
+        return swing, support
+
+    @staticmethod
+    def swing_choice(
+        dynamics: DynamicsSnapshot,
+        config: ControllerConfig,
+        corners_in_sole: dict[str, np.ndarray],
+    ) -> tuple[str, str, bool]:
+        """(swing, support, useful): :meth:`choose_swing_foot`'s choice, and whether that step
+        can help. With "no_crossover" a step is of no use when the farther foot's step would
+        cross over the nearer foot and the nearer foot already stands where it would step to
+        (the target lies on its sole, where its CoP can already go): the farther foot can then only
+        land inside of the nearer one, and, while it swings, the body falls on the nearer foot
+        alone. (After a side step, with the body still moving sideways, the target stepping
+        point lies at the leading foot: braking on it does more than swinging the trailing
+        foot in, and once the target has moved on, the leading foot steps again.)"""
         target = desired_cop(
             dynamics.com_position_in_world_m,
             dynamics.centroidal_momentum,
@@ -274,28 +291,29 @@ class ReactiveStep:
             nearer, farther = by_name[0], by_name[-1]
         rule = config.stepping.swing_foot_rule
         if rule == "nearer":
-            return nearer, farther
+            return nearer, farther, True
         margin = config.stepping.crossover_margin_m
         angle = config.stepping.crossover_min_angle_deg
         if rule == "no_crossover" and _crosses_over(
             dynamics, farther, nearer, target, margin, angle
         ):
-            # A side step with the nearer foot, unless that foot already stands about where it
-            # would step to: lifting it and putting it back changes nothing while the body keeps
-            # falling (after a long first step the target often lies at the front foot). The
-            # farther foot then steps, kept clear of the other by the collision avoidance.
-            # Where the nearer foot would step: the target kept within the step length of the
-            # other (then supporting) foot, as in the swing.
+            # A side step with the nearer foot, unless the target already lies on its sole:
+            # lifting it and putting it back changes nothing while the body keeps falling. Where
+            # the nearer foot would step: the target kept within the step length of the other
+            # (then supporting) foot, as in the swing.
             landing = within_step_length(
                 target[:2],
                 dynamics.feet[farther].position_in_world_m[:2],
                 config.stepping.max_step_length_m,
             )
-            step = float(np.linalg.norm(landing - dynamics.feet[nearer].position_in_world_m[:2]))
-            sole_length = float(np.ptp(corners_in_sole[nearer][:, 0]))
-            if step >= config.stepping.min_useful_step_sole_lengths * sole_length:
-                return nearer, farther
-        return farther, nearer
+            kin = dynamics.feet[nearer]
+            sole = soles_polygon(
+                [kin.position_in_world_m], [kin.rotation_in_world], [corners_in_sole[nearer]]
+            )
+            if not sole.contains(landing):
+                return nearer, farther, True
+            return farther, nearer, not config.stepping.skip_useless_steps
+        return farther, nearer, True
 
     def swing_target(
         self,

@@ -81,6 +81,30 @@ class SupportPolygon:
         nearest, outside = self._nearest_on_boundary(p)
         return nearest if outside else p
 
+    def clamp_along_ray(self, origin_xy: Point, point_xy: Point) -> np.ndarray:
+        """The point itself if inside; else, if ``origin_xy`` is inside, where the segment from
+        the origin to the point leaves the polygon (the direction from the origin kept);
+        otherwise the nearest boundary point (:meth:`clamp`).
+
+        With the edges as half-planes n_i · x ≤ b_i (n_i outward), the exit is o + t* d with
+        d = p − o and t* = min over edges with n_i · d > 0 of (b_i − n_i · o) / (n_i · d).
+        """
+        o = np.array([float(origin_xy[0]), float(origin_xy[1])])
+        p = np.array([float(point_xy[0]), float(point_xy[1])])
+        if self.contains(p):
+            return p
+        if not self.contains(o):
+            return self.clamp(p)
+        start = self.vertices
+        edge = np.roll(start, -1, axis=0) - start
+        normal = np.column_stack((edge[:, 1], -edge[:, 0]))  # outward for counter-clockwise
+        d = p - o
+        rate = normal @ d
+        slack = np.einsum("ij,ij->i", normal, start) - normal @ o  # ≥ 0: o inside
+        leaving = rate > 0.0
+        t = float(np.min(slack[leaving] / rate[leaving])) if np.any(leaving) else 1.0
+        return o + min(max(t, 0.0), 1.0) * d
+
 
 #: Sole corners are rounded to this (m) before their hull is taken, so that feet standing still
 #: (whose poses jitter at the solver's 1e-9 m) reuse one hull instead of calling Qhull every tick.

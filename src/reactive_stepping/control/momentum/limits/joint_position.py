@@ -1,15 +1,24 @@
-"""Joint position limits as bounds on θ̈: each joint approaches its stop no faster than a first-
-order decay and stops a margin short of it.
+"""Joint position limits as bounds on θ̈: each joint approaches its stop no faster than it can
+still brake, and stops a margin short of it.
 
-With d⁺ = θ_max − m − θ and d⁻ = θ − θ_min − m (m = ``joint_limit_margin_rad``), the velocity is
-asked to stay below d / T_p toward each stop, reached within T_a:
+With d⁺ = θ_max − m − θ and d⁻ = θ − θ_min − m (m = ``joint_limit_margin_rad``), the speed
+toward each stop is asked to stay below
 
-    ((−d⁻ / T_p) − θ̇) / T_a  ≤  θ̈  ≤  ((d⁺ / T_p) − θ̇) / T_a,
+    v_max(d) = min(d / T_p, √(2 a_b d)),        a_b = β τ_max / M_jj,
 
-so a joint never closes more than the fraction T_a / T_p of its remaining distance per T_a and
-settles at the margin (T_p = ``joint_limit_time_constant_s``, T_a = ``joint_limit_response_s``).
-The simulator's stop is never reached in a feasible tick; a joint already past the margin (an
-impact) is pushed back at the same rate.
+reached within T_a:
+
+    ((−v_max(d⁻)) − θ̇) / T_a  ≤  θ̈  ≤  (v_max(d⁺) − θ̇) / T_a.
+
+Near the stop the first-order decay d / T_p governs (the joint settles at the margin,
+T_p = ``joint_limit_time_constant_s``, T_a = ``joint_limit_response_s``). Far from it the
+braking term governs: a joint moving at v needs the distance v² / (2 a_b) to stop with the
+deceleration a_b, which a fraction β (``joint_limit_braking_fraction``) of its motor's torque
+gives to its own inertia M_jj (the diagonal of the joint-space inertia; the rest of the torque is
+left for gravity and coupling). Without it, d / T_p allows 20 rad/s a radian short of the stop,
+which no motor can brake in time: the QP becomes infeasible near the stop, the limit is softened
+and the joint hits the stop (an arm swung out at 17 rad/s after a 120 N push did). A joint already
+past the margin (an impact) is pushed back at d / T_p.
 """
 
 from __future__ import annotations
@@ -24,8 +33,12 @@ def bounds(context: TickContext) -> Bounds:
     cfg, robot = context.config, context.robot
     theta, theta_dot = context.joint_positions_rad, context.joint_velocities_radps
     margin = cfg.joint_limit_margin_rad
-    up = (robot.joint_upper_rad - margin - theta) / cfg.joint_limit_time_constant_s
-    down = (theta - robot.joint_lower_rad - margin) / cfg.joint_limit_time_constant_s
+    to_upper = robot.joint_upper_rad - margin - theta
+    to_lower = theta - robot.joint_lower_rad - margin
+    joint_inertia = np.diagonal(context.dynamics.mass_matrix)[6:]
+    braking = cfg.joint_limit_braking_fraction * robot.torque_limits_nm / joint_inertia
+    up = _speed_limit(to_upper, braking, cfg.joint_limit_time_constant_s)
+    down = _speed_limit(to_lower, braking, cfg.joint_limit_time_constant_s)
     response = cfg.joint_limit_response_s
     joints = context.variables.joint_acceleration
     return Bounds(
@@ -33,4 +46,12 @@ def bounds(context: TickContext) -> Bounds:
         np.arange(joints.start, joints.stop),
         (-down - theta_dot) / response,
         (up - theta_dot) / response,
+    )
+
+
+def _speed_limit(distance: np.ndarray, braking: np.ndarray, time_constant_s: float) -> np.ndarray:
+    """v_max(d) = min(d / T_p, √(2 a_b d)) for d ≥ 0, and d / T_p (negative: back) for d < 0."""
+    decay = distance / time_constant_s
+    return np.where(
+        distance > 0.0, np.minimum(decay, np.sqrt(2.0 * braking * np.maximum(distance, 0.0))), decay
     )
