@@ -313,7 +313,9 @@ def run(args: argparse.Namespace) -> int:
     settings = _settings(args)
     out = _check_out(args.out)
     if args.executor == "ray":
-        env.import_ray()
+        from ..experiments.executor import import_ray
+
+        import_ray()
     from ..viz import envelope_plot
 
     wall0 = time.perf_counter()

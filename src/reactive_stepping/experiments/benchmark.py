@@ -33,7 +33,7 @@ also holds postural ticks before the push and after the recovery, and a stepping
 
 Sweep throughput: a fixed batch of pushes (:data:`SWEEP_PUSHES`, stepping controller) run through
 :func:`~reactive_stepping.experiments.closed_loop.run_scenario` by a
-:class:`concurrent.futures.ProcessPoolExecutor` with 1 and with 2 worker processes; pushes
+:func:`.executor.process_pool` (the package's one pool) with 1 and with 2 worker processes; pushes
 simulated per minute = batch size / wall time of the batch × 60. The workers are started and
 warmed up (imports, one model load) before the clock starts, so the figure is the steady rate
 of a long sweep.
@@ -54,12 +54,10 @@ single runs vary by about ±10 %.
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 import platform
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -71,6 +69,7 @@ from ..model.description import check_robot, load_robot
 from ..sim.disturbances import Push
 from ..sim.engines import ENGINES, check_engine, make_simulation
 from .closed_loop import build_controller, run_scenario
+from .executor import process_pool
 from .scenario import Scenario
 
 #: Stages reported, in order: the controller's own ones, then the rest of the tick.
@@ -156,13 +155,9 @@ def sweep_throughput(
     with ``if __name__ == "__main__":``, as for any spawned process pool.
     """
     scenarios = sweep_scenarios(robot, quick, engine)
-    context = multiprocessing.get_context("spawn")  # no fork of a process holding BLAS threads
-    with ProcessPoolExecutor(
-        max_workers=workers,
-        mp_context=context,
-        initializer=_sweep_worker_init,
-        initargs=(robot,),
-    ) as pool:
+    # The package's one pool (spawned workers: no fork of a process holding BLAS threads),
+    # with exactly ``workers`` processes, each warmed up by the initializer.
+    with process_pool(workers, initializer=_sweep_worker_init, initargs=(robot,)) as pool:
         list(pool.map(_sweep_warmup, range(workers)))  # start every worker before the clock
         t0 = time.perf_counter()
         results = list(pool.map(_sweep_push, scenarios))

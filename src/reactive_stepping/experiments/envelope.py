@@ -24,8 +24,8 @@ per (controller, direction); one run per timing cell) whose results depend on no
 job, collected in job order: the JSON is bit-identical for any number of workers. Each finished
 run is cached in ``DIR/runs/<key>.json``, key = SHA-256 of the scenario and the resolved
 controller configuration, and read back instead of simulated on a re-run (delete ``DIR/runs``
-after changing controller code). Jobs run in-process (1 worker), on a ``ProcessPoolExecutor``,
-or on Ray (``executor="ray"``).
+after changing controller code). Jobs run through :mod:`.executor`, the package's one process
+pool: in-process (1 worker), on spawned worker processes, or on Ray (``executor="ray"``).
 """
 
 from __future__ import annotations
@@ -35,14 +35,10 @@ import hashlib
 import io
 import json
 import math
-import os
-import sys
-import time
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any
 
 from ..atomic import write_atomic
 from ..config import to_dict
@@ -51,6 +47,7 @@ from ..control.config import ControllerConfig
 from ..errors import InvalidInputError, UnknownNameError, require_non_negative, require_positive
 from ..sim.disturbances import Push
 from .capturability import CapturabilityBounds, robot_bounds
+from .executor import Progress, run_jobs
 from .scenario import DEFAULT_ROBOT, Scenario
 
 #: Bump when the cached run record changes shape or meaning (2: "recovered" is the upright
@@ -59,7 +56,6 @@ CACHE_VERSION = 2
 #: Success criteria: "recovered" (metrics.recovery: standing upright again over the run's last
 #: 0.5 s, DESIGN §1) or "not_fallen" (for short runs).
 CRITERIA = ("recovered", "not_fallen")
-EXECUTORS = ("local", "ray")
 TIMING_STARTS = ("standing", "preparatory", "lifting")
 #: The paper's two reported pushes: (force N, duration s, direction deg).
 PAPER_POINTS = ((170.0, 0.5, 0.0), (120.0, 0.5, 45.0))
@@ -373,108 +369,6 @@ def timing_run(job: RunJob) -> dict[str, Any]:
     """One timing-sweep cell."""
     record, hit = cached_run(job.scenario, job.cache_dir)
     return {"record": record, "success": succeeded(record, job.criterion), "_cached": int(hit)}
-
-
-# --------------------------------------------------------------------------- executors
-class Progress:
-    """A progress bar on stderr: done/total jobs, elapsed time and an estimate of what is left.
-
-    On a terminal it redraws one line; otherwise it prints one line per finished job.
-    """
-
-    def __init__(self, label: str, total: int, stream: TextIO | None = None, enabled: bool = True):
-        self.label = label
-        self.total = total
-        self.done = 0
-        self.stream = stream if stream is not None else sys.stderr
-        self.enabled = enabled
-        self.start = time.perf_counter()
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-
-    def advance(self, note: str = "") -> None:
-        self.done += 1
-        if not self.enabled:
-            return
-        elapsed = time.perf_counter() - self.start
-        left = elapsed / self.done * (self.total - self.done) if self.done else 0.0
-        width = 24
-        filled = round(width * self.done / max(self.total, 1))
-        bar = "#" * filled + "-" * (width - filled)
-        line = (
-            f"{self.label} [{bar}] {self.done}/{self.total} "
-            f"elapsed {elapsed:5.0f} s, left ~{left:5.0f} s {note}"
-        )
-        if self.tty:
-            end = "\n" if self.done >= self.total else ""
-            self.stream.write("\r" + line + end)
-        else:
-            self.stream.write(line + "\n")
-        self.stream.flush()
-
-
-def run_jobs(
-    function: Callable[[Any], dict[str, Any]],
-    jobs: Sequence[Any],
-    workers: int = 1,
-    executor: str = "local",
-    progress: Progress | None = None,
-    describe: Callable[[Any], str] = lambda job: "",
-) -> list[dict[str, Any]]:
-    """``[function(job) for job in jobs]``, in job order, on the chosen executor.
-
-    "local" with 1 worker: in this process; with more: a ``ProcessPoolExecutor`` (spawned
-    processes: no state inherited from the parent). "ray": one Ray task per job on the cluster
-    ``ray.init()`` connects to (``RAY_ADDRESS``, else a local one with ``workers`` CPUs); an
-    already initialised Ray (e.g. local mode in the tests) is used as it is.
-    """
-    if executor not in EXECUTORS:
-        raise UnknownNameError("executor", executor, EXECUTORS)
-    results: list[dict[str, Any] | None] = [None] * len(jobs)
-
-    def finished(index: int, result: dict[str, Any]) -> None:
-        results[index] = result
-        if progress is not None:
-            progress.advance(describe(jobs[index]))
-
-    if executor == "ray":
-        ray = import_ray()
-        if not ray.is_initialized():
-            if os.environ.get("RAY_ADDRESS"):
-                ray.init(address=os.environ["RAY_ADDRESS"])
-            else:
-                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-        remote = ray.remote(function)
-        refs = [remote.remote(job) for job in jobs]
-        index_of = {ref: i for i, ref in enumerate(refs)}
-        pending = list(refs)
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
-            for ref in ready:
-                finished(index_of[ref], ray.get(ref))
-    elif workers <= 1 or len(jobs) <= 1:
-        for i, job in enumerate(jobs):
-            finished(i, function(job))
-    else:
-        import multiprocessing
-
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-            futures = {pool.submit(function, job): i for i, job in enumerate(jobs)}
-            for future in as_completed(futures):
-                finished(futures[future], future.result())
-    return [r for r in results if r is not None]
-
-
-def import_ray() -> Any:
-    """The ``ray`` module, or a clear error naming the optional extra."""
-    try:
-        import ray
-    except ImportError:
-        raise InvalidInputError(
-            "--executor ray needs Ray, which is not installed; "
-            "install the optional extra: pip install 'reactive-stepping[ray]'"
-        ) from None
-    return ray
 
 
 # ---------------------------------------------------------------------------- envelope

@@ -19,13 +19,13 @@ with the video hook) and returns every outcome with its summary, in the spec's o
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from ..errors import InvalidInputError, UnknownNameError
+from ..errors import UnknownNameError
 from ..sim.disturbances import Push, box_sim_time_s, seeded_box_throws
 from .closed_loop import RunOutcome, StepHook, run_scenario
+from .executor import check_workers, process_pool
 from .metrics import summary
 from .scenario import Scenario
 
@@ -130,32 +130,30 @@ def run_figure(
 ) -> FigureResult:
     """Run every scenario of ``spec``.
 
-    Unfilmed runs go to ``workers`` processes; filmed runs (when ``film``) are simulated in this
-    process with the hooks ``hook_for(run)`` returns (a video recorder needs the simulator at
-    hand). Results are in spec order and do not depend on ``workers``.
+    Unfilmed runs go to ``workers`` processes (:func:`.executor.process_pool`: spawned);
+    filmed runs (when ``film``) are simulated in this process with the hooks ``hook_for(run)``
+    returns (a video recorder needs the simulator at hand). Results are in spec order and do
+    not depend on ``workers``.
     """
-    if workers < 1:
-        raise InvalidInputError(f"workers must be >= 1, got {workers}")
+    check_workers(workers)
     filmed = [i for i, run in enumerate(spec.runs) if film and run.film and hook_for is not None]
     others = [i for i in range(len(spec.runs)) if i not in filmed]
     results: dict[int, tuple[RunOutcome, dict[str, Any]]] = {}
     if workers == 1 or len(others) <= 1:
         for i in others:
             results[i] = _run_and_summarise(spec.runs[i].scenario)
-        pool = None
-    else:
-        pool = ProcessPoolExecutor(min(workers, len(others)))
-        futures = {i: pool.submit(_run_and_summarise, spec.runs[i].scenario) for i in others}
-    try:
         for i in filmed:
             assert hook_for is not None
             results[i] = _run_and_summarise(spec.runs[i].scenario, hook_for(spec.runs[i]))
-        if pool is not None:
+    else:
+        # The unfilmed runs go to the workers while this process films the others.
+        with process_pool(min(workers, len(others))) as pool:
+            futures = {i: pool.submit(_run_and_summarise, spec.runs[i].scenario) for i in others}
+            for i in filmed:
+                assert hook_for is not None
+                results[i] = _run_and_summarise(spec.runs[i].scenario, hook_for(spec.runs[i]))
             for i, future in futures.items():
                 results[i] = future.result()
-    finally:
-        if pool is not None:
-            pool.shutdown(cancel_futures=True)
     out = FigureResult(spec)
     for i in range(len(spec.runs)):
         outcome, result = results[i]
