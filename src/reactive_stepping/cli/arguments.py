@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from collections.abc import Callable
 from functools import cache
+from pathlib import Path
 from typing import Any
 
 from ..errors import InvalidInputError, UnknownNameError
@@ -46,8 +48,8 @@ def positive_number(option: str) -> Callable[[str], float]:
     return parse
 
 
-def count(option: str, minimum: int = 0) -> Callable[[str], int]:
-    """An integer >= ``minimum``."""
+def count(option: str, minimum: int = 0, maximum: int | None = None) -> Callable[[str], int]:
+    """An integer >= ``minimum`` (and <= ``maximum``)."""
 
     def parse(text: str) -> int:
         try:
@@ -56,9 +58,48 @@ def count(option: str, minimum: int = 0) -> Callable[[str], int]:
             raise argparse.ArgumentTypeError(f"{option} must be an integer, got {text!r}") from None
         if value < minimum:
             raise argparse.ArgumentTypeError(f"{option} must be >= {minimum}, got {text!r}")
+        if maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(f"{option} must be <= {maximum}, got {text!r}")
         return value
 
     return parse
+
+
+def check_path(option: str, text: str) -> Path:
+    """``text`` as a path, if the system could name it: no NUL byte, every component within
+    the file system's name limit (255 bytes), the whole within PATH_MAX (4096 bytes)."""
+    if "\0" in text:
+        raise InvalidInputError(f"{option} {text!r}: a path cannot contain a NUL byte")
+    encoded = os.fsencode(text)
+    if len(encoded) >= 4096:
+        raise InvalidInputError(
+            f"{option}: path of {len(encoded)} bytes is too long (at most 4095 allowed)"
+        )
+    for part in Path(text).parts:
+        if len(os.fsencode(part)) > 255:
+            raise InvalidInputError(
+                f"{option}: path component {part[:40]!r}... of {len(os.fsencode(part))} bytes is "
+                "too long (at most 255 allowed)"
+            )
+    return Path(text)
+
+
+def check_writable_dir(option: str, text: str, directory: Path) -> None:
+    """``directory`` must exist and accept a new file (tried: a permission bit can say yes
+    where the file system says no, as /proc does)."""
+    import tempfile
+
+    if not directory.is_dir():
+        raise InvalidInputError(f"{option} {text!r}: directory {str(directory)!r} does not exist")
+    try:
+        fd, name = tempfile.mkstemp(prefix=".write-test-", dir=directory)
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise InvalidInputError(
+            f"{option} {text!r}: directory {str(directory)!r} is not writable ({reason})"
+        ) from None
+    os.close(fd)
+    os.unlink(name)
 
 
 def robot(text: str) -> str:

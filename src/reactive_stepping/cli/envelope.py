@@ -25,6 +25,8 @@ from .arguments import (
     add_engine,
     add_robot,
     check_body,
+    check_path,
+    check_writable_dir,
     count,
     number,
     positive_number,
@@ -249,16 +251,12 @@ def add_commands(sub: Any) -> None:
 
 
 # ---------------------------------------------------------------------------- validation
-def _check_out(text: str) -> Path:
+def check_out(text: str) -> Path:
     """The output directory: an existing writable directory, or one whose parent is."""
-    out = Path(text)
+    out = check_path("--out", text)
     if out.exists() and not out.is_dir():
         raise InvalidInputError(f"--out {text!r} exists and is not a directory")
-    parent = out if out.is_dir() else out.parent
-    if not parent.is_dir():
-        raise InvalidInputError(f"--out {text!r}: directory {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise InvalidInputError(f"--out {text!r}: directory {str(parent)!r} is not writable")
+    check_writable_dir("--out", text, out if out.is_dir() else out.parent)
     return out
 
 
@@ -311,7 +309,7 @@ def run(args: argparse.Namespace) -> int:
     from ..experiments import envelope as env
 
     settings = _settings(args)
-    out = _check_out(args.out)
+    out = check_out(args.out)
     if args.executor == "ray":
         from ..experiments.executor import import_ray
 

@@ -23,12 +23,15 @@ from ..control.controller import CONTROLLER_KINDS
 from ..errors import InvalidInputError, ReactiveSteppingError
 from ..experiments.scenario import Scenario, load_scenario
 from ..model.description import load_robot
+from . import campaign as campaign_cli
 from . import figure
 from .arguments import (
     add_config_options,
     add_engine,
     add_robot,
     check_body,
+    check_path,
+    check_writable_dir,
     count,
     number,
     positive_number,
@@ -86,7 +89,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="reactive-stepping",
         description="Trajectory-free reactive stepping of a humanoid on momentum control "
-        "(Choi et al.), simulated in MuJoCo: stand, push, run a scenario, throw boxes, benchmark.",
+        "(Choi et al.), simulated in MuJoCo: stand, push, run a scenario, throw boxes, benchmark, "
+        "sweep, campaign.",
         epilog="Exit codes: 0 done (a fall is a result), 1 failure, 2 bad input. "
         "'reactive-stepping COMMAND --help' lists a command's options.",
     )
@@ -183,6 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     figure.add_parser(sub)
     add_envelope_commands(sub)
+    campaign_cli.add_command(sub)
     return parser
 
 
@@ -191,16 +196,12 @@ def _check_output(path: str | None, suffix: str, option: str) -> Path | None:
     """The output path, if it can be written: right suffix, an existing writable directory."""
     if path is None:
         return None
-    out = Path(path)
+    out = check_path(option, path)
     if out.suffix.lower() != suffix or not out.stem:
         raise InvalidInputError(f"{option} must name a {suffix} file, got {path!r}")
-    parent = out.parent
-    if not parent.is_dir():
-        raise InvalidInputError(f"{option} {path!r}: directory {str(parent)!r} does not exist")
     if out.is_dir():
         raise InvalidInputError(f"{option} {path!r} is a directory, not a {suffix} file")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise InvalidInputError(f"{option} {path!r}: directory {str(parent)!r} is not writable")
+    check_writable_dir(option, path, out.parent)
     return out
 
 
@@ -503,6 +504,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _bench(args)
         if args.command in ENVELOPE_COMMANDS:
             return run_envelope(args)
+        if args.command == campaign_cli.COMMAND:
+            return campaign_cli.run(args)
         if args.command == "figure":
             return figure.run(args, _overrides(args), sys.modules[__name__])
         return _simulate(args)

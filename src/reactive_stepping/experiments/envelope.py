@@ -65,14 +65,17 @@ BOUND_CURVE_STEP_DEG = 5.0
 
 # ----------------------------------------------------------------------------- one run
 def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
-    """A JSON-ready, canonical dict of a scenario (pushes only; boxes are not swept).
+    """A JSON-ready, canonical dict of a scenario.
 
-    The engine is named only when it is not MuJoCo, so that the cache keys of MuJoCo runs
-    stay those of the caches made before there was a second engine.
+    The engine is named only when it is not MuJoCo, and the boxes only when there are some, so
+    that the cache keys of push-only MuJoCo runs stay those of the caches made before there was
+    a second engine or a campaign throwing boxes.
     """
     engine = {} if scenario.engine == "mujoco" else {"engine": scenario.engine}
+    boxes = {"boxes": [asdict(b) for b in scenario.boxes]} if scenario.boxes else {}
     return {
         **engine,
+        **boxes,
         "robot": scenario.robot,
         "controller": scenario.controller,
         "sim_time_s": scenario.sim_time_s,

@@ -2,7 +2,7 @@
 
 A scenario is plain data (a frozen dataclass, or a TOML file of the same shape)::
 
-    controller = "stepping"          # postural | stepping
+    controller = "stepping"          # postural | stepping | capture-point
     sim_time = 5.0                   # s
     robot = "paper_humanoid"
     engine = "mujoco"                # mujoco | bullet
@@ -25,18 +25,83 @@ A scenario is plain data (a frozen dataclass, or a TOML file of the same shape):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
 from typing import Any
 
 from ..config import flatten, load_toml
 from ..control.controller import CONTROLLER_KINDS
-from ..errors import InvalidInputError, UnknownNameError, require_positive
+from ..errors import InvalidInputError, UnknownNameError
 from ..model.description import check_robot
 from ..sim.disturbances import BoxThrow, Push
 from ..sim.engines import DEFAULT_ENGINE, check_engine
 
 DEFAULT_ROBOT = "paper_humanoid"
+#: Simulated time of a run: at least 10 physics steps, at most 10 minutes (s).
+MIN_SIM_TIME_S = 0.01
+MAX_SIM_TIME_S = 600.0
+#: Most boxes in one run (each is a body of the simulated model).
+MAX_BOXES = 100
+#: Physically meaningful disturbances, relative to the robot (mass m, weight m g): a push's
+#: force at most MAX_FORCE_WEIGHTS × m g, its impulse (a box's momentum) at most
+#: m × MAX_DELTA_V_MPS (about 4 times the LIP bound of a humanoid with unlimited steps, DESIGN
+#: §5), a box at most as heavy as the robot.
+MAX_FORCE_WEIGHTS = 10.0
+MAX_DELTA_V_MPS = 10.0
+
+
+def check_sim_time(name: str, value: object) -> float:
+    """``value`` as a float if it is a number in [MIN_SIM_TIME_S, MAX_SIM_TIME_S]."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InvalidInputError(f"{name} must be a number of seconds, got {value!r}")
+    number = float(value)
+    if not (math.isfinite(number) and MIN_SIM_TIME_S <= number <= MAX_SIM_TIME_S):
+        raise InvalidInputError(
+            f"{name} must be {MIN_SIM_TIME_S:g}..{MAX_SIM_TIME_S:g} s, got {value!r}"
+        )
+    return number
+
+
+@cache
+def robot_mass_kg(robot: str) -> float:
+    """The robot's total mass (kg), from its simulated model."""
+    import mujoco
+
+    from ..model.description import load_robot
+
+    model = mujoco.MjModel.from_xml_path(str(load_robot(robot).mjcf_path))
+    return float(sum(model.body_mass))
+
+
+def check_disturbance_limits(scenario: Scenario) -> None:
+    """Reject pushes and boxes beyond anything meaningful for the robot (the limits above)."""
+    if not scenario.pushes and not scenario.boxes:
+        return
+    mass = robot_mass_kg(scenario.robot)
+    max_force = MAX_FORCE_WEIGHTS * mass * 9.81
+    max_impulse = MAX_DELTA_V_MPS * mass
+    for i, p in enumerate(scenario.pushes):
+        if p.force_n > max_force:
+            raise InvalidInputError(
+                f"push #{i + 1} force {p.force_n:g} N is beyond anything meaningful for robot "
+                f"{scenario.robot!r}: at most {MAX_FORCE_WEIGHTS:g} times its weight "
+                f"({max_force:.0f} N) allowed"
+            )
+        if p.impulse_ns > max_impulse:
+            raise InvalidInputError(
+                f"push #{i + 1} impulse {p.impulse_ns:g} N·s is beyond anything meaningful for "
+                f"robot {scenario.robot!r}: at most its mass × {MAX_DELTA_V_MPS:g} m/s "
+                f"({max_impulse:.0f} N·s) allowed"
+            )
+    for i, b in enumerate(scenario.boxes):
+        if b.mass_kg > mass or b.momentum_ns > max_impulse:
+            raise InvalidInputError(
+                f"box #{i + 1} ({b.mass_kg:g} kg at {b.speed_mps:g} m/s) is beyond anything "
+                f"meaningful for robot {scenario.robot!r}: at most its mass ({mass:.1f} kg) "
+                f"and a momentum of {max_impulse:.0f} N·s allowed"
+            )
 
 
 @dataclass(frozen=True)
@@ -67,7 +132,17 @@ class Scenario:
         check_robot(self.robot)
         if self.controller not in CONTROLLER_KINDS:
             raise UnknownNameError("controller", self.controller, CONTROLLER_KINDS)
-        require_positive("sim_time", self.sim_time_s)
+        check_sim_time("sim_time", self.sim_time_s)
+        if len(self.boxes) > MAX_BOXES:
+            raise InvalidInputError(f"at most {MAX_BOXES} boxes allowed, got {len(self.boxes)}")
+        for kind, items in (("push", self.pushes), ("box", self.boxes)):
+            for i, item in enumerate(items):
+                if item.start_s >= self.sim_time_s:
+                    raise InvalidInputError(
+                        f"{kind} #{i + 1} starts at {item.start_s:g} s, after the end of the run "
+                        f"(sim_time {self.sim_time_s:g} s); it must start before the end"
+                    )
+        check_disturbance_limits(self)
 
 
 _PUSH_KEYS = {
@@ -88,38 +163,77 @@ _BOX_KEYS = {
 }
 
 
+def _number(where: str, value: Any) -> float:
+    """A TOML number (integer or float; not a string, a boolean or a list)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InvalidInputError(f"{where} must be a number, got {value!r}")
+    return float(value)
+
+
+def _name(where: str, value: Any) -> str:
+    if not isinstance(value, str) or not value:
+        raise InvalidInputError(f"{where} must be a non-empty string, got {value!r}")
+    return value
+
+
+def _tables(where: str, value: Any) -> list[dict[str, Any]]:
+    """An array of tables (``[[pushes]]``)."""
+    if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+        raise InvalidInputError(
+            f"{where} must be an array of tables ([[{where}]] sections), got {value!r}"
+        )
+    return value
+
+
 def _build(kind: str, cls: type, keys: dict[str, str], table: dict[str, Any], index: int) -> Any:
+    where = f"[[{kind}]] #{index + 1}"
     unknown = sorted(set(table) - set(keys))
     if unknown:
-        raise InvalidInputError(
-            f"[[{kind}]] #{index + 1}: unknown keys {unknown}; allowed: {sorted(keys)}"
-        )
+        raise InvalidInputError(f"{where}: unknown keys {unknown}; allowed: {sorted(keys)}")
+    values = {
+        keys[k]: _name(f"{where} {k}", v) if k == "body" else _number(f"{where} {k}", v)
+        for k, v in table.items()
+    }
     try:
-        return cls(**{keys[k]: v for k, v in table.items()})
+        return cls(**values)
     except TypeError as exc:
-        raise InvalidInputError(f"[[{kind}]] #{index + 1}: {exc}") from None
+        raise InvalidInputError(f"{where}: {exc}") from None
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"{where}: {exc}") from None
 
 
 def scenario_from_dict(raw: dict[str, Any]) -> Scenario:
-    """Build a scenario from the TOML-shaped dict described in the module docstring."""
+    """Build a scenario from the TOML-shaped dict described in the module docstring.
+
+    Every value must have its TOML type: numbers are numbers (``force = "100"`` and
+    ``sim_time = true`` are rejected), names are strings, ``pushes`` and ``boxes`` arrays of
+    tables, ``config`` a table.
+    """
     allowed = {"controller", "sim_time", "robot", "engine", "pushes", "boxes", "config"}
     unknown = sorted(set(raw) - allowed)
     if unknown:
         raise InvalidInputError(f"scenario: unknown keys {unknown}; allowed: {sorted(allowed)}")
     pushes = tuple(
-        _build("pushes", Push, _PUSH_KEYS, p, i) for i, p in enumerate(raw.get("pushes", []))
+        _build("pushes", Push, _PUSH_KEYS, p, i)
+        for i, p in enumerate(_tables("pushes", raw.get("pushes", [])))
     )
-    boxes = tuple(
-        _build("boxes", BoxThrow, _BOX_KEYS, b, i) for i, b in enumerate(raw.get("boxes", []))
-    )
+    boxes_raw = _tables("boxes", raw.get("boxes", []))
+    if len(boxes_raw) > MAX_BOXES:
+        raise InvalidInputError(f"boxes: at most {MAX_BOXES} allowed, got {len(boxes_raw)}")
+    boxes = tuple(_build("boxes", BoxThrow, _BOX_KEYS, b, i) for i, b in enumerate(boxes_raw))
+    config = raw.get("config", {})
+    if not isinstance(config, dict):
+        raise InvalidInputError(
+            f"config must be a table of controller overrides ([config]), got {config!r}"
+        )
     return Scenario(
-        robot=raw.get("robot", DEFAULT_ROBOT),
-        controller=raw.get("controller", "stepping"),
-        sim_time_s=float(raw.get("sim_time", 5.0)),
+        robot=_name("robot", raw.get("robot", DEFAULT_ROBOT)),
+        controller=_name("controller", raw.get("controller", "stepping")),
+        sim_time_s=check_sim_time("sim_time", raw.get("sim_time", 5.0)),
         pushes=pushes,
         boxes=boxes,
-        config_overrides=flatten(raw.get("config", {})),
-        engine=raw.get("engine", DEFAULT_ENGINE),
+        config_overrides=flatten(config),
+        engine=_name("engine", raw.get("engine", DEFAULT_ENGINE)),
     )
 
 
