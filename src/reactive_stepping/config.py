@@ -120,13 +120,32 @@ def parse_set_options(items: list[str]) -> dict[str, str]:
 def load_toml(path: str | Path) -> dict[str, Any]:
     """Read a TOML file, with a clear error if it is missing or malformed."""
     path = Path(path)
-    if not path.is_file():
-        raise InvalidInputError(f"configuration file {str(path)!r} does not exist")
     try:
+        if not path.is_file():
+            raise InvalidInputError(f"file {_shown(path)!r} does not exist")
         with open(path, "rb") as fh:
-            return tomllib.load(fh)
+            data = fh.read()
+    except OSError as exc:
+        raise InvalidInputError(
+            f"file {_shown(path)!r} cannot be read ({exc.strerror or type(exc).__name__})"
+        ) from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InvalidInputError(
+            f"{_shown(path)}: not UTF-8 text (byte {exc.start}); a TOML file must be UTF-8"
+        ) from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise InvalidInputError(f"{path}: not valid TOML ({exc})") from None
+        first = str(exc).splitlines()[0] if str(exc) else "syntax error"
+        raise InvalidInputError(f"{_shown(path)}: not valid TOML ({first})") from None
+
+
+def _shown(path: Path) -> str:
+    """A path as error messages show it (very long ones shortened)."""
+    text = str(path)
+    return text if len(text) <= 120 else text[:60] + "..." + text[-40:]
 
 
 def to_dict(config: Any) -> dict[str, Any]:

@@ -35,10 +35,18 @@ class ControllerError(ReactiveSteppingError):
     """The controller was given a state it cannot work with (e.g. non-finite values)."""
 
 
+class SimulationDivergedError(ReactiveSteppingError):
+    """The simulation left the physically possible (non-finite or absurd state, a solver reset):
+    its outcome is not a result."""
+
+
 def require_finite(name: str, value: float) -> float:
     """Return ``value`` as float, or raise :class:`InvalidInputError` if it is NaN or infinite."""
     import math
+    import numbers
 
+    if isinstance(value, bool | str) or not isinstance(value, numbers.Real):
+        raise InvalidInputError(f"{name} must be a number, got {value!r}")
     value = float(value)
     if not math.isfinite(value):
         raise InvalidInputError(f"{name} must be a finite number, got {value!r}")

@@ -102,12 +102,34 @@ def check_writable_dir(option: str, text: str, directory: Path) -> None:
     os.unlink(name)
 
 
+def sim_time(option: str) -> Callable[[str], float]:
+    """A simulated time in [MIN_SIM_TIME_S, MAX_SIM_TIME_S] (s)."""
+    from ..experiments.scenario import MAX_SIM_TIME_S, MIN_SIM_TIME_S
+
+    parse_number = number(option)
+
+    def parse(text: str) -> float:
+        value = parse_number(text)
+        if not MIN_SIM_TIME_S <= value <= MAX_SIM_TIME_S:
+            raise argparse.ArgumentTypeError(
+                f"{option} must be {MIN_SIM_TIME_S:g}..{MAX_SIM_TIME_S:g} s, got {text!r}"
+            )
+        return value
+
+    return parse
+
+
 def robot(text: str) -> str:
     """A shipped robot's name, or the path of a robot TOML file (docs/robots.md)."""
     try:
+        check_path("path", text)
         return check_robot(text)
-    except UnknownNameError as exc:
+    except (UnknownNameError, InvalidInputError) as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(
+            f"--robot {text[:60]!r}: cannot be read ({exc.strerror or type(exc).__name__})"
+        ) from None
 
 
 def add_robot(p: argparse.ArgumentParser) -> None:
@@ -176,12 +198,13 @@ def check_body(robot_name: str, body: str, option: str) -> None:
 
 def validated_overrides(overrides: dict[str, Any]) -> dict[str, Any]:
     """``overrides`` unchanged, once every key and value is known to be valid: balance-controller
-    keys against ``ControllerConfig``, ``capture_point.*`` keys against ``CapturePointConfig``."""
+    keys against ``ControllerConfig`` (types and ranges: ``validate_config``), ``capture_point.*``
+    keys against ``CapturePointConfig``."""
     from ..config import apply_overrides
     from ..control.behaviors.capture_point import capture_point_config, split_overrides
-    from ..control.config import ControllerConfig
+    from ..control.config import ControllerConfig, validate_config
 
     balance, capture_point = split_overrides(overrides)
-    apply_overrides(ControllerConfig(), balance)
+    validate_config(apply_overrides(ControllerConfig(), balance))
     capture_point_config(capture_point)
     return overrides

@@ -16,7 +16,7 @@ from typing import Any
 
 from ..config import parse_set_options
 from ..control.controller import CONTROLLER_KINDS
-from .arguments import add_engine, add_robot, count, positive_number, validated_overrides
+from .arguments import add_engine, add_robot, count, sim_time, validated_overrides
 
 COMMAND = "campaign"
 
@@ -60,7 +60,7 @@ def add_command(sub: Any) -> None:
     add_engine(p)
     p.add_argument(
         "--sim-time",
-        type=positive_number("--sim-time"),
+        type=sim_time("--sim-time"),
         default=None,
         metavar="S",
         help="simulated time of every run, s (default: 3 s after the run's last disturbance; "

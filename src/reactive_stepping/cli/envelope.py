@@ -30,6 +30,7 @@ from .arguments import (
     count,
     number,
     positive_number,
+    sim_time,
     validated_overrides,
 )
 
@@ -122,7 +123,7 @@ def _add_common(p: argparse.ArgumentParser, controllers: str) -> None:
     )
     p.add_argument(
         "--sim-time",
-        type=positive_number("--sim-time"),
+        type=sim_time("--sim-time"),
         default=4.0,
         metavar="S",
         help="simulated time of each run, s (default 4; it must leave time to come to rest)",

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InvalidInputError
-from .arguments import add_config_options, add_engine, count, positive_number
+from .arguments import add_config_options, add_engine, count, sim_time
 
 FIGURE_NUMBERS = ("9", "10", "11", "12")
 
@@ -31,7 +31,7 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--sim-time",
-        type=positive_number("--sim-time"),
+        type=sim_time("--sim-time"),
         default=None,
         metavar="S",
         help="simulate every run for S seconds instead of the figure's own duration",

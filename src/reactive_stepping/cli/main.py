@@ -17,11 +17,10 @@ from contextlib import ExitStack, contextmanager, redirect_stdout
 from pathlib import Path
 from typing import Any, NoReturn
 
-from ..config import apply_overrides, flatten, load_toml, parse_set_options
-from ..control.config import ControllerConfig
+from ..config import flatten, load_toml, parse_set_options
 from ..control.controller import CONTROLLER_KINDS
 from ..errors import InvalidInputError, ReactiveSteppingError
-from ..experiments.scenario import Scenario, load_scenario
+from ..experiments.scenario import MAX_BOXES, Scenario, load_scenario
 from ..model.description import load_robot
 from . import campaign as campaign_cli
 from . import figure
@@ -34,7 +33,7 @@ from .arguments import (
     check_writable_dir,
     count,
     number,
-    positive_number,
+    sim_time,
     validated_overrides,
 )
 from .envelope import COMMANDS as ENVELOPE_COMMANDS
@@ -51,8 +50,9 @@ class _Parser(argparse.ArgumentParser):
     """argparse with the project's exit code for usage errors."""
 
     def error(self, message: str) -> NoReturn:
-        self.print_usage(sys.stderr)
-        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        # One line (no usage block): the value, what is allowed, and where the help is.
+        text = " ".join(message.split())
+        print(f"{self.prog}: error: {text} (see: {self.prog} --help)", file=sys.stderr)
         raise SystemExit(EXIT_USAGE)
 
 
@@ -70,7 +70,7 @@ def _add_sim_time(p: argparse.ArgumentParser, default: float | None) -> None:
     shown = "depends on --count" if default is None else f"{default:g}"
     p.add_argument(
         "--sim-time",
-        type=positive_number("--sim-time"),
+        type=sim_time("--sim-time"),
         default=default,
         metavar="S",
         help=f"simulated duration, s (default {shown})",
@@ -154,7 +154,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_outputs(run)
 
     boxes = sub.add_parser("boxes", help="throw boxes at the trunk from random directions")
-    boxes.add_argument("--count", type=count("--count"), default=10, help="boxes (default 10)")
+    boxes.add_argument(
+        "--count",
+        type=count("--count", 0, MAX_BOXES),
+        default=10,
+        help=f"boxes, 0..{MAX_BOXES} (default 10)",
+    )
     boxes.add_argument("--seed", type=count("--seed"), default=0, help="random seed (default 0)")
     _add_controller(boxes)
     _add_sim_time(boxes, None)
@@ -209,6 +214,7 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     """Controller-config overrides from --config, --set and flags; validated before any run."""
     overrides: dict[str, Any] = {}
     if args.config:
+        check_path("--config", args.config)
         overrides.update(flatten(load_toml(args.config)))
     overrides.update(parse_set_options(args.set))
     if getattr(args, "no_collision_avoidance", False):
@@ -222,6 +228,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
 
     overrides = _overrides(args)
     if args.command == "run":
+        check_path("scenario", args.scenario)
         if not Path(args.scenario).is_file():
             raise InvalidInputError(f"scenario file {args.scenario!r} does not exist")
         loaded = load_scenario(args.scenario)
@@ -234,7 +241,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
             config_overrides={**loaded.config_overrides, **overrides},
             engine=loaded.engine if args.engine is None else args.engine,
         )
-        apply_overrides(ControllerConfig(), scenario.config_overrides)
+        validated_overrides(scenario.config_overrides)
         for i, p in enumerate(scenario.pushes):
             check_body(scenario.robot, p.body, f"{args.scenario}: [[pushes]] #{i + 1} body")
         for i, b in enumerate(scenario.boxes):
@@ -494,8 +501,30 @@ def _bench(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _terminated(signum: int, frame: Any) -> None:
+    """SIGTERM as SIGINT: unwind (temporary outputs are removed on the way) and exit."""
+    raise KeyboardInterrupt
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code (0 also when the robot fell: a fall is a result)."""
+    import signal
+
+    previous = signal.getsignal(signal.SIGTERM)
+    installed = False
+    try:
+        signal.signal(signal.SIGTERM, _terminated)
+        installed = True
+    except ValueError:  # not the main thread (an embedding program): leave its handler alone
+        pass
+    try:
+        return _main(argv)
+    finally:
+        if installed:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     prefix = f"{parser.prog} {args.command}: error:"
@@ -510,14 +539,23 @@ def main(argv: Sequence[str] | None = None) -> int:
             return figure.run(args, _overrides(args), sys.modules[__name__])
         return _simulate(args)
     except InvalidInputError as exc:
-        print(f"{prefix} {exc}", file=sys.stderr)
+        print(f"{prefix} {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except ReactiveSteppingError as exc:
-        print(f"{prefix} {exc}", file=sys.stderr)
+        print(f"{prefix} {_one_line(exc)}", file=sys.stderr)
+        return EXIT_FAILURE
+    except OSError as exc:  # the system refused (disk full, a file vanished): no output written
+        where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
+        print(f"{prefix} {exc.strerror or exc}{where}; no output written", file=sys.stderr)
         return EXIT_FAILURE
     except KeyboardInterrupt:
         print(f"{prefix} interrupted; no output written", file=sys.stderr)
         return EXIT_INTERRUPTED
+
+
+def _one_line(exc: BaseException) -> str:
+    """An error's message on one line."""
+    return " ".join(str(exc).split())
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -325,3 +325,60 @@ class ControllerConfig:
     indicators: IndicatorsConfig = field(default_factory=IndicatorsConfig)
     stepping: SteppingConfig = field(default_factory=SteppingConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
+
+
+# ------------------------------------------------------------------------------ validation
+#: Range checks of :func:`validate_config` (dotted key -> (low, high, low excluded)); every other
+#: number must be finite, >= 0 and at most MAX_FACTOR_OVER_DEFAULT times its (positive) default.
+_RANGES: dict[str, tuple[float, float, bool]] = {
+    "momentum.respected_weight": (0.0, float("inf"), True),
+    "momentum.friction_margin": (0.0, 1.0, True),
+    "momentum.friction_basis_per_corner": (3.0, 16.0, False),
+    "momentum.joint_limit_time_constant_s": (0.0, float("inf"), True),
+    "momentum.joint_limit_response_s": (0.0, float("inf"), True),
+    "stepping.lift_polygon_scale": (0.0, 1.0, True),
+    "stepping.lift_length_factor": (0.0, float("inf"), True),
+    "stepping.land_length_factor": (0.0, float("inf"), True),
+    "stepping.max_step_length_m": (0.0, float("inf"), True),
+    "stepping.leg_reach_fraction": (0.0, 1.0, True),
+    "stepping.crossover_min_angle_deg": (0.0, 180.0, False),
+    "stepping.touchdown_max_tilt_deg": (0.0, 90.0, True),
+}
+MAX_FACTOR_OVER_DEFAULT = 1000.0
+
+
+def validate_config(config: ControllerConfig) -> ControllerConfig:
+    """``config`` if every value is in its range (gains, weights, lengths, times and forces are
+    >= 0 and at most 1000 × their default; the few with tighter ranges in ``_RANGES``).
+
+    Raises:
+        InvalidInputError: naming the key, its value and what is allowed.
+    """
+    import dataclasses
+    import math
+
+    from ..errors import InvalidInputError
+
+    def walk(node: object, default: object, prefix: str) -> None:
+        for f in dataclasses.fields(node):  # type: ignore[arg-type]
+            value, base = getattr(node, f.name), getattr(default, f.name)
+            key = prefix + f.name
+            if dataclasses.is_dataclass(value):
+                walk(value, base, key + ".")
+                continue
+            values = value if isinstance(value, tuple) else (value,)
+            bases = base if isinstance(base, tuple) else (base,)
+            for v, b in zip(values, bases, strict=True):
+                if isinstance(v, bool) or not isinstance(v, int | float):
+                    continue
+                low, high, open_low = _RANGES.get(key, (0.0, math.inf, False))
+                if isinstance(b, int | float) and b > 0 and key not in _RANGES:
+                    high = MAX_FACTOR_OVER_DEFAULT * b
+                bad = not math.isfinite(v) or v > high or (v <= low if open_low else v < low)
+                if bad:
+                    low_text = f"> {low:g}" if open_low else f">= {low:g}"
+                    high_text = "" if math.isinf(high) else f" and <= {high:g}"
+                    raise InvalidInputError(f"{key} must be {low_text}{high_text}, got {v!r}")
+
+    walk(config, ControllerConfig(), "")
+    return config

@@ -174,6 +174,52 @@ def _cops_in_world(
     return np.array(rows, dtype=float).reshape(len(foot_names), 3)
 
 
+#: Beyond these the simulation has diverged (a humanoid on the ground at 1 kHz never gets
+#: there): the pelvis' speed (m/s) or angular speed (rad/s), a joint's speed (rad/s), the
+#: pelvis farther than this from where it started (m), or the pelvis above this height (m).
+DIVERGED_BASE_SPEED_MPS = 30.0
+DIVERGED_BASE_ANGULAR_SPEED_RADPS = 100.0
+DIVERGED_JOINT_SPEED_RADPS = 500.0
+DIVERGED_DISTANCE_M = 50.0
+DIVERGED_HEIGHT_M = 20.0
+
+
+def check_diverged(state: Any, previous_time_s: float, start_xy: np.ndarray) -> None:
+    """Raise :class:`SimulationDivergedError` if ``state`` is not a state a robot can be in:
+    non-finite values, time gone back (the engine reset itself), or speeds and distances past
+    the limits above."""
+    from ..errors import SimulationDivergedError
+
+    t = float(state.time_s)
+    base = state.base_position_in_world_m
+    problem = None
+    if not state.is_finite():
+        problem = "non-finite state"
+    elif t <= previous_time_s:
+        problem = f"time went back from {previous_time_s:.4f} s (the engine reset itself)"
+    elif float(np.linalg.norm(state.base_linear_velocity_in_world_mps)) > DIVERGED_BASE_SPEED_MPS:
+        speed = float(np.linalg.norm(state.base_linear_velocity_in_world_mps))
+        problem = f"pelvis speed {speed:.3g} m/s (> {DIVERGED_BASE_SPEED_MPS:g})"
+    elif (
+        float(np.linalg.norm(state.base_angular_velocity_in_base_radps))
+        > DIVERGED_BASE_ANGULAR_SPEED_RADPS
+    ):
+        problem = f"pelvis angular speed > {DIVERGED_BASE_ANGULAR_SPEED_RADPS:g} rad/s"
+    elif float(np.max(np.abs(state.joint_velocities_radps), initial=0.0)) > (
+        DIVERGED_JOINT_SPEED_RADPS
+    ):
+        problem = f"a joint speed > {DIVERGED_JOINT_SPEED_RADPS:g} rad/s"
+    elif (
+        float(np.linalg.norm(base[:2] - start_xy)) > DIVERGED_DISTANCE_M
+        or abs(float(base[2])) > DIVERGED_HEIGHT_M
+    ):
+        problem = f"pelvis at {np.round(base, 2).tolist()} m"
+    if problem is not None:
+        raise SimulationDivergedError(
+            f"the simulation diverged at t = {t:.3f} s ({problem}); no result is reported"
+        )
+
+
 def build_controller(
     scenario: Scenario, config: ControllerConfig | None = None
 ) -> BalanceController:
@@ -207,6 +253,8 @@ def run_scenario(
     )
     state = sim.reset()
     ctrl.reset()
+    start_xy = np.array(state.base_position_in_world_m[:2], dtype=float)
+    previous_time = -math.inf
     feet = description.foot_names
     log = RunLog(foot_names=feet)
     n_steps = round(scenario.sim_time_s / sim.timestep_s)
@@ -218,6 +266,8 @@ def run_scenario(
         out = ctrl.step(state)
         sim.step(out.torques_nm)
         state = sim.read_state()
+        check_diverged(state, previous_time, start_xy)
+        previous_time = float(state.time_s)
         log.time_s.append(state.time_s)
         log.records.append(out.record)
         log.torques_nm.append(out.torques_nm)
