@@ -22,7 +22,7 @@ def run_main(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, 
 
 
 def test_figure_command_writes_png_and_json(tmp_path, capsys):
-    code = cli.main(["figure", "12", "--no-video", "--sim-time", "0.3", "--out", str(tmp_path)])
+    code = cli.main(["figure", "12", "--no-video", "--sim-time", "0.55", "--out", str(tmp_path)])
     assert code == 0
     assert (tmp_path / "fig12.png").read_bytes()[:8] == PNG_MAGIC
     data = json.loads((tmp_path / "fig12.json").read_text())
@@ -42,13 +42,15 @@ def test_figure_command_rejects_bad_input(tmp_path, capsys):
     assert code == 2 and "--workers" in err
     code, _, err = run_main(["figure", "9", "--set", "stepping.nope=1"], capsys)
     assert code == 2 and "nope" in err
+    code, _, err = run_main(["figure", "12", "--sim-time", "0.2", "--out", str(tmp_path)], capsys)
+    assert code == 2 and "after the end of the run" in err  # the push would start at 0.5 s
     assert blocker.read_text() == "x"
 
 
 def test_figure_json_is_one_object_on_stdout(tmp_path, capsys):
-    argv = ["figure", "12", "--no-video", "--sim-time", "0.2", "--out", str(tmp_path), "--json"]
+    argv = ["figure", "12", "--no-video", "--sim-time", "0.55", "--out", str(tmp_path), "--json"]
     code, out, _ = run_main(argv, capsys)
     assert code == 0
     data = json.loads(out)
     assert data["figure"] == 12 and data["png"].endswith("fig12.png")
-    assert data["runs"][0]["steps"] == 0  # 0.2 s: the push has not started
+    assert data["runs"][0]["steps"] == 0  # 0.55 s: the push (from 0.5 s) has just started

@@ -129,7 +129,14 @@ class Scenario:
 
     def __post_init__(self) -> None:
         check_engine(self.engine)
-        check_robot(self.robot)
+        try:
+            check_robot(self.robot)
+        except OSError as exc:  # a path the system cannot look up (a name over 255 bytes, ...)
+            shown = self.robot if len(self.robot) <= 80 else self.robot[:60] + "..."
+            raise InvalidInputError(
+                f"robot {shown!r} cannot be looked up ({exc.strerror or type(exc).__name__}); "
+                "give a shipped robot's name or the path of a robot .toml file"
+            ) from None
         if self.controller not in CONTROLLER_KINDS:
             raise UnknownNameError("controller", self.controller, CONTROLLER_KINDS)
         check_sim_time("sim_time", self.sim_time_s)
