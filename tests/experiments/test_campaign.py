@@ -55,8 +55,8 @@ def test_draws_are_deterministic_and_a_prefix_of_longer_campaigns() -> None:
 def test_distribution_follows_its_documentation() -> None:
     runs = cmp.draw_runs(cmp.CampaignSpec(count=600, seed=11))
     kinds = {k: sum(1 for r in runs if r.kind == k) for k in cmp.KINDS}
-    for kind, p in zip(cmp.KINDS, cmp.KIND_PROBABILITIES, strict=True):
-        assert abs(kinds[kind] / len(runs) - p) < 0.06, kinds
+    for kind, probability in zip(cmp.KINDS, cmp.KIND_PROBABILITIES, strict=True):
+        assert abs(kinds[kind] / len(runs) - probability) < 0.06, kinds
     bodies = cmp.push_bodies("paper_humanoid")
     allowed = {b for names in bodies.values() for b in names}
     normalized = []
@@ -67,12 +67,12 @@ def test_distribution_follows_its_documentation() -> None:
             assert s.sim_time_s == pytest.approx(cmp.box_sim_time_s(len(s.boxes)))
             continue
         assert len(s.pushes) == (1 if r.kind == "push" else 2)
-        for p, n, bound in zip(s.pushes, r.normalized, r.bounds_mps, strict=True):
-            assert p.body in allowed
-            assert 0.05 <= p.duration_s <= 1.0
-            assert 0.0 <= p.direction_deg < 360.0
-            assert p.force_n >= 0.0
-            assert n == pytest.approx(p.impulse_ns / 56.0 / bound)
+        for push, n, bound in zip(s.pushes, r.normalized, r.bounds_mps, strict=True):
+            assert push.body in allowed
+            assert 0.05 <= push.duration_s <= 1.0
+            assert 0.0 <= push.direction_deg < 360.0
+            assert push.force_n >= 0.0
+            assert n == pytest.approx(push.impulse_ns / 56.0 / bound)
             assert n <= (1.1 if r.kind == "push" else 0.8) + 1e-3
             normalized.append(n)
         assert 0.2 <= s.pushes[0].start_s <= 1.0

@@ -297,7 +297,7 @@ def draw_run(spec: CampaignSpec, index: int) -> CampaignRun:
     """Run ``index`` of the campaign (module docstring)."""
     rng = np.random.default_rng([spec.seed, index])
     kind = KINDS[int(rng.choice(len(KINDS), p=KIND_PROBABILITIES))]
-    common = {
+    common: dict[str, Any] = {
         "robot": spec.robot,
         "controller": spec.controller,
         "engine": spec.engine,

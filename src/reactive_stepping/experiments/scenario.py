@@ -142,13 +142,14 @@ class Scenario:
         check_sim_time("sim_time", self.sim_time_s)
         if len(self.boxes) > MAX_BOXES:
             raise InvalidInputError(f"at most {MAX_BOXES} boxes allowed, got {len(self.boxes)}")
-        for kind, items in (("push", self.pushes), ("box", self.boxes)):
-            for i, item in enumerate(items):
-                if item.start_s >= self.sim_time_s:
-                    raise InvalidInputError(
-                        f"{kind} #{i + 1} starts at {item.start_s:g} s, after the end of the run "
-                        f"(sim_time {self.sim_time_s:g} s); it must start before the end"
-                    )
+        starts = [("push", i, p.start_s) for i, p in enumerate(self.pushes)]
+        starts += [("box", i, b.start_s) for i, b in enumerate(self.boxes)]
+        for kind, i, start in starts:
+            if start >= self.sim_time_s:
+                raise InvalidInputError(
+                    f"{kind} #{i + 1} starts at {start:g} s, after the end of the run "
+                    f"(sim_time {self.sim_time_s:g} s); it must start before the end"
+                )
         check_disturbance_limits(self)
 
 
