@@ -16,6 +16,7 @@ from typing import Any
 import pytest
 
 from reactive_stepping.cli import main as cli
+from reactive_stepping.cli.arguments import robot_body_names
 from reactive_stepping.errors import InvalidInputError
 from reactive_stepping.experiments import campaign as cmp
 from reactive_stepping.experiments import envelope as env
@@ -40,6 +41,23 @@ def test_bodies_come_from_the_robot_tree() -> None:
         "upper_arm": ("left_upper_arm", "right_upper_arm"),
         "thigh": ("left_thigh", "right_thigh"),
     }
+
+
+@pytest.mark.parametrize("robot", ["g1", "talos"])
+def test_the_urdf_robots_have_every_body_group(robot: str) -> None:
+    from reactive_stepping.errors import RobotDescriptionError
+    from reactive_stepping.model.packages import package_directory
+
+    try:
+        package_directory("example-robot-data")
+    except RobotDescriptionError:
+        pytest.skip("example-robot-data is not installed (extra 'robots')")
+    bodies = cmp.push_bodies(robot)
+    assert all(len(bodies[g]) == (1 if g in ("trunk", "pelvis") else 2) for g in cmp.BODY_GROUPS)
+    names = set(robot_body_names(robot))
+    assert {b for group in bodies.values() for b in group} <= names
+    run = cmp.draw_runs(cmp.CampaignSpec(count=5, seed=0, robot=robot))
+    assert all(r.scenario.robot == robot for r in run)
 
 
 def test_draws_are_deterministic_and_a_prefix_of_longer_campaigns() -> None:

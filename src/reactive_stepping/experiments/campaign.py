@@ -106,10 +106,15 @@ def _chain_to(parents: np.ndarray, root: int, leaf: int) -> list[int]:
     return chain[::-1] if body == root else []
 
 
+#: The upper segment of a limb is the body spanning this fraction of the limb's length.
+UPPER_SEGMENT_FRACTION = 0.35
+
+
 def _upper_segment(positions: np.ndarray, chain: list[int]) -> int | None:
-    """The limb's upper segment: the first body on ``chain`` whose origin lies at least a third
-    of the chain's length from the next body's origin (a thigh before the knee, an upper arm
-    before the elbow; the short links of a 3-axis hip or shoulder are skipped)."""
+    """The limb's upper segment (thigh, upper arm): along ``chain`` (root side first), each
+    body spans from its origin to the next body's origin; the upper segment is the body whose
+    span contains the point :data:`UPPER_SEGMENT_FRACTION` of the limb's length from its root
+    (past the short links of a 3-axis hip or shoulder, before the knee or the elbow)."""
     if len(chain) < 2:
         return None
     segments = [
@@ -118,10 +123,12 @@ def _upper_segment(positions: np.ndarray, chain: list[int]) -> int | None:
     total = sum(segments)
     if total <= 0.0:
         return None
+    reached = 0.0
     for body, length in zip(chain[:-1], segments, strict=True):
-        if length >= total / 3.0:
+        reached += length
+        if reached >= UPPER_SEGMENT_FRACTION * total:
             return body
-    return None
+    return None  # pragma: no cover - the last span always reaches the total
 
 
 @cache
@@ -130,7 +137,8 @@ def push_bodies(robot: str) -> dict[str, tuple[str, ...]]:
     the trunk).
 
     trunk and pelvis: the description's ``trunk_body`` and ``pelvis_body``. thigh: per foot,
-    the upper segment (:func:`_upper_segment`) of the chain from the pelvis to the foot's body.
+    the upper segment (:func:`_upper_segment`) of the chain from the pelvis to the foot's body
+    (for a 6-joint leg, a body of the hip's last joints or the thigh link itself).
     upper_arm: per side, the upper segment of the chain from the trunk to the leaf body
     farthest from it along the tree on that side (the hand; the head is on neither side), in
     the model's zero pose. The description names no limbs; this finds them in its model tree.
