@@ -13,6 +13,7 @@ import os
 import sys
 import tempfile
 from collections.abc import Iterator, Sequence
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import ExitStack, contextmanager, redirect_stdout
 from pathlib import Path
 from typing import Any, NoReturn
@@ -547,6 +548,9 @@ def _main(argv: Sequence[str] | None) -> int:
     except OSError as exc:  # the system refused (disk full, a file vanished): no output written
         where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
         print(f"{prefix} {exc.strerror or exc}{where}; no output written", file=sys.stderr)
+        return EXIT_FAILURE
+    except BrokenProcessPool:  # a worker was killed (e.g. SIGTERM to the process group)
+        print(f"{prefix} a worker process died; no output written", file=sys.stderr)
         return EXIT_FAILURE
     except KeyboardInterrupt:
         print(f"{prefix} interrupted; no output written", file=sys.stderr)
