@@ -52,7 +52,7 @@ def test_seeded_boxes_are_reproducible_and_vary_with_the_seed():
 
 
 def test_results_do_not_depend_on_the_number_of_workers():
-    spec = with_sim_time(figure_spec(10), 0.3)
+    spec = with_sim_time(figure_spec(10), 0.55)  # the push (from 0.5 s) inside the run
     one = run_figure(spec, workers=1)
     two = run_figure(spec, workers=2)
     for a, b in zip(one.outcomes, two.outcomes, strict=True):
@@ -62,7 +62,7 @@ def test_results_do_not_depend_on_the_number_of_workers():
 
 @pytest.mark.parametrize("number", [9, 10, 11, 12])
 def test_every_figure_plots(number, tmp_path):
-    spec = with_sim_time(figure_spec(number), 0.2)
+    spec = with_sim_time(figure_spec(number), 0.55)  # pushes and boxes start at 0.5 s
     result = run_figure(spec, workers=2)
     path = tmp_path / f"fig{number}.png"
     plot_figure(result, path)
