@@ -169,8 +169,15 @@ def with_engine(spec: FigureSpec, engine: str) -> FigureSpec:
 
 
 def with_sim_time(spec: FigureSpec, sim_time_s: float) -> FigureSpec:
-    """``spec`` with every run shortened/lengthened to ``sim_time_s`` (tests, quick looks)."""
-    runs = tuple(
-        replace(run, scenario=replace(run.scenario, sim_time_s=sim_time_s)) for run in spec.runs
-    )
+    """``spec`` with every run shortened/lengthened to ``sim_time_s`` (tests, quick looks).
+
+    Boxes thrown at or after the new end are left out (a shortened volley); a push starting
+    after it is refused when the scenario is built (a disturbance that never acts is not run).
+    """
+
+    def cut(scenario: Scenario) -> Scenario:
+        boxes = tuple(b for b in scenario.boxes if b.start_s < sim_time_s)
+        return replace(scenario, sim_time_s=sim_time_s, boxes=boxes)
+
+    runs = tuple(replace(run, scenario=cut(run.scenario)) for run in spec.runs)
     return replace(spec, runs=runs)
