@@ -25,9 +25,12 @@ from .arguments import (
     add_engine,
     add_robot,
     check_body,
+    check_path,
+    check_writable_dir,
     count,
     number,
     positive_number,
+    sim_time,
     validated_overrides,
 )
 
@@ -120,7 +123,7 @@ def _add_common(p: argparse.ArgumentParser, controllers: str) -> None:
     )
     p.add_argument(
         "--sim-time",
-        type=positive_number("--sim-time"),
+        type=sim_time("--sim-time"),
         default=4.0,
         metavar="S",
         help="simulated time of each run, s (default 4; it must leave time to come to rest)",
@@ -249,16 +252,12 @@ def add_commands(sub: Any) -> None:
 
 
 # ---------------------------------------------------------------------------- validation
-def _check_out(text: str) -> Path:
+def check_out(text: str) -> Path:
     """The output directory: an existing writable directory, or one whose parent is."""
-    out = Path(text)
+    out = check_path("--out", text)
     if out.exists() and not out.is_dir():
         raise InvalidInputError(f"--out {text!r} exists and is not a directory")
-    parent = out if out.is_dir() else out.parent
-    if not parent.is_dir():
-        raise InvalidInputError(f"--out {text!r}: directory {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise InvalidInputError(f"--out {text!r}: directory {str(parent)!r} is not writable")
+    check_writable_dir("--out", text, out if out.is_dir() else out.parent)
     return out
 
 
@@ -311,9 +310,11 @@ def run(args: argparse.Namespace) -> int:
     from ..experiments import envelope as env
 
     settings = _settings(args)
-    out = _check_out(args.out)
+    out = check_out(args.out)
     if args.executor == "ray":
-        env.import_ray()
+        from ..experiments.executor import import_ray
+
+        import_ray()
     from ..viz import envelope_plot
 
     wall0 = time.perf_counter()
