@@ -48,11 +48,10 @@ def admissible_momentum_rate(
     problem = QuadraticProgram(
         hessian=2.0 * (weighted @ phi + cfg.force_regularization * np.eye(n)),
         gradient=-2.0 * (weighted @ target),
-        eq_matrix=np.zeros((0, n)),
-        eq_vector=np.zeros(0),
-        ineq_matrix=np.zeros((0, n)),
-        ineq_lower=np.zeros(0),
-        ineq_upper=np.zeros(0),
+        constraint_matrix=np.zeros((0, n)),
+        constraint_lower=np.zeros(0),
+        constraint_upper=np.zeros(0),
+        n_eq=0,
         lower_bounds=basis.minimum_weights,
         upper_bounds=np.full(n, np.inf),
     )

@@ -87,4 +87,16 @@ class TickContext:
     @cached_property
     def dynamics_rows(self) -> np.ndarray:
         """[M, −J_sᵀ B] (nv, n): M v̇ + b − J_sᵀ B ρ = [0; τ] as rows over x."""
-        return np.hstack([self.dynamics.mass_matrix, -self.generalized_contact_force])
+        nv = self.variables.nv
+        rows = np.empty((nv, self.variables.size))
+        rows[:, :nv] = self.dynamics.mass_matrix
+        np.negative(self.generalized_contact_force, out=rows[:, nv:])
+        return rows
+
+    @cached_property
+    def scaled_torque_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, bias) of τ / τ_max = rows x + bias: S [M, −J_sᵀ B] and S b scaled by 1/τ_max
+        (the torque limit and the torque regularisation read the same rows)."""
+        scale = 1.0 / self.robot.torque_limits_nm
+        rows = self.dynamics_rows[6:] * scale[:, None]
+        return rows, self.dynamics.nonlinear_effects[6:] * scale

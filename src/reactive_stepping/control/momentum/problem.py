@@ -4,7 +4,9 @@ The decision vector is ``x = [v̇; ρ]`` (:class:`Variables`): the generalised a
 and the weights of the friction-pyramid basis forces of the supporting feet (n_ρ ≥ 0). A task
 returns an :class:`Objective`, a weighted least squares ``‖diag(√w) (A x − b)‖²``; a limit returns
 a :class:`Constraint`, ``lower ≤ A x ≤ upper`` (an equality when ``lower == upper``) or, for rows
-that select single variables, bounds. :func:`assemble` sums them into
+that select single variables, bounds. Each hands over only its block: A over the variables it
+acts on (``columns``), or no matrix at all for a task on the variables themselves (A = I).
+:func:`assemble` sums them into
 
     min ½ xᵀ H x + gᵀ x   s.t.  A_eq x = b_eq,  l ≤ C x ≤ u,  lb ≤ x ≤ ub,
 
@@ -18,6 +20,11 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
+
+
+#: Where an objective's or a constraint's matrix acts: a slice of x or an index array; None
+#: means the first ``matrix.shape[1]`` variables.
+Columns = slice | np.ndarray | None
 
 
 @dataclass(frozen=True)
@@ -59,37 +66,64 @@ class Variables:
         return out
 
 
+def _widen(matrix: np.ndarray | None, rows: int, columns: Columns, n: int) -> np.ndarray:
+    """A block over x[columns] (None: the identity) as a matrix over all n variables."""
+    out = np.zeros((rows, n))
+    block = np.eye(rows) if matrix is None else matrix
+    if columns is None:
+        out[:, : block.shape[1]] = block
+    else:
+        out[:, columns] = block
+    return out
+
+
 @dataclass(frozen=True)
 class Objective:
-    """‖diag(√weights) (matrix x − target)‖²; ``weights`` per row (≥ 0)."""
+    """‖diag(√weights) (A x[columns] − target)‖²; ``weights`` per row (≥ 0).
+
+    ``matrix`` is A over the variables ``columns`` only (a slice of x or an index array; None:
+    the first ``matrix.shape[1]`` variables), so that a task over v̇ or ρ alone hands over its
+    own block. ``matrix`` None means A = I: the task asks the variables ``columns`` themselves
+    to be ``target`` (a posture-like selection; summed into the Hessian's diagonal)."""
 
     name: str
-    matrix: np.ndarray
+    matrix: np.ndarray | None
     target: np.ndarray
     weights: np.ndarray
+    columns: Columns = None
+
+    def dense(self, n: int) -> np.ndarray:
+        """A as a matrix over all n variables."""
+        return _widen(self.matrix, self.target.shape[0], self.columns, n)
 
     def cost(self, x: np.ndarray) -> float:
         """The objective's value at x."""
-        r = self.matrix @ x - self.target
+        r = self.dense(x.shape[0]) @ x - self.target
         return float(r @ (self.weights * r))
 
 
 @dataclass(frozen=True)
 class Constraint:
-    """lower ≤ matrix x ≤ upper (equality where lower == upper)."""
+    """lower ≤ matrix x[columns] ≤ upper (equality where lower == upper); ``columns`` as for
+    :class:`Objective` (None: the first ``matrix.shape[1]`` variables)."""
 
     name: str
     matrix: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
+    columns: Columns = None
 
     @property
     def is_equality(self) -> bool:
-        return bool(np.array_equal(self.lower, self.upper))
+        return self.lower is self.upper or bool(np.array_equal(self.lower, self.upper))
+
+    def dense(self, n: int) -> np.ndarray:
+        """The rows as a matrix over all n variables."""
+        return _widen(self.matrix, self.matrix.shape[0], self.columns, n)
 
     def violation(self, x: np.ndarray) -> float:
         """Largest violation at x (0 if satisfied)."""
-        y = self.matrix @ x
+        y = self.dense(x.shape[0]) @ x
         return float(max(np.max(self.lower - y, initial=0.0), np.max(y - self.upper, initial=0.0)))
 
 
@@ -105,18 +139,40 @@ class Bounds:
 
 @dataclass(frozen=True)
 class QuadraticProgram:
-    """min ½ xᵀ H x + gᵀ x s.t. A_eq x = b_eq, l ≤ C x ≤ u, lb ≤ x ≤ ub."""
+    """min ½ xᵀ H x + gᵀ x s.t. l ≤ C x ≤ u (the first ``n_eq`` rows equalities, l = u),
+    lb ≤ x ≤ ub.
+
+    ``ineq_names``: (limit name, rows) of the inequality rows, in order."""
 
     hessian: np.ndarray
     gradient: np.ndarray
-    eq_matrix: np.ndarray
-    eq_vector: np.ndarray
-    ineq_matrix: np.ndarray
-    ineq_lower: np.ndarray
-    ineq_upper: np.ndarray
+    constraint_matrix: np.ndarray
+    constraint_lower: np.ndarray
+    constraint_upper: np.ndarray
+    n_eq: int
     lower_bounds: np.ndarray
     upper_bounds: np.ndarray
     ineq_names: tuple[tuple[str, int], ...] = ()
+
+    @property
+    def eq_matrix(self) -> np.ndarray:
+        return self.constraint_matrix[: self.n_eq]
+
+    @property
+    def eq_vector(self) -> np.ndarray:
+        return self.constraint_lower[: self.n_eq]
+
+    @property
+    def ineq_matrix(self) -> np.ndarray:
+        return self.constraint_matrix[self.n_eq :]
+
+    @property
+    def ineq_lower(self) -> np.ndarray:
+        return self.constraint_lower[self.n_eq :]
+
+    @property
+    def ineq_upper(self) -> np.ndarray:
+        return self.constraint_upper[self.n_eq :]
 
 
 def soften(
@@ -132,9 +188,7 @@ def soften(
         matrix = np.zeros((limit.indices.size, n))
         matrix[np.arange(limit.indices.size), limit.indices] = 1.0
     else:
-        matrix = np.hstack(
-            [limit.matrix, np.zeros((limit.matrix.shape[0], n - limit.matrix.shape[1]))]
-        )
+        matrix = limit.dense(n)
     k = matrix.shape[0]
     inf = np.full(k, np.inf)
     lower_rows = np.hstack([matrix, np.eye(k)])
@@ -146,10 +200,13 @@ def soften(
         np.concatenate([inf, limit.upper]),
     )
     slack_bounds = Bounds(f"{limit.name} slack", np.arange(n, n + k), np.zeros(k), inf)
-    cost_rows = np.zeros((k, n + k))
-    cost_rows[:, n:] = np.eye(k)
-    cost = Objective(f"{limit.name} slack", cost_rows, np.zeros(k), np.full(k, weight))
+    cost = Objective(f"{limit.name} slack", None, np.zeros(k), np.full(k, weight), slice(n, n + k))
     return constraint, slack_bounds, cost
+
+
+def _block(columns: Columns, width: int) -> slice | np.ndarray:
+    """``columns`` as an index into x (None: the first ``width`` variables)."""
+    return slice(0, width) if columns is None else columns
 
 
 def assemble(
@@ -159,43 +216,58 @@ def assemble(
     bounds: Iterable[Bounds],
     regularization: float,
 ) -> QuadraticProgram:
-    """Sum the objectives into (H, g) and stack the constraints and bounds. Matrices narrower
-    than n act on the first variables (the rest, e.g. slack variables, get zero columns)."""
-    hessian = np.eye(n) * (2.0 * regularization)
+    """Sum the objectives into (H, g) and stack the constraints (equalities first) and bounds.
+
+    Each objective adds 2 Aᵀ W A to the block of H of its columns (2 W to the diagonal for a
+    selection) and −2 Aᵀ W b to g; each constraint's rows are written into its columns of one
+    preallocated matrix (zero elsewhere, e.g. for slack variables)."""
+    hessian = np.zeros((n, n))
+    diagonal = hessian.reshape(-1)[:: n + 1]  # a view: writes go into H
+    diagonal += 2.0 * regularization
     gradient = np.zeros(n)
     for objective in objectives:
-        k = objective.matrix.shape[1]
-        weighted = objective.matrix.T * objective.weights
-        hessian[:k, :k] += 2.0 * (weighted @ objective.matrix)
-        gradient[:k] -= 2.0 * (weighted @ objective.target)
-    eq_rows, eq_values, in_rows, in_lower, in_upper = [], [], [], [], []
-    names: list[tuple[str, int]] = []
-    for constraint in constraints:
-        matrix = constraint.matrix
-        if matrix.shape[1] < n:
-            matrix = np.hstack([matrix, np.zeros((matrix.shape[0], n - matrix.shape[1]))])
-        if constraint.is_equality:
-            eq_rows.append(matrix)
-            eq_values.append(constraint.lower)
+        weights, target, matrix = objective.weights, objective.target, objective.matrix
+        if matrix is None:
+            columns = _block(objective.columns, target.shape[0])
+            diagonal[columns] += 2.0 * weights
+            gradient[columns] -= 2.0 * (weights * target)
+            continue
+        columns = _block(objective.columns, matrix.shape[1])
+        weighted = matrix.T * weights
+        if isinstance(columns, slice):
+            hessian[columns, columns] += 2.0 * (weighted @ matrix)
         else:
-            in_rows.append(matrix)
-            in_lower.append(constraint.lower)
-            in_upper.append(constraint.upper)
-            names.append((constraint.name, constraint.matrix.shape[0]))
-    lower = np.full(n, -np.inf)
-    upper = np.full(n, np.inf)
+            hessian[np.ix_(columns, columns)] += 2.0 * (weighted @ matrix)
+        gradient[columns] -= 2.0 * (weighted @ target)
+    constraints = list(constraints)
+    equalities = [c for c in constraints if c.is_equality]
+    inequalities = [c for c in constraints if not c.is_equality]
+    n_eq = sum(c.matrix.shape[0] for c in equalities)
+    m = n_eq + sum(c.matrix.shape[0] for c in inequalities)
+    rows = np.zeros((m, n))
+    lower = np.empty(m)
+    upper = np.empty(m)
+    start = 0
+    for constraint in equalities + inequalities:
+        matrix = constraint.matrix
+        stop = start + matrix.shape[0]
+        rows[start:stop, _block(constraint.columns, matrix.shape[1])] = matrix
+        lower[start:stop] = constraint.lower
+        upper[start:stop] = constraint.upper
+        start = stop
+    lower_bounds = np.full(n, -np.inf)
+    upper_bounds = np.full(n, np.inf)
     for bound in bounds:
-        lower[bound.indices] = np.maximum(lower[bound.indices], bound.lower)
-        upper[bound.indices] = np.minimum(upper[bound.indices], bound.upper)
+        lower_bounds[bound.indices] = np.maximum(lower_bounds[bound.indices], bound.lower)
+        upper_bounds[bound.indices] = np.minimum(upper_bounds[bound.indices], bound.upper)
     return QuadraticProgram(
         hessian=hessian,
         gradient=gradient,
-        eq_matrix=np.concatenate(eq_rows) if eq_rows else np.zeros((0, n)),
-        eq_vector=np.concatenate(eq_values) if eq_values else np.zeros(0),
-        ineq_matrix=np.concatenate(in_rows) if in_rows else np.zeros((0, n)),
-        ineq_lower=np.concatenate(in_lower) if in_lower else np.zeros(0),
-        ineq_upper=np.concatenate(in_upper) if in_upper else np.zeros(0),
-        lower_bounds=lower,
-        upper_bounds=upper,
-        ineq_names=tuple(names),
+        constraint_matrix=rows,
+        constraint_lower=lower,
+        constraint_upper=upper,
+        n_eq=n_eq,
+        lower_bounds=lower_bounds,
+        upper_bounds=upper_bounds,
+        ineq_names=tuple((c.name, c.matrix.shape[0]) for c in inequalities),
     )

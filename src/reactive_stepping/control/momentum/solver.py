@@ -34,24 +34,15 @@ def _solve_daqp(problem: QuadraticProgram) -> QPSolution:
     import daqp
 
     n = problem.hessian.shape[0]
-    rows = np.concatenate([problem.eq_matrix, problem.ineq_matrix])
-    lower = np.concatenate(
-        [np.maximum(problem.lower_bounds, -_INF), problem.eq_vector, problem.ineq_lower]
-    )
-    upper = np.concatenate(
-        [np.minimum(problem.upper_bounds, _INF), problem.eq_vector, problem.ineq_upper]
-    )
-    lower = np.maximum(lower, -_INF)
-    upper = np.minimum(upper, _INF)
+    # DAQP's layout: the bounds of every variable first, then the rows.
+    lower = np.concatenate([problem.lower_bounds, problem.constraint_lower])
+    upper = np.concatenate([problem.upper_bounds, problem.constraint_upper])
+    np.maximum(lower, -_INF, out=lower)
+    np.minimum(upper, _INF, out=upper)
     sense = np.zeros(lower.shape[0], dtype=np.int32)
-    sense[n : n + problem.eq_vector.shape[0]] = 5  # equality rows
+    sense[n : n + problem.n_eq] = 5  # equality rows
     x, _, exitflag, _ = daqp.solve(
-        np.ascontiguousarray(problem.hessian),
-        np.ascontiguousarray(problem.gradient),
-        np.ascontiguousarray(rows),
-        np.ascontiguousarray(upper),
-        np.ascontiguousarray(lower),
-        sense,
+        problem.hessian, problem.gradient, problem.constraint_matrix, upper, lower, sense
     )
     solved = exitflag >= 1  # 1 optimal, 2 soft optimal
     return QPSolution(np.asarray(x) if solved else None, solved, f"daqp exitflag {exitflag}")

@@ -15,5 +15,5 @@ def constraint(context: TickContext) -> Constraint | None:
         return None
     rhs = -np.concatenate([context.dynamics.feet[f].bias_acceleration for f in feet])
     return Constraint(
-        "support_feet", context.variables.on_acceleration(context.support_jacobian), rhs, rhs
+        "support_feet", context.support_jacobian, rhs, rhs, context.variables.acceleration
     )

@@ -11,7 +11,5 @@ from ..problem import Constraint
 
 def constraint(context: TickContext) -> Constraint:
     """Rows scaled by 1/τ_max: −1 ≤ τ_j / τ_max,j ≤ 1 (a slack, if softened, is dimensionless)."""
-    scale = 1.0 / context.robot.torque_limits_nm
-    bias = context.dynamics.nonlinear_effects[6:] * scale
-    rows = context.dynamics_rows[6:] * scale[:, None]
+    rows, bias = context.scaled_torque_rows
     return Constraint("torque", rows, -1.0 - bias, 1.0 - bias)

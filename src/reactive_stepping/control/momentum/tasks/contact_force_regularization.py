@@ -15,7 +15,8 @@ def objective(context: TickContext) -> Objective | None:
         return None
     return Objective(
         "contact_force_regularization",
-        context.variables.on_forces(np.eye(n)),
+        None,  # ρ itself
         np.zeros(n),
         np.full(n, context.config.force_regularization),
+        context.variables.forces,
     )

@@ -34,5 +34,5 @@ def objective(context: TickContext) -> Objective | None:
     )
     target = context.admissible[1] - gravity_wrench(context.dynamics.mass_kg)
     return Objective(
-        "momentum", context.variables.on_forces(context.basis.about_com), target, weights
+        "momentum", context.basis.about_com, target, weights, context.variables.forces
     )

@@ -17,6 +17,9 @@ from ..context import TickContext
 from ..problem import Objective
 from .swing_foot import rotation_error
 
+#: ω̇_pelvis in x = [v̇; ρ]: the free flyer's angular acceleration.
+_BASE_ANGULAR = slice(3, 6)
+
 
 def level_heading_rotation(rotations: list[np.ndarray]) -> np.ndarray:
     """A level rotation (yaw only) whose heading is the mean of the given frames' x axes."""
@@ -38,6 +41,6 @@ def objective(context: TickContext) -> Objective | None:
     target = rotation.T @ (
         cfg.pelvis_kp * rotation_error(desired, rotation) - cfg.pelvis_kd * omega_world
     )
-    rows = np.zeros((3, context.variables.size))
-    rows[:, 3:6] = np.eye(3)
-    return Objective("pelvis_orientation", rows, target, np.full(3, cfg.pelvis_weight))
+    return Objective(
+        "pelvis_orientation", None, target, np.full(3, cfg.pelvis_weight), _BASE_ANGULAR
+    )

@@ -17,10 +17,14 @@ def objective(context: TickContext) -> Objective | None:
     if cfg.posture_weight <= 0.0:
         return None
     n_j = context.variables.nv - 6
-    rows = np.zeros((n_j, context.variables.size))
-    rows[:, context.variables.joint_acceleration] = np.eye(n_j)
     target = (
         cfg.posture_kp * (context.robot.default_joint_positions_rad - context.joint_positions_rad)
         - cfg.posture_kd * context.joint_velocities_radps
     )
-    return Objective("posture", rows, target, np.full(n_j, cfg.posture_weight))
+    return Objective(
+        "posture",
+        None,  # θ̈ itself
+        target,
+        np.full(n_j, cfg.posture_weight),
+        context.variables.joint_acceleration,
+    )

@@ -49,7 +49,8 @@ def objective(context: TickContext) -> Objective | None:
     )
     return Objective(
         "swing_foot",
-        context.variables.on_acceleration(kin.jacobian),
+        kin.jacobian,
         desired - kin.bias_acceleration,
         np.full(6, cfg.swing_weight),
+        context.variables.acceleration,
     )

@@ -17,7 +17,5 @@ def objective(context: TickContext) -> Objective | None:
     weight = context.config.torque_weight
     if weight <= 0.0:
         return None
-    scale = 1.0 / context.robot.torque_limits_nm
-    rows = context.dynamics_rows[6:] * scale[:, None]
-    target = -context.dynamics.nonlinear_effects[6:] * scale
-    return Objective("torque_regularization", rows, target, np.full(scale.size, weight))
+    rows, bias = context.scaled_torque_rows
+    return Objective("torque_regularization", rows, -bias, np.full(bias.size, weight))

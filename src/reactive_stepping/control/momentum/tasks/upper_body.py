@@ -13,11 +13,10 @@ def objective(context: TickContext) -> Objective | None:
     indices = context.robot.upper_body_indices
     if indices.size == 0:
         return None
-    rows = np.zeros((indices.size, context.variables.size))
-    rows[np.arange(indices.size), indices] = 1.0
     return Objective(
         "upper_body",
-        rows,
+        None,  # θ̈^u itself
         np.asarray(context.inputs.upper_body_accelerations_radps2, dtype=float),
         np.full(indices.size, context.config.upper_body_weight),
+        indices,
     )
