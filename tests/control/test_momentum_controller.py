@@ -335,12 +335,40 @@ def test_daqp_and_proxqp_find_the_same_solution(model, seed):
         ), label
 
 
-def test_the_same_inputs_give_the_same_torques_bit_for_bit(model, controller):
-    dynamics = perturbed_dynamics(model, 1)
-    for _, inputs in _cases(model, 1):
+def test_the_same_ticks_give_the_same_torques_bit_for_bit(model, controller):
+    """Two controllers from reset fed the same sequence of ticks agree bit for bit (the
+    solvers' warm starts are part of the sequence); a reset forgets them."""
+    ticks = [
+        (perturbed_dynamics(model, seed), inputs)
+        for seed in (1, 2)
+        for _, inputs in _cases(model, seed)
+    ]
+    fresh = MomentumController(model)
+    controller.reset()
+    for dynamics, inputs in ticks:
         first = controller.compute(dynamics, inputs).torques_nm
-        second = MomentumController(model).compute(dynamics, inputs).torques_nm
+        second = fresh.compute(dynamics, inputs).torques_nm
         assert np.array_equal(first, second)
+    controller.reset()
+    dynamics, inputs = ticks[0]
+    assert np.array_equal(
+        controller.compute(dynamics, inputs).torques_nm,
+        MomentumController(model).compute(dynamics, inputs).torques_nm,
+    )
+
+
+def test_a_warm_started_solve_finds_the_cold_solution(model):
+    """Each tick's QP solved from the previous tick's active set (the controller's way) and
+    from scratch give the same torques to solver tolerance."""
+    warm = MomentumController(model)
+    limit = np.max(model.torque_limits_nm)
+    for seed in SEEDS:
+        for label, inputs in _cases(model, seed):
+            dynamics = perturbed_dynamics(model, seed)
+            a = warm.compute(dynamics, inputs)
+            b = MomentumController(model).compute(dynamics, inputs)
+            assert a.relaxed == b.relaxed, label
+            assert np.allclose(a.torques_nm, b.torques_nm, rtol=0.0, atol=1e-6 * limit), label
 
 
 def test_random_finite_inputs_never_give_non_finite_torques(model, controller):

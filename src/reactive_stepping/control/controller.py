@@ -169,9 +169,11 @@ class BalanceController:
         self.step_in_progress: ReactiveStep | None = None
 
     def reset(self) -> None:
-        """Back to postural balance with both feet assumed in contact."""
+        """Back to postural balance with both feet assumed in contact (and the momentum
+        controller's solvers without warm starts: a run from here is the same every time)."""
         self.contacts.reset(True)
         self.step_in_progress = None
+        self.momentum.reset()
 
     def step(self, state: RobotState) -> ControlOutput:
         """One control tick."""

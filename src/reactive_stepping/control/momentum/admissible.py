@@ -18,7 +18,7 @@ from ..config import MomentumControllerConfig
 from ..inputs import MomentumInputs, RespectedMomentum
 from .contact import ContactBasis
 from .problem import QuadraticProgram
-from .solver import solve
+from .solver import QPSolver
 
 
 def respected_weights(respected: RespectedMomentum, weight: float) -> np.ndarray:
@@ -35,7 +35,11 @@ def gravity_wrench(mass_kg: float) -> np.ndarray:
 
 
 def admissible_momentum_rate(
-    basis: ContactBasis, inputs: MomentumInputs, cfg: MomentumControllerConfig, mass_kg: float
+    basis: ContactBasis,
+    inputs: MomentumInputs,
+    cfg: MomentumControllerConfig,
+    mass_kg: float,
+    solver: QPSolver,
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """(ρ, ḣ_a) of stage 1, or None if the solver fails (no support: None)."""
     if basis.size == 0:
@@ -55,7 +59,7 @@ def admissible_momentum_rate(
         lower_bounds=basis.minimum_weights,
         upper_bounds=np.full(n, np.inf),
     )
-    solution = solve(problem, cfg.solver)
+    solution = solver.solve(problem)
     if not solution.solved or solution.x is None:
         return None
     rho = solution.x

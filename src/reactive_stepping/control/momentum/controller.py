@@ -41,7 +41,7 @@ from .context import RobotConstants, TickContext
 from .inverse_dynamics import InverseDynamicsResult, inverse_dynamics
 from .limits import HARD, RELAXABLE
 from .problem import Bounds, Constraint, Objective, Variables, assemble, soften
-from .solver import solve
+from .solver import QPSolver
 from .tasks import TASKS
 
 
@@ -97,7 +97,11 @@ def net_cop(reactions: dict[str, FootReaction]) -> np.ndarray | None:
 
 
 class MomentumController:
-    """The whole-body QP for one robot model (stateless between ticks)."""
+    """The whole-body QP for one robot model.
+
+    Between ticks it keeps only its solvers' warm starts (:class:`~.solver.QPSolver`): a
+    controller from :meth:`reset` gives the same torques bit for bit for the same sequence of
+    ticks."""
 
     def __init__(self, model: RobotModel, config: MomentumControllerConfig | None = None) -> None:
         self.model = model
@@ -110,6 +114,13 @@ class MomentumController:
             f.name: SoleBasis.of(inset_sole_corners(f, self.config.cop_margin_m), edges)
             for f in model.description.feet
         }
+        self._stage1_solver = QPSolver(self.config.solver)
+        self._stage2_solver = QPSolver(self.config.solver)
+
+    def reset(self) -> None:
+        """Forget the solvers' warm starts (the start of a run)."""
+        self._stage1_solver.reset()
+        self._stage2_solver.reset()
 
     def check_inputs(self, inputs: MomentumInputs) -> None:
         """Raise ControllerError for unknown feet, a swing foot that supports, a θ̈_d^u of the
@@ -146,7 +157,9 @@ class MomentumController:
             dynamics, inputs.support_feet, self._soles, self.config.min_normal_force_n
         )
         start = time.perf_counter()
-        admissible = admissible_momentum_rate(basis, inputs, self.config, dynamics.mass_kg)
+        admissible = admissible_momentum_rate(
+            basis, inputs, self.config, dynamics.mass_kg, self._stage1_solver
+        )
         stage1_s = time.perf_counter() - start
         context = TickContext(
             dynamics=dynamics,
@@ -233,7 +246,7 @@ class MomentumController:
                 self.config.acceleration_regularization,
             )
             start = time.perf_counter()
-            solution = solve(problem, self.config.solver)
+            solution = self._stage2_solver.solve(problem)
             solve_time += time.perf_counter() - start
             if solution.solved and solution.x is not None and np.isfinite(solution.x).all():
                 return solution.x[:n], relaxed, solve_time

@@ -33,6 +33,4 @@ def objective(context: TickContext) -> Objective | None:
         dtype=float,
     )
     target = context.admissible[1] - gravity_wrench(context.dynamics.mass_kg)
-    return Objective(
-        "momentum", context.basis.about_com, target, weights, context.variables.forces
-    )
+    return Objective("momentum", context.basis.about_com, target, weights, context.variables.forces)
