@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import Enum
+from functools import cached_property
 
 import numpy as np
 
@@ -61,7 +62,7 @@ class MomentumInputs:
     swing: SwingFootTarget | None
     respected: RespectedMomentum
 
-    @property
+    @cached_property
     def momentum_rate(self) -> np.ndarray:
-        """ḣ_d = [l̇_d; k̇_d] (6,)."""
+        """ḣ_d = [l̇_d; k̇_d] (6,), computed once (read by stage 1, the checks and the record)."""
         return np.concatenate([self.linear_momentum_rate_n, self.angular_momentum_rate_nm])

@@ -87,31 +87,32 @@ class ContactBasis:
         """Per foot: force, moment about the sole origin and CoP, from the weights ρ."""
         wrenches = (self.at_soles @ rho).reshape(-1, 6)
         out = {}
+        # A few numbers per foot: plain floats (numpy's per-operation cost would dominate).
+        normals = self.sole_normals_in_world.tolist()
+        origins = self.sole_origins_in_world_m.tolist()
         for i, foot in enumerate(self.feet):
             force, torque = wrenches[i, :3], wrenches[i, 3:]
-            nx, ny, nz = self.sole_normals_in_world[i]
-            fn = nx * force[0] + ny * force[1] + nz * force[2]
+            fx, fy, fz, tx, ty, tz = wrenches[i].tolist()
+            nx, ny, nz = normals[i]
+            ox, oy, oz = origins[i]
+            fn = nx * fx + ny * fy + nz * fz
             # The point of the sole plane about which the tangential moment vanishes:
             # o + (n × τ) / (n · f).
-            offset = (
-                np.array(
-                    [
-                        ny * torque[2] - nz * torque[1],
-                        nz * torque[0] - nx * torque[2],
-                        nx * torque[1] - ny * torque[0],
-                    ]
-                )
-                / fn
-                if fn > 1e-9
-                else np.zeros(3)
-            )
-            out[foot] = FootReaction(force, torque, self.sole_origins_in_world_m[i] + offset)
+            if fn > 1e-9:
+                cop = [
+                    ox + (ny * tz - nz * ty) / fn,
+                    oy + (nz * tx - nx * tz) / fn,
+                    oz + (nx * ty - ny * tx) / fn,
+                ]
+            else:
+                cop = [ox, oy, oz]
+            out[foot] = FootReaction(force, torque, np.array(cop))
         return out
 
 
 def skew(vector: np.ndarray) -> np.ndarray:
     """[v]× (3, 3): skew(v) @ u = v × u."""
-    x, y, z = vector
+    x, y, z = vector.tolist()
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 

@@ -24,6 +24,9 @@ class RobotConstants:
         torque_limits_nm: τ_max (nv − 6,).
         joint_lower_rad, joint_upper_rad: position limits (nv − 6,).
         joint_velocity_limits_radps: |θ̇| limits (nv − 6,), inf where none.
+        joint_indices: indices in v (and x) of the actuated joints, 6 … nv − 1.
+        velocity_limited: (nv − 6,) whether each joint has a velocity limit.
+        inverse_torque_limits: 1 / τ_max (nv − 6,).
     """
 
     upper_body_indices: np.ndarray
@@ -32,6 +35,9 @@ class RobotConstants:
     joint_lower_rad: np.ndarray
     joint_upper_rad: np.ndarray
     joint_velocity_limits_radps: np.ndarray
+    joint_indices: np.ndarray
+    velocity_limited: np.ndarray
+    inverse_torque_limits: np.ndarray
 
     @classmethod
     def of(cls, model: RobotModel) -> RobotConstants:
@@ -43,6 +49,9 @@ class RobotConstants:
             joint_lower_rad=lower,
             joint_upper_rad=upper,
             joint_velocity_limits_radps=model.joint_velocity_limits_radps,
+            joint_indices=np.arange(6, model.nv),
+            velocity_limited=np.isfinite(model.joint_velocity_limits_radps),
+            inverse_torque_limits=1.0 / model.torque_limits_nm,
         )
 
 
@@ -97,6 +106,6 @@ class TickContext:
     def scaled_torque_rows(self) -> tuple[np.ndarray, np.ndarray]:
         """(rows, bias) of τ / τ_max = rows x + bias: S [M, −J_sᵀ B] and S b scaled by 1/τ_max
         (the torque limit and the torque regularisation read the same rows)."""
-        scale = 1.0 / self.robot.torque_limits_nm
+        scale = self.robot.inverse_torque_limits
         rows = self.dynamics_rows[6:] * scale[:, None]
         return rows, self.dynamics.nonlinear_effects[6:] * scale

@@ -139,10 +139,10 @@ class MomentumController:
             raise ControllerError(
                 f"upper_body_accelerations_radps2 must have {n_upper} values, got shape {shape}"
             )
-        values = [inputs.momentum_rate, np.asarray(inputs.upper_body_accelerations_radps2)]
+        values = [inputs.momentum_rate, inputs.upper_body_accelerations_radps2]
         if swing is not None:
             values += [swing.position_in_world_m, swing.velocity_in_world]
-        if not all(np.isfinite(x).all() for x in values):
+        if not np.isfinite(np.concatenate(values, axis=None)).all():
             raise ControllerError("momentum-controller inputs contain NaN or infinite values")
 
     def context(self, dynamics: DynamicsSnapshot, inputs: MomentumInputs) -> TickContext:

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
 #: Where an objective's or a constraint's matrix acts: a slice of x or an index array; None
 #: means the first ``matrix.shape[1]`` variables.
 Columns = slice | np.ndarray | None
@@ -239,9 +238,10 @@ def assemble(
         else:
             hessian[np.ix_(columns, columns)] += 2.0 * (weighted @ matrix)
         gradient[columns] -= 2.0 * (weighted @ target)
-    constraints = list(constraints)
-    equalities = [c for c in constraints if c.is_equality]
-    inequalities = [c for c in constraints if not c.is_equality]
+    equalities: list[Constraint] = []
+    inequalities: list[Constraint] = []
+    for constraint in constraints:
+        (equalities if constraint.is_equality else inequalities).append(constraint)
     n_eq = sum(c.matrix.shape[0] for c in equalities)
     m = n_eq + sum(c.matrix.shape[0] for c in inequalities)
     rows = np.zeros((m, n))

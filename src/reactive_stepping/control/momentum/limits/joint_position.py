@@ -14,8 +14,6 @@ impact) is pushed back at the same rate.
 
 from __future__ import annotations
 
-import numpy as np
-
 from ..context import TickContext
 from ..problem import Bounds
 
@@ -27,10 +25,9 @@ def bounds(context: TickContext) -> Bounds:
     up = (robot.joint_upper_rad - margin - theta) / cfg.joint_limit_time_constant_s
     down = (theta - robot.joint_lower_rad - margin) / cfg.joint_limit_time_constant_s
     response = cfg.joint_limit_response_s
-    joints = context.variables.joint_acceleration
     return Bounds(
         "joint_position",
-        np.arange(joints.start, joints.stop),
+        robot.joint_indices,
         (-down - theta_dot) / response,
         (up - theta_dot) / response,
     )
