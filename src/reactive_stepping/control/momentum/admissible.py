@@ -44,17 +44,22 @@ def admissible_momentum_rate(
     """(ρ, ḣ_a) of stage 1, or None if the solver fails (no support: None)."""
     if basis.size == 0:
         return None
-    target = inputs.momentum_rate - gravity_wrench(mass_kg)
+    weight_n = mass_kg * STANDARD_GRAVITY
+    target = inputs.momentum_rate.copy()
+    target[2] += weight_n  # ξ_d = ḣ_d − [m g; 0], g = (0, 0, −9.81)
     weights = respected_weights(inputs.respected, cfg.respected_weight)
     phi = basis.about_com
     weighted = phi.T * weights
     n = basis.size
+    hessian = weighted @ phi
+    hessian.reshape(-1)[:: n + 1] += cfg.force_regularization  # + ε I
+    hessian *= 2.0
     problem = QuadraticProgram(
-        hessian=2.0 * (weighted @ phi + cfg.force_regularization * np.eye(n)),
+        hessian=hessian,
         gradient=-2.0 * (weighted @ target),
-        constraint_matrix=np.zeros((0, n)),
-        constraint_lower=np.zeros(0),
-        constraint_upper=np.zeros(0),
+        constraint_matrix=np.empty((0, n)),
+        constraint_lower=np.empty(0),
+        constraint_upper=np.empty(0),
         n_eq=0,
         lower_bounds=basis.minimum_weights,
         upper_bounds=np.full(n, np.inf),
@@ -63,4 +68,6 @@ def admissible_momentum_rate(
     if not solution.solved or solution.x is None:
         return None
     rho = solution.x
-    return rho, phi @ rho + gravity_wrench(mass_kg)
+    rate = phi @ rho
+    rate[2] -= weight_n  # ḣ_a = Φ ρ + [m g; 0]
+    return rho, rate

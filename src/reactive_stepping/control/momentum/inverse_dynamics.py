@@ -44,17 +44,17 @@ def inverse_dynamics(
     torque_limits_nm: np.ndarray,
 ) -> InverseDynamicsResult:
     """τ for v̇ and Σ J_iᵀ w_i (nv,), clipped to ``±torque_limits_nm``."""
-    generalized = (
-        dynamics.mass_matrix @ joint_accelerations
-        + dynamics.nonlinear_effects
-        - contact_generalized_force
-    )
+    generalized = dynamics.mass_matrix @ joint_accelerations
+    generalized += dynamics.nonlinear_effects
+    generalized -= contact_generalized_force
     raw = generalized[6:]
-    clipped = np.clip(raw, -torque_limits_nm, torque_limits_nm)
-    excess = np.abs(raw) - torque_limits_nm * (1.0 + SATURATION_TOLERANCE)
+    clipped = np.minimum(np.maximum(raw, -torque_limits_nm), torque_limits_nm)
+    excess = np.abs(raw)
+    excess -= torque_limits_nm * (1.0 + SATURATION_TOLERANCE)
+    base = generalized[:6]
     return InverseDynamicsResult(
         torques_nm=clipped,
         unclipped_torques_nm=raw,
-        base_residual=math.sqrt(float(generalized[:6] @ generalized[:6])),
-        saturated=bool(np.any(excess > 1e-9)),
+        base_residual=math.sqrt(float(base @ base)),
+        saturated=bool((excess > 1e-9).any()),
     )

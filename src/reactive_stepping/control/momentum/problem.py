@@ -220,24 +220,27 @@ def assemble(
     Each objective adds 2 Aᵀ W A to the block of H of its columns (2 W to the diagonal for a
     selection) and −2 Aᵀ W b to g; each constraint's rows are written into its columns of one
     preallocated matrix (zero elsewhere, e.g. for slack variables)."""
+    # ½ H and ½ g are summed, then doubled once (exact: a factor of 2 commutes with the sums).
     hessian = np.zeros((n, n))
     diagonal = hessian.reshape(-1)[:: n + 1]  # a view: writes go into H
-    diagonal += 2.0 * regularization
+    diagonal += regularization
     gradient = np.zeros(n)
     for objective in objectives:
         weights, target, matrix = objective.weights, objective.target, objective.matrix
         if matrix is None:
             columns = _block(objective.columns, target.shape[0])
-            diagonal[columns] += 2.0 * weights
-            gradient[columns] -= 2.0 * (weights * target)
+            diagonal[columns] += weights
+            gradient[columns] -= weights * target
             continue
         columns = _block(objective.columns, matrix.shape[1])
         weighted = matrix.T * weights
         if isinstance(columns, slice):
-            hessian[columns, columns] += 2.0 * (weighted @ matrix)
+            hessian[columns, columns] += weighted @ matrix
         else:
-            hessian[np.ix_(columns, columns)] += 2.0 * (weighted @ matrix)
-        gradient[columns] -= 2.0 * (weighted @ target)
+            hessian[np.ix_(columns, columns)] += weighted @ matrix
+        gradient[columns] -= weighted @ target
+    hessian *= 2.0
+    gradient *= 2.0
     equalities: list[Constraint] = []
     inequalities: list[Constraint] = []
     for constraint in constraints:

@@ -40,16 +40,21 @@ class QPSolution:
     status: str
 
 
-def _daqp_data(problem: QuadraticProgram) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """DAQP's layout: (upper, lower, sense) over the bounds of every variable, then the rows."""
-    n = problem.hessian.shape[0]
+def _daqp_bounds(problem: QuadraticProgram) -> tuple[np.ndarray, np.ndarray]:
+    """DAQP's layout: (upper, lower) over the bounds of every variable, then the rows."""
     lower = np.concatenate([problem.lower_bounds, problem.constraint_lower])
     upper = np.concatenate([problem.upper_bounds, problem.constraint_upper])
     np.maximum(lower, -_INF, out=lower)
     np.minimum(upper, _INF, out=upper)
-    sense = np.zeros(lower.shape[0], dtype=np.intc)
+    return upper, lower
+
+
+def _daqp_sense(problem: QuadraticProgram) -> np.ndarray:
+    """DAQP's constraint types, same layout: the equality rows flagged."""
+    n = problem.hessian.shape[0]
+    sense = np.zeros(n + problem.constraint_lower.shape[0], dtype=np.intc)
     sense[n : n + problem.n_eq] = _DAQP_EQUALITY
-    return upper, lower, sense
+    return sense
 
 
 class _DaqpWarm:
@@ -61,7 +66,7 @@ class _DaqpWarm:
     def solve(self, problem: QuadraticProgram) -> QPSolution:
         import daqp
 
-        upper, lower, sense = _daqp_data(problem)
+        upper, lower = _daqp_bounds(problem)
         rows = problem.constraint_matrix
         shape = (problem.hessian.shape[0], rows.shape[0], problem.n_eq)
         model = self._models.get(shape)
@@ -79,7 +84,9 @@ class _DaqpWarm:
                     return QPSolution(x, True, f"daqp exitflag {exitflag} (warm)")
         model = daqp.Model()  # from scratch: a fresh workspace and the problem's own sense
         self._models[shape] = model
-        flag, _ = model.setup(problem.hessian, problem.gradient, rows, upper, lower, sense)
+        flag, _ = model.setup(
+            problem.hessian, problem.gradient, rows, upper, lower, _daqp_sense(problem)
+        )
         if flag < 0:
             del self._models[shape]
             return QPSolution(None, False, f"daqp setup flag {flag}")
