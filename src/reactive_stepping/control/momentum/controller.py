@@ -44,6 +44,10 @@ from .problem import Bounds, Constraint, Objective, Variables, assemble, soften
 from .solver import QPSolver
 from .tasks import TASKS
 
+#: An inequality row left out of a solve counts as met when violated by at most this (in the
+#: row's units; the torque rows are τ / τ_max): DAQP's own primal tolerance.
+ROW_TOLERANCE = 1e-6
+
 
 @dataclass(frozen=True)
 class ContactSolution:
@@ -116,11 +120,14 @@ class MomentumController:
         }
         self._stage1_solver = QPSolver(self.config.solver)
         self._stage2_solver = QPSolver(self.config.solver)
+        #: the last stage-2 solution kept clear of its inequality rows (see :meth:`_solve`)
+        self._rows_clear = True
 
     def reset(self) -> None:
-        """Forget the solvers' warm starts (the start of a run)."""
+        """Forget the solvers' warm starts and the rows last active (the start of a run)."""
         self._stage1_solver.reset()
         self._stage2_solver.reset()
+        self._rows_clear = True
 
     def check_inputs(self, inputs: MomentumInputs) -> None:
         """Raise ControllerError for unknown feet, a swing foot that supports, a θ̈_d^u of the
@@ -233,23 +240,39 @@ class MomentumController:
         First with every limit hard. If that has no solution (a joint moving fast toward its
         stop that the contact forces cannot brake in time, a fall beyond the motors' strength),
         the relaxable limits become soft one after the other, from the last (slack variables,
-        weight ``soft_limit_weight``): the joint limits first, then the torque limits."""
+        weight ``soft_limit_weight``): the joint limits first, then the torque limits.
+
+        While the last tick's solution kept clear of its inequality rows (the torque limits:
+        inactive on most ticks, and a third of the solver's work), each attempt is first solved
+        without them: if that solution meets them (to :data:`ROW_TOLERANCE`), it is the solution
+        with them; otherwise the attempt is solved again with them, and so are the next ticks'
+        until a solution keeps clear of them again. Without a solution when they are left out,
+        there is none with them."""
         n = context.variables.size
         solve_time = 0.0
         relaxed: tuple[str, ...] = ()
         for relaxed, objs, limits, size in self._attempts(objectives, hard, relaxable, n):
-            problem = assemble(
-                size,
-                objs,
-                [c for c in limits if isinstance(c, Constraint)],
-                [b for b in limits if isinstance(b, Bounds)],
-                self.config.acceleration_regularization,
-            )
-            start = time.perf_counter()
-            solution = self._stage2_solver.solve(problem)
-            solve_time += time.perf_counter() - start
-            if solution.solved and solution.x is not None and np.isfinite(solution.x).all():
-                return solution.x[:n], relaxed, solve_time
+            bounds = [b for b in limits if isinstance(b, Bounds)]
+            constraints = [c for c in limits if isinstance(c, Constraint)]
+            equalities = [c for c in constraints if c.is_equality]
+            left_out = [c for c in constraints if not c.is_equality]
+            screen = bool(left_out) and self._rows_clear
+            for rows in (equalities, constraints) if screen else (constraints,):
+                problem = assemble(
+                    size, objs, rows, bounds, self.config.acceleration_regularization
+                )
+                start = time.perf_counter()
+                solution = self._stage2_solver.solve(problem)
+                solve_time += time.perf_counter() - start
+                x = solution.x
+                if not solution.solved or x is None or not np.isfinite(x).all():
+                    break  # no solution without the rows: none with them
+                if rows is constraints:
+                    self._rows_clear = all(c.margin(x) > ROW_TOLERANCE for c in left_out)
+                    return x[:n], relaxed, solve_time
+                if all(c.margin(x) >= -ROW_TOLERANCE for c in left_out):
+                    return x[:n], relaxed, solve_time
+                self._rows_clear = False
         return None, relaxed, solve_time
 
     def _attempts(

@@ -120,10 +120,17 @@ class Constraint:
         """The rows as a matrix over all n variables."""
         return _widen(self.matrix, self.matrix.shape[0], self.columns, n)
 
+    def margin(self, x: np.ndarray) -> float:
+        """How far inside its bounds the closest row is at x (negative: the largest violation)."""
+        matrix = self.matrix
+        y = matrix @ x[_block(self.columns, matrix.shape[1])]
+        return float(
+            min(np.min(y - self.lower, initial=np.inf), np.min(self.upper - y, initial=np.inf))
+        )
+
     def violation(self, x: np.ndarray) -> float:
         """Largest violation at x (0 if satisfied)."""
-        y = self.dense(x.shape[0]) @ x
-        return float(max(np.max(self.lower - y, initial=0.0), np.max(y - self.upper, initial=0.0)))
+        return max(-self.margin(x), 0.0)
 
 
 @dataclass(frozen=True)
