@@ -224,28 +224,38 @@ def assemble(
 ) -> QuadraticProgram:
     """Sum the objectives into (H, g) and stack the constraints (equalities first) and bounds.
 
-    Each objective adds 2 Aᵀ W A to the block of H of its columns (2 W to the diagonal for a
-    selection) and −2 Aᵀ W b to g; each constraint's rows are written into its columns of one
-    preallocated matrix (zero elsewhere, e.g. for slack variables)."""
+    The objectives with a matrix are stacked into one least squares ``‖W^½ (A x − b)‖²`` over
+    all n variables (each block written into its columns), so that H = 2 Aᵀ W A + 2 ε I and
+    g = −2 Aᵀ W b take one matrix product each; a selection adds 2 W to the diagonal of H and
+    −2 W b to g. Each constraint's rows are written into its columns of one preallocated
+    matrix (zero elsewhere, e.g. for slack variables)."""
+    objectives = list(objectives)
+    stacked = [o for o in objectives if o.matrix is not None]
+    k = sum(o.target.shape[0] for o in stacked)
+    rows = np.zeros((k, n))
+    weights = np.empty(k)
+    targets = np.empty(k)
+    start = 0
+    for objective in stacked:
+        matrix = objective.matrix
+        assert matrix is not None
+        stop = start + matrix.shape[0]
+        rows[start:stop, _block(objective.columns, matrix.shape[1])] = matrix
+        weights[start:stop] = objective.weights
+        targets[start:stop] = objective.target
+        start = stop
+    weighted = rows.T * weights
     # ½ H and ½ g are summed, then doubled once (exact: a factor of 2 commutes with the sums).
-    hessian = np.zeros((n, n))
+    hessian = weighted @ rows
     diagonal = hessian.reshape(-1)[:: n + 1]  # a view: writes go into H
     diagonal += regularization
-    gradient = np.zeros(n)
+    gradient = weighted @ targets
+    np.negative(gradient, out=gradient)
     for objective in objectives:
-        weights, target, matrix = objective.weights, objective.target, objective.matrix
-        if matrix is None:
-            columns = _block(objective.columns, target.shape[0])
-            diagonal[columns] += weights
-            gradient[columns] -= weights * target
-            continue
-        columns = _block(objective.columns, matrix.shape[1])
-        weighted = matrix.T * weights
-        if isinstance(columns, slice):
-            hessian[columns, columns] += weighted @ matrix
-        else:
-            hessian[np.ix_(columns, columns)] += weighted @ matrix
-        gradient[columns] -= weighted @ target
+        if objective.matrix is None:
+            columns = _block(objective.columns, objective.target.shape[0])
+            diagonal[columns] += objective.weights
+            gradient[columns] -= objective.weights * objective.target
     hessian *= 2.0
     gradient *= 2.0
     equalities: list[Constraint] = []
@@ -254,14 +264,14 @@ def assemble(
         (equalities if constraint.is_equality else inequalities).append(constraint)
     n_eq = sum(c.matrix.shape[0] for c in equalities)
     m = n_eq + sum(c.matrix.shape[0] for c in inequalities)
-    rows = np.zeros((m, n))
+    constraint_rows = np.zeros((m, n))
     lower = np.empty(m)
     upper = np.empty(m)
     start = 0
     for constraint in equalities + inequalities:
         matrix = constraint.matrix
         stop = start + matrix.shape[0]
-        rows[start:stop, _block(constraint.columns, matrix.shape[1])] = matrix
+        constraint_rows[start:stop, _block(constraint.columns, matrix.shape[1])] = matrix
         lower[start:stop] = constraint.lower
         upper[start:stop] = constraint.upper
         start = stop
@@ -273,7 +283,7 @@ def assemble(
     return QuadraticProgram(
         hessian=hessian,
         gradient=gradient,
-        constraint_matrix=rows,
+        constraint_matrix=constraint_rows,
         constraint_lower=lower,
         constraint_upper=upper,
         n_eq=n_eq,
