@@ -17,7 +17,7 @@ from ...model.dynamics import STANDARD_GRAVITY
 from ..config import MomentumControllerConfig
 from ..inputs import MomentumInputs, RespectedMomentum
 from .contact import ContactBasis
-from .problem import QuadraticProgram
+from .problem import QuadraticProgram, uniform
 from .solver import QPSolver
 
 
@@ -62,7 +62,7 @@ def admissible_momentum_rate(
         constraint_upper=np.empty(0),
         n_eq=0,
         lower_bounds=basis.minimum_weights,
-        upper_bounds=np.full(n, np.inf),
+        upper_bounds=uniform(n, np.inf),
     )
     solution = solver.solve(problem)
     if not solution.solved or solution.x is None:

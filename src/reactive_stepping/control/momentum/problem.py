@@ -16,10 +16,22 @@ with H = 2 Σ Aᵀ W A + 2 ε I and g = −2 Σ Aᵀ W b; building is kept apart
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
+from functools import cached_property, lru_cache
 
 import numpy as np
+
+
+@lru_cache(maxsize=256)
+def uniform(size: int, value: float) -> np.ndarray:
+    """A read-only vector of ``size`` times ``value`` (a task's weights, an infinite bound),
+    made once per size and value."""
+    vector = np.full(size, value)
+    vector.flags.writeable = False
+    return vector
+
 
 #: Where an objective's or a constraint's matrix acts: a slice of x or an index array; None
 #: means the first ``matrix.shape[1]`` variables.
@@ -112,7 +124,7 @@ class Constraint:
     upper: np.ndarray
     columns: Columns = None
 
-    @property
+    @cached_property
     def is_equality(self) -> bool:
         return self.lower is self.upper or bool(np.array_equal(self.lower, self.upper))
 
@@ -123,10 +135,10 @@ class Constraint:
     def margin(self, x: np.ndarray) -> float:
         """How far inside its bounds the closest row is at x (negative: the largest violation)."""
         matrix = self.matrix
+        if matrix.shape[0] == 0:
+            return math.inf
         y = matrix @ x[_block(self.columns, matrix.shape[1])]
-        return float(
-            min(np.min(y - self.lower, initial=np.inf), np.min(self.upper - y, initial=np.inf))
-        )
+        return float(min((y - self.lower).min(), (self.upper - y).min()))
 
     def violation(self, x: np.ndarray) -> float:
         """Largest violation at x (0 if satisfied)."""
@@ -275,8 +287,10 @@ def assemble(
         lower[start:stop] = constraint.lower
         upper[start:stop] = constraint.upper
         start = stop
-    lower_bounds = np.full(n, -np.inf)
-    upper_bounds = np.full(n, np.inf)
+    lower_bounds = np.empty(n)
+    lower_bounds.fill(-np.inf)
+    upper_bounds = np.empty(n)
+    upper_bounds.fill(np.inf)
     for bound in bounds:
         lower_bounds[bound.indices] = np.maximum(lower_bounds[bound.indices], bound.lower)
         upper_bounds[bound.indices] = np.minimum(upper_bounds[bound.indices], bound.upper)

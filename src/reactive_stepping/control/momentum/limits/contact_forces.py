@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..context import TickContext
-from ..problem import Bounds
+from ..problem import Bounds, uniform
 
 
 def bounds(context: TickContext) -> Bounds | None:
@@ -21,5 +21,5 @@ def bounds(context: TickContext) -> Bounds | None:
         "contact_forces",
         np.arange(forces.start, forces.stop),
         context.basis.minimum_weights,
-        np.full(n, np.inf),
+        uniform(n, np.inf),
     )

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..context import TickContext
-from ..problem import Objective
+from ..problem import Objective, uniform
 
 
 def objective(context: TickContext) -> Objective | None:
@@ -17,6 +17,6 @@ def objective(context: TickContext) -> Objective | None:
         "contact_force_regularization",
         None,  # ρ itself
         np.zeros(n),
-        np.full(n, context.config.force_regularization),
+        uniform(n, context.config.force_regularization),
         context.variables.forces,
     )

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from ..context import TickContext
-from ..problem import Objective
+from ..problem import Objective, uniform
 from .swing_foot import rotation_error
 
 #: ω̇_pelvis in x = [v̇; ρ]: the free flyer's angular acceleration.
@@ -42,5 +42,5 @@ def objective(context: TickContext) -> Objective | None:
         cfg.pelvis_kp * rotation_error(desired, rotation) - cfg.pelvis_kd * omega_world
     )
     return Objective(
-        "pelvis_orientation", None, target, np.full(3, cfg.pelvis_weight), _BASE_ANGULAR
+        "pelvis_orientation", None, target, uniform(3, cfg.pelvis_weight), _BASE_ANGULAR
     )

@@ -6,10 +6,8 @@ legs back to their standing bend after a step.
 
 from __future__ import annotations
 
-import numpy as np
-
 from ..context import TickContext
-from ..problem import Objective
+from ..problem import Objective, uniform
 
 
 def objective(context: TickContext) -> Objective | None:
@@ -25,6 +23,6 @@ def objective(context: TickContext) -> Objective | None:
         "posture",
         None,  # θ̈ itself
         target,
-        np.full(n_j, cfg.posture_weight),
+        uniform(n_j, cfg.posture_weight),
         context.variables.joint_acceleration,
     )

@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..context import TickContext
-from ..problem import Objective
+from ..problem import Objective, uniform
 
 
 def clip_norm(vector: np.ndarray, limit: float) -> np.ndarray:
@@ -51,6 +51,6 @@ def objective(context: TickContext) -> Objective | None:
         "swing_foot",
         kin.jacobian,
         desired - kin.bias_acceleration,
-        np.full(6, cfg.swing_weight),
+        uniform(6, cfg.swing_weight),
         context.variables.acceleration,
     )

@@ -7,10 +7,8 @@ when the momentum task could be met by whipping them; the hard bound is
 
 from __future__ import annotations
 
-import numpy as np
-
 from ..context import TickContext
-from ..problem import Objective
+from ..problem import Objective, uniform
 
 
 def objective(context: TickContext) -> Objective | None:
@@ -18,4 +16,4 @@ def objective(context: TickContext) -> Objective | None:
     if weight <= 0.0:
         return None
     rows, bias = context.scaled_torque_rows
-    return Objective("torque_regularization", rows, -bias, np.full(bias.size, weight))
+    return Objective("torque_regularization", rows, -bias, uniform(bias.size, weight))

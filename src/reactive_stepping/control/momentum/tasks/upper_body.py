@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..context import TickContext
-from ..problem import Objective
+from ..problem import Objective, uniform
 
 
 def objective(context: TickContext) -> Objective | None:
@@ -17,6 +17,6 @@ def objective(context: TickContext) -> Objective | None:
         "upper_body",
         None,  # θ̈^u itself
         np.asarray(context.inputs.upper_body_accelerations_radps2, dtype=float),
-        np.full(indices.size, context.config.upper_body_weight),
+        uniform(indices.size, context.config.upper_body_weight),
         indices,
     )
