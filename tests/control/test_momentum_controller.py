@@ -371,6 +371,34 @@ def test_a_warm_started_solve_finds_the_cold_solution(model):
             assert np.allclose(a.torques_nm, b.torques_nm, rtol=0.0, atol=1e-6 * limit), label
 
 
+def test_leaving_the_torque_rows_out_first_gives_the_solution_with_them(model):
+    """Stage 2 solved first without its torque rows (while the last tick kept clear of them)
+    and checked gives the torques of the solve with them, also when the first solution breaks a
+    limit (large momentum rates: the torque limits active), and within the limits."""
+    rng = np.random.default_rng(7)
+    screened, full = MomentumController(model), MomentumController(model)
+    limits = model.torque_limits_nm
+    active = 0
+    for trial in range(20):
+        dynamics = perturbed_dynamics(model, 200 + trial)
+        scale = 10.0 ** rng.uniform(1.0, 3.5)
+        inputs = make_inputs(
+            model,
+            rng.normal(0.0, scale, 3),
+            rng.normal(0.0, scale / 5.0, 3),
+            RespectedMomentum.LINEAR if trial % 2 else RespectedMomentum.ANGULAR,
+        )
+        screened._rows_clear = True  # leave the rows out first
+        full._rows_clear = False  # solve with them
+        a = screened.compute(dynamics, inputs)
+        b = full.compute(dynamics, inputs)
+        assert a.relaxed == b.relaxed, trial
+        assert np.allclose(a.torques_nm, b.torques_nm, rtol=0.0, atol=1e-6 * np.max(limits))
+        assert np.all(np.abs(a.inverse_dynamics.unclipped_torques_nm) <= limits * (1 + 1e-6))
+        active += not screened._rows_clear
+    assert active > 0, "no trial had a torque limit active: the test checks nothing"
+
+
 def test_random_finite_inputs_never_give_non_finite_torques(model, controller):
     rng = np.random.default_rng(2024)
     limits = model.torque_limits_nm
