@@ -48,6 +48,8 @@ def test_quick_benchmark_reports_every_figure(quick_result: dict) -> None:
     assert [s["workers"] for s in result["sweep"]] == list(SWEEP_WORKERS)
     for run in ("standing", "stepping"):
         assert result[run]["stages_us"]["solve"]["median"] > 0
+    assert result["tick_to_physics_ratio"] > 0
+    assert 0 < result["solver_share_of_tick"] < 1
     # The push run reaches the stepping phases; their ticks are also reported on their own.
     steps = result["stepping_phases"]
     assert 0 < steps["ticks"] < result["stepping"]["measured_ticks"]
@@ -59,6 +61,7 @@ def test_table_lists_the_sweep(quick_result: dict) -> None:
     table = format_table(quick_result)
     assert "pushes per minute" in table and "2 workers" in table
     assert "steps median" in table
+    assert "× physics step" in table and "QP solver" in table and " %)" in table
 
 
 def test_median_over_repeats_keeps_the_structure() -> None:

@@ -16,7 +16,8 @@ Per tick:
   loop must fit in one period);
 - its stages, from ``ControlRecord.stage_times_us``: ``dynamics`` (Pinocchio: M, b, A_G, Ȧ_G v,
   foot Jacobians), ``build`` (stage 1's basis and the tasks and limits of the QP, assembled),
-  ``solve`` (the QP solver's calls: stage 1 and stage 2), ``torques`` (stage 3 and the contact
+  ``solve`` (the QP solver's calls: stage 1 and stage 2; ``solver_share_of_tick`` is its median
+  over the tick's), ``torques`` (stage 3 and the contact
   read-out), and ``other`` = the controller call minus these four (contact estimation,
   supervisor, stepping phases, the record);
 - ``physics``: the backend's ``step`` alone; ``read_state``: reading the next measurement.
@@ -479,6 +480,12 @@ def _measure(
         "machine": machine_info(),
     }
     result["stages_us"]["other"] = _stats([x for r in raw for x in r.other])
+    # The QP solver's share of the tick: its median over the tick's median (both runs).
+    result["solver_share_of_tick"] = (
+        result["stages_us"]["solve"]["median"] / controller_stats["median"]
+        if controller_stats["median"] > 0
+        else 0.0
+    )
     for run in runs:
         result[run["name"]] = run
     result["stepping_phases"] = _stepping_phase_stats(raw[1])
@@ -551,7 +558,8 @@ def format_table(result: dict[str, Any]) -> str:
         f"p99 {result['controller_tick_us_p99']:.1f} µs; physics step median "
         f"{result['physics_step_us_median']:.1f} µs (tick = "
         f"{result['tick_to_physics_ratio']:.1f} × physics step); QP solver "
-        f"{result['stages_us']['solve']['median']:.1f} µs of the tick median; closed-loop "
+        f"{result['stages_us']['solve']['median']:.1f} µs of the tick median "
+        f"({100.0 * result.get('solver_share_of_tick', 0.0):.0f} %); closed-loop "
         f"real-time factor {result['real_time_factor']:.2f}"
     )
     engines = result.get("physics_by_engine", {})
