@@ -11,6 +11,8 @@ force l̇_z (the body travels). ḣ_a = Φ ρ + [m g; 0].
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from ...model.dynamics import STANDARD_GRAVITY
@@ -21,12 +23,16 @@ from .problem import QuadraticProgram, uniform
 from .solver import QPSolver
 
 
+@lru_cache(maxsize=16)
 def respected_weights(respected: RespectedMomentum, weight: float) -> np.ndarray:
     """Diagonal of W over (l̇_x, l̇_y, l̇_z, k̇_x, k̇_y, k̇_z): ``weight`` on the kept components, 1
-    on those given up. LINEAR keeps l̇; ANGULAR keeps l̇_z and k̇."""
+    on those given up. LINEAR keeps l̇; ANGULAR keeps l̇_z and k̇. (Read-only, made once.)"""
     if respected is RespectedMomentum.LINEAR:
-        return np.array([weight, weight, weight, 1.0, 1.0, 1.0])
-    return np.array([1.0, 1.0, weight, weight, weight, weight])
+        weights = np.array([weight, weight, weight, 1.0, 1.0, 1.0])
+    else:
+        weights = np.array([1.0, 1.0, weight, weight, weight, weight])
+    weights.flags.writeable = False
+    return weights
 
 
 def gravity_wrench(mass_kg: float) -> np.ndarray:

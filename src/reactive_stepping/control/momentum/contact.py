@@ -123,17 +123,20 @@ class SoleBasis:
     Attributes:
         forces: F (3, n_c n_e), column (j, e) = β_e.
         moments: T (3, n_c n_e), column (j, e) = c_j × β_e (about the sole origin).
+        forces_and_moments: [F, T] (3, 2 n_c n_e), rotated to the world in one product.
     """
 
     forces: np.ndarray
     moments: np.ndarray
+    forces_and_moments: np.ndarray
 
     @classmethod
     def of(cls, corners_in_sole: np.ndarray, edges_in_sole: np.ndarray) -> SoleBasis:
         n_e = edges_in_sole.shape[0]
         forces = np.tile(edges_in_sole, (corners_in_sole.shape[0], 1))
         levers = np.repeat(corners_in_sole, n_e, axis=0)
-        return cls(forces.T.copy(), np.cross(levers, forces).T.copy())
+        moments = np.cross(levers, forces)
+        return cls(forces.T.copy(), moments.T.copy(), np.hstack([forces.T, moments.T]))
 
 
 def contact_basis(
@@ -160,12 +163,12 @@ def contact_basis(
         kin, sole = dynamics.feet[name], soles[name]
         rot, origin = kin.rotation_in_world, kin.position_in_world_m
         cols = slice(i * m, (i + 1) * m)
-        force = rot @ sole.forces
-        moment = rot @ sole.moments
+        rotated = rot @ sole.forces_and_moments  # [R F, R T]
+        force, moment = rotated[:, :m], rotated[:, m:]
         at_soles[6 * i : 6 * i + 3, cols] = force
         at_soles[6 * i + 3 : 6 * i + 6, cols] = moment
         about_com[:3, cols] = force
-        about_com[3:, cols] = skew(origin - com) @ force + moment
+        np.add(skew(origin - com) @ force, moment, out=about_com[3:, cols])
         # Along the sole normal each unit force pushes β_e,z (sole frame, > 0).
         minimum[cols] = (min_normal_force_n / m) / sole.forces[2]
         origins[i] = origin
