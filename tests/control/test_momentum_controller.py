@@ -335,12 +335,68 @@ def test_daqp_and_proxqp_find_the_same_solution(model, seed):
         ), label
 
 
-def test_the_same_inputs_give_the_same_torques_bit_for_bit(model, controller):
-    dynamics = perturbed_dynamics(model, 1)
-    for _, inputs in _cases(model, 1):
+def test_the_same_ticks_give_the_same_torques_bit_for_bit(model, controller):
+    """Two controllers from reset fed the same sequence of ticks agree bit for bit (the
+    solvers' warm starts are part of the sequence); a reset forgets them."""
+    ticks = [
+        (perturbed_dynamics(model, seed), inputs)
+        for seed in (1, 2)
+        for _, inputs in _cases(model, seed)
+    ]
+    fresh = MomentumController(model)
+    controller.reset()
+    for dynamics, inputs in ticks:
         first = controller.compute(dynamics, inputs).torques_nm
-        second = MomentumController(model).compute(dynamics, inputs).torques_nm
+        second = fresh.compute(dynamics, inputs).torques_nm
         assert np.array_equal(first, second)
+    controller.reset()
+    dynamics, inputs = ticks[0]
+    assert np.array_equal(
+        controller.compute(dynamics, inputs).torques_nm,
+        MomentumController(model).compute(dynamics, inputs).torques_nm,
+    )
+
+
+def test_a_warm_started_solve_finds_the_cold_solution(model):
+    """Each tick's QP solved from the previous tick's active set (the controller's way) and
+    from scratch give the same torques to solver tolerance."""
+    warm = MomentumController(model)
+    limit = np.max(model.torque_limits_nm)
+    for seed in SEEDS:
+        for label, inputs in _cases(model, seed):
+            dynamics = perturbed_dynamics(model, seed)
+            a = warm.compute(dynamics, inputs)
+            b = MomentumController(model).compute(dynamics, inputs)
+            assert a.relaxed == b.relaxed, label
+            assert np.allclose(a.torques_nm, b.torques_nm, rtol=0.0, atol=1e-6 * limit), label
+
+
+def test_leaving_the_torque_rows_out_first_gives_the_solution_with_them(model):
+    """Stage 2 solved first without its torque rows (while the last tick kept clear of them)
+    and checked gives the torques of the solve with them, also when the first solution breaks a
+    limit (large momentum rates: the torque limits active), and within the limits."""
+    rng = np.random.default_rng(7)
+    screened, full = MomentumController(model), MomentumController(model)
+    limits = model.torque_limits_nm
+    active = 0
+    for trial in range(20):
+        dynamics = perturbed_dynamics(model, 200 + trial)
+        scale = 10.0 ** rng.uniform(1.0, 3.5)
+        inputs = make_inputs(
+            model,
+            rng.normal(0.0, scale, 3),
+            rng.normal(0.0, scale / 5.0, 3),
+            RespectedMomentum.LINEAR if trial % 2 else RespectedMomentum.ANGULAR,
+        )
+        screened._rows_clear = True  # leave the rows out first
+        full._rows_clear = False  # solve with them
+        a = screened.compute(dynamics, inputs)
+        b = full.compute(dynamics, inputs)
+        assert a.relaxed == b.relaxed, trial
+        assert np.allclose(a.torques_nm, b.torques_nm, rtol=0.0, atol=1e-6 * np.max(limits))
+        assert np.all(np.abs(a.inverse_dynamics.unclipped_torques_nm) <= limits * (1 + 1e-6))
+        active += not screened._rows_clear
+    assert active > 0, "no trial had a torque limit active: the test checks nothing"
 
 
 def test_random_finite_inputs_never_give_non_finite_torques(model, controller):

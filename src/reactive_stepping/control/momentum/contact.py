@@ -87,31 +87,32 @@ class ContactBasis:
         """Per foot: force, moment about the sole origin and CoP, from the weights ρ."""
         wrenches = (self.at_soles @ rho).reshape(-1, 6)
         out = {}
+        # A few numbers per foot: plain floats (numpy's per-operation cost would dominate).
+        normals = self.sole_normals_in_world.tolist()
+        origins = self.sole_origins_in_world_m.tolist()
         for i, foot in enumerate(self.feet):
             force, torque = wrenches[i, :3], wrenches[i, 3:]
-            nx, ny, nz = self.sole_normals_in_world[i]
-            fn = nx * force[0] + ny * force[1] + nz * force[2]
+            fx, fy, fz, tx, ty, tz = wrenches[i].tolist()
+            nx, ny, nz = normals[i]
+            ox, oy, oz = origins[i]
+            fn = nx * fx + ny * fy + nz * fz
             # The point of the sole plane about which the tangential moment vanishes:
             # o + (n × τ) / (n · f).
-            offset = (
-                np.array(
-                    [
-                        ny * torque[2] - nz * torque[1],
-                        nz * torque[0] - nx * torque[2],
-                        nx * torque[1] - ny * torque[0],
-                    ]
-                )
-                / fn
-                if fn > 1e-9
-                else np.zeros(3)
-            )
-            out[foot] = FootReaction(force, torque, self.sole_origins_in_world_m[i] + offset)
+            if fn > 1e-9:
+                cop = [
+                    ox + (ny * tz - nz * ty) / fn,
+                    oy + (nz * tx - nx * tz) / fn,
+                    oz + (nx * ty - ny * tx) / fn,
+                ]
+            else:
+                cop = [ox, oy, oz]
+            out[foot] = FootReaction(force, torque, np.array(cop))
         return out
 
 
 def skew(vector: np.ndarray) -> np.ndarray:
     """[v]× (3, 3): skew(v) @ u = v × u."""
-    x, y, z = vector
+    x, y, z = vector.tolist()
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
@@ -122,17 +123,20 @@ class SoleBasis:
     Attributes:
         forces: F (3, n_c n_e), column (j, e) = β_e.
         moments: T (3, n_c n_e), column (j, e) = c_j × β_e (about the sole origin).
+        forces_and_moments: [F, T] (3, 2 n_c n_e), rotated to the world in one product.
     """
 
     forces: np.ndarray
     moments: np.ndarray
+    forces_and_moments: np.ndarray
 
     @classmethod
     def of(cls, corners_in_sole: np.ndarray, edges_in_sole: np.ndarray) -> SoleBasis:
         n_e = edges_in_sole.shape[0]
         forces = np.tile(edges_in_sole, (corners_in_sole.shape[0], 1))
         levers = np.repeat(corners_in_sole, n_e, axis=0)
-        return cls(forces.T.copy(), np.cross(levers, forces).T.copy())
+        moments = np.cross(levers, forces)
+        return cls(forces.T.copy(), moments.T.copy(), np.hstack([forces.T, moments.T]))
 
 
 def contact_basis(
@@ -159,12 +163,12 @@ def contact_basis(
         kin, sole = dynamics.feet[name], soles[name]
         rot, origin = kin.rotation_in_world, kin.position_in_world_m
         cols = slice(i * m, (i + 1) * m)
-        force = rot @ sole.forces
-        moment = rot @ sole.moments
+        rotated = rot @ sole.forces_and_moments  # [R F, R T]
+        force, moment = rotated[:, :m], rotated[:, m:]
         at_soles[6 * i : 6 * i + 3, cols] = force
         at_soles[6 * i + 3 : 6 * i + 6, cols] = moment
         about_com[:3, cols] = force
-        about_com[3:, cols] = skew(origin - com) @ force + moment
+        np.add(skew(origin - com) @ force, moment, out=about_com[3:, cols])
         # Along the sole normal each unit force pushes β_e,z (sole frame, > 0).
         minimum[cols] = (min_normal_force_n / m) / sole.forces[2]
         origins[i] = origin

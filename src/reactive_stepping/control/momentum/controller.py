@@ -41,8 +41,12 @@ from .context import RobotConstants, TickContext
 from .inverse_dynamics import InverseDynamicsResult, inverse_dynamics
 from .limits import HARD, RELAXABLE
 from .problem import Bounds, Constraint, Objective, Variables, assemble, soften
-from .solver import solve
+from .solver import QPSolver
 from .tasks import TASKS
+
+#: An inequality row left out of a solve counts as met when violated by at most this (in the
+#: row's units; the torque rows are τ / τ_max): DAQP's own primal tolerance.
+ROW_TOLERANCE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -97,7 +101,11 @@ def net_cop(reactions: dict[str, FootReaction]) -> np.ndarray | None:
 
 
 class MomentumController:
-    """The whole-body QP for one robot model (stateless between ticks)."""
+    """The whole-body QP for one robot model.
+
+    Between ticks it keeps only its solvers' warm starts (:class:`~.solver.QPSolver`): a
+    controller from :meth:`reset` gives the same torques bit for bit for the same sequence of
+    ticks."""
 
     def __init__(self, model: RobotModel, config: MomentumControllerConfig | None = None) -> None:
         self.model = model
@@ -110,6 +118,16 @@ class MomentumController:
             f.name: SoleBasis.of(inset_sole_corners(f, self.config.cop_margin_m), edges)
             for f in model.description.feet
         }
+        self._stage1_solver = QPSolver(self.config.solver)
+        self._stage2_solver = QPSolver(self.config.solver)
+        #: the last stage-2 solution kept clear of its inequality rows (see :meth:`_solve`)
+        self._rows_clear = True
+
+    def reset(self) -> None:
+        """Forget the solvers' warm starts and the rows last active (the start of a run)."""
+        self._stage1_solver.reset()
+        self._stage2_solver.reset()
+        self._rows_clear = True
 
     def check_inputs(self, inputs: MomentumInputs) -> None:
         """Raise ControllerError for unknown feet, a swing foot that supports, a θ̈_d^u of the
@@ -128,10 +146,10 @@ class MomentumController:
             raise ControllerError(
                 f"upper_body_accelerations_radps2 must have {n_upper} values, got shape {shape}"
             )
-        values = [inputs.momentum_rate, np.asarray(inputs.upper_body_accelerations_radps2)]
+        values = [inputs.momentum_rate, inputs.upper_body_accelerations_radps2]
         if swing is not None:
             values += [swing.position_in_world_m, swing.velocity_in_world]
-        if not all(np.isfinite(x).all() for x in values):
+        if not np.isfinite(np.concatenate(values, axis=None)).all():
             raise ControllerError("momentum-controller inputs contain NaN or infinite values")
 
     def context(self, dynamics: DynamicsSnapshot, inputs: MomentumInputs) -> TickContext:
@@ -146,7 +164,9 @@ class MomentumController:
             dynamics, inputs.support_feet, self._soles, self.config.min_normal_force_n
         )
         start = time.perf_counter()
-        admissible = admissible_momentum_rate(basis, inputs, self.config, dynamics.mass_kg)
+        admissible = admissible_momentum_rate(
+            basis, inputs, self.config, dynamics.mass_kg, self._stage1_solver
+        )
         stage1_s = time.perf_counter() - start
         context = TickContext(
             dynamics=dynamics,
@@ -220,23 +240,39 @@ class MomentumController:
         First with every limit hard. If that has no solution (a joint moving fast toward its
         stop that the contact forces cannot brake in time, a fall beyond the motors' strength),
         the relaxable limits become soft one after the other, from the last (slack variables,
-        weight ``soft_limit_weight``): the joint limits first, then the torque limits."""
+        weight ``soft_limit_weight``): the joint limits first, then the torque limits.
+
+        While the last tick's solution kept clear of its inequality rows (the torque limits:
+        inactive on most ticks, and a third of the solver's work), each attempt is first solved
+        without them: if that solution meets them (to :data:`ROW_TOLERANCE`), it is the solution
+        with them; otherwise the attempt is solved again with them, and so are the next ticks'
+        until a solution keeps clear of them again. Without a solution when they are left out,
+        there is none with them."""
         n = context.variables.size
         solve_time = 0.0
         relaxed: tuple[str, ...] = ()
         for relaxed, objs, limits, size in self._attempts(objectives, hard, relaxable, n):
-            problem = assemble(
-                size,
-                objs,
-                [c for c in limits if isinstance(c, Constraint)],
-                [b for b in limits if isinstance(b, Bounds)],
-                self.config.acceleration_regularization,
-            )
-            start = time.perf_counter()
-            solution = solve(problem, self.config.solver)
-            solve_time += time.perf_counter() - start
-            if solution.solved and solution.x is not None and np.isfinite(solution.x).all():
-                return solution.x[:n], relaxed, solve_time
+            bounds = [b for b in limits if isinstance(b, Bounds)]
+            constraints = [c for c in limits if isinstance(c, Constraint)]
+            equalities = [c for c in constraints if c.is_equality]
+            left_out = [c for c in constraints if not c.is_equality]
+            screen = bool(left_out) and self._rows_clear
+            for rows in (equalities, constraints) if screen else (constraints,):
+                problem = assemble(
+                    size, objs, rows, bounds, self.config.acceleration_regularization
+                )
+                start = time.perf_counter()
+                solution = self._stage2_solver.solve(problem)
+                solve_time += time.perf_counter() - start
+                x = solution.x
+                if not solution.solved or x is None or not np.isfinite(x).all():
+                    break  # no solution without the rows: none with them
+                if rows is constraints:
+                    self._rows_clear = all(c.margin(x) > ROW_TOLERANCE for c in left_out)
+                    return x[:n], relaxed, solve_time
+                if all(c.margin(x) >= -ROW_TOLERANCE for c in left_out):
+                    return x[:n], relaxed, solve_time
+                self._rows_clear = False
         return None, relaxed, solve_time
 
     def _attempts(

@@ -23,8 +23,6 @@ past the margin (an impact) is pushed back at d / T_p.
 
 from __future__ import annotations
 
-import numpy as np
-
 from ..context import TickContext
 from ..problem import Bounds
 
@@ -40,10 +38,9 @@ def bounds(context: TickContext) -> Bounds:
     up = _speed_limit(to_upper, braking, cfg.joint_limit_time_constant_s)
     down = _speed_limit(to_lower, braking, cfg.joint_limit_time_constant_s)
     response = cfg.joint_limit_response_s
-    joints = context.variables.joint_acceleration
     return Bounds(
         "joint_position",
-        np.arange(joints.start, joints.stop),
+        robot.joint_indices,
         (-down - theta_dot) / response,
         (up - theta_dot) / response,
     )

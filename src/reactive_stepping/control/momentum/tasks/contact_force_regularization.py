@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..context import TickContext
-from ..problem import Objective
+from ..problem import Objective, uniform
 
 
 def objective(context: TickContext) -> Objective | None:
@@ -15,7 +15,8 @@ def objective(context: TickContext) -> Objective | None:
         return None
     return Objective(
         "contact_force_regularization",
-        context.variables.on_forces(np.eye(n)),
+        None,  # ρ itself
         np.zeros(n),
-        np.full(n, context.config.force_regularization),
+        uniform(n, context.config.force_regularization),
+        context.variables.forces,
     )

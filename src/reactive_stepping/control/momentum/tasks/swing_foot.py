@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..context import TickContext
-from ..problem import Objective
+from ..problem import Objective, uniform
 
 
 def clip_norm(vector: np.ndarray, limit: float) -> np.ndarray:
@@ -49,7 +49,8 @@ def objective(context: TickContext) -> Objective | None:
     )
     return Objective(
         "swing_foot",
-        context.variables.on_acceleration(kin.jacobian),
+        kin.jacobian,
         desired - kin.bias_acceleration,
-        np.full(6, cfg.swing_weight),
+        uniform(6, cfg.swing_weight),
+        context.variables.acceleration,
     )

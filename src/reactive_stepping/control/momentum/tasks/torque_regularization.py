@@ -7,17 +7,13 @@ when the momentum task could be met by whipping them; the hard bound is
 
 from __future__ import annotations
 
-import numpy as np
-
 from ..context import TickContext
-from ..problem import Objective
+from ..problem import Objective, uniform
 
 
 def objective(context: TickContext) -> Objective | None:
     weight = context.config.torque_weight
     if weight <= 0.0:
         return None
-    scale = 1.0 / context.robot.torque_limits_nm
-    rows = context.dynamics_rows[6:] * scale[:, None]
-    target = -context.dynamics.nonlinear_effects[6:] * scale
-    return Objective("torque_regularization", rows, target, np.full(scale.size, weight))
+    rows, bias = context.scaled_torque_rows
+    return Objective("torque_regularization", rows, -bias, uniform(bias.size, weight))

@@ -6,18 +6,17 @@ from __future__ import annotations
 import numpy as np
 
 from ..context import TickContext
-from ..problem import Objective
+from ..problem import Objective, uniform
 
 
 def objective(context: TickContext) -> Objective | None:
     indices = context.robot.upper_body_indices
     if indices.size == 0:
         return None
-    rows = np.zeros((indices.size, context.variables.size))
-    rows[np.arange(indices.size), indices] = 1.0
     return Objective(
         "upper_body",
-        rows,
+        None,  # θ̈^u itself
         np.asarray(context.inputs.upper_body_accelerations_radps2, dtype=float),
-        np.full(indices.size, context.config.upper_body_weight),
+        uniform(indices.size, context.config.upper_body_weight),
+        indices,
     )
