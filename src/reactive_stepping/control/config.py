@@ -341,6 +341,7 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "momentum.friction_basis_per_corner": (3.0, 16.0, False),
     "momentum.joint_limit_time_constant_s": (0.0, float("inf"), True),
     "momentum.joint_limit_response_s": (0.0, float("inf"), True),
+    "momentum.joint_limit_braking_fraction": (0.0, 1.0, True),
     "stepping.lift_polygon_scale": (0.0, 1.0, True),
     "stepping.lift_length_factor": (0.0, float("inf"), True),
     "stepping.land_length_factor": (0.0, float("inf"), True),

@@ -23,6 +23,8 @@ past the margin (an impact) is pushed back at d / T_p.
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..context import TickContext
 from ..problem import Bounds
 
