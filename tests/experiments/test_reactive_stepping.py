@@ -19,10 +19,10 @@ from reactive_stepping.sim.disturbances import Push, box_sim_time_s, seeded_box_
 RUN_S = 4.0
 #: Upright again within this long after the push ends (issue 13's acceptance).
 SETTLE_MAX_S = 3.0
-#: Strong forward pushes fall since the joint limits are enforced (docs/momentum-controller.md,
-#: "What is not done yet"): the first step lands at the reach limit while the body still
-#: accelerates, and the later steps shuffle. Strict: a fix makes these tests fail until the
-#: marker goes.
+#: 140 and 170 N forward fall since the joint limits are enforced (docs/stepping-robustness.md,
+#: "Still falling"): the first step lands at the reach limit while the push still acts, and the
+#: rear foot's long second swing starts while it is still loaded. Strict: a fix makes these tests
+#: fail until the marker goes.
 FORWARD_FALLS = pytest.mark.xfail(
     reason="strong forward pushes fall after 1-2 steps (issue 15: step timing and reach)",
     strict=True,
