@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InvalidInputError, UnknownNameError
+from ..experiments.executor import EXECUTORS
 from ..experiments.scenario import DEFAULT_ROBOT
 from ..model.description import available_robots, check_robot, load_robot
 
@@ -208,3 +209,21 @@ def validated_overrides(overrides: dict[str, Any]) -> dict[str, Any]:
     validate_config(apply_overrides(ControllerConfig(), balance))
     capture_point_config(capture_point)
     return overrides
+
+
+def add_executor_options(p: argparse.ArgumentParser) -> None:
+    """``--workers W`` (default: the CPU count) and ``--executor local|ray`` of the sweeps."""
+    p.add_argument(
+        "--workers",
+        type=count("--workers", 1),
+        default=os.cpu_count() or 1,
+        metavar="W",
+        help="parallel worker processes (default: the CPU count)",
+    )
+    p.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default="local",
+        help="local (default): this machine's processes; ray: Ray tasks (RAY_ADDRESS or a "
+        "local Ray), needs the [ray] extra",
+    )

@@ -11,12 +11,18 @@ the value and what is allowed, exit code 2, before anything is written.
 from __future__ import annotations
 
 import argparse
-import os
 from typing import Any
 
 from ..config import parse_set_options
 from ..control.controller import CONTROLLER_KINDS
-from .arguments import add_engine, add_robot, count, sim_time, validated_overrides
+from .arguments import (
+    add_engine,
+    add_executor_options,
+    add_robot,
+    count,
+    sim_time,
+    validated_overrides,
+)
 
 COMMAND = "campaign"
 
@@ -66,19 +72,7 @@ def add_command(sub: Any) -> None:
         help="simulated time of every run, s (default: 3 s after the run's last disturbance; "
         "given, disturbances are fitted to end 0.5 s before it)",
     )
-    p.add_argument(
-        "--workers",
-        type=count("--workers", 1),
-        default=os.cpu_count() or 1,
-        metavar="W",
-        help="parallel worker processes (default: the CPU count)",
-    )
-    p.add_argument(
-        "--executor",
-        choices=("local", "ray"),
-        default="local",
-        help="local (default): this machine's processes; ray: Ray tasks (needs the [ray] extra)",
-    )
+    add_executor_options(p)
     p.add_argument("--out", required=True, metavar="DIR", help="output and cache directory")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.add_argument(

@@ -23,6 +23,7 @@ from ..errors import InvalidInputError
 from ..model.description import load_robot
 from .arguments import (
     add_engine,
+    add_executor_options,
     add_robot,
     check_body,
     check_path,
@@ -136,20 +137,7 @@ def _add_common(p: argparse.ArgumentParser, controllers: str) -> None:
         "rest, both soles down, trunk and pelvis within 5° of upright, ...); not_fallen: not "
         "fallen (for short runs)",
     )
-    p.add_argument(
-        "--workers",
-        type=count("--workers", 1),
-        default=os.cpu_count() or 1,
-        metavar="W",
-        help="parallel worker processes (default: the CPU count)",
-    )
-    p.add_argument(
-        "--executor",
-        choices=("local", "ray"),
-        default="local",
-        help="local (default): this machine's processes; ray: Ray tasks (RAY_ADDRESS or a "
-        "local Ray), needs the [ray] extra",
-    )
+    add_executor_options(p)
     p.add_argument("--out", required=True, metavar="DIR", help="output and cache directory")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.add_argument(
