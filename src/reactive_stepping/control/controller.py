@@ -291,10 +291,12 @@ class BalanceController:
             return None
         if not needs_step(dynamics, in_contact, self.corners_in_sole, self.config):
             return None
-        _, _, useful = ReactiveStep.swing_choice(dynamics, self.config, self.corners_in_sole)
+        swing, support, useful = ReactiveStep.swing_choice(
+            dynamics, self.config, self.corners_in_sole
+        )
         if not useful:  # no step can help now: brake on the feet (postural) and test again
             return None
-        return self._start_step(dynamics, contacts, upper, time_s)
+        return self._start_step(dynamics, contacts, upper, time_s, swing, support)
 
     def _start_step(
         self,
@@ -302,9 +304,11 @@ class BalanceController:
         contacts: dict[str, bool],
         upper: np.ndarray,
         time_s: float,
+        swing: str,
+        support: str,
     ) -> StepTick:
-        """Start a reactive step (the supervisor has decided) and run its first tick."""
-        swing, support = ReactiveStep.choose_swing_foot(dynamics, self.config, self.corners_in_sole)
+        """Start a reactive step of ``swing`` on ``support`` (the supervisor has decided) and run
+        its first tick."""
         self.step_in_progress = ReactiveStep(
             self.config,
             self.corners_in_sole,
