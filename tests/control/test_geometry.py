@@ -116,3 +116,15 @@ def test_avoidance_keeps_the_side_it_chose():
 def _random_rotation(rng: np.random.Generator) -> np.ndarray:
     q, r = np.linalg.qr(rng.normal(size=(3, 3)))
     return q * np.sign(np.diag(r))
+
+
+def test_clamp_along_ray_keeps_the_direction_from_an_inside_origin():
+    square = SupportPolygon.from_points(np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float))
+    # Inside: unchanged. Outside, from an inside origin: where the segment leaves the square.
+    np.testing.assert_allclose(square.clamp_along_ray((0.5, 0.5), (0.7, 0.2)), [0.7, 0.2])
+    np.testing.assert_allclose(square.clamp_along_ray((0.5, 0.5), (2.5, 1.0)), [1.0, 0.625])
+    # The nearest boundary point would be (1, 1) instead: the direction would turn.
+    np.testing.assert_allclose(square.clamp((2.5, 1.5)), [1.0, 1.0])
+    np.testing.assert_allclose(square.clamp_along_ray((0.5, 0.5), (2.5, 1.5)), [1.0, 0.75])
+    # From an outside origin: the nearest boundary point.
+    np.testing.assert_allclose(square.clamp_along_ray((2.0, 0.5), (3.0, 0.5)), [1.0, 0.5])

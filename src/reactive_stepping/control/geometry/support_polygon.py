@@ -91,16 +91,17 @@ class SupportPolygon:
         """
         o = np.array([float(origin_xy[0]), float(origin_xy[1])])
         p = np.array([float(point_xy[0]), float(point_xy[1])])
-        if self.contains(p):
-            return p
-        if not self.contains(o):
-            return self.clamp(p)
         start = self.vertices
         edge = np.roll(start, -1, axis=0) - start
         normal = np.column_stack((edge[:, 1], -edge[:, 0]))  # outward for counter-clockwise
+        offset = np.einsum("ij,ij->i", normal, start)  # b_i
+        if np.all(normal @ p <= offset):
+            return p
+        slack = offset - normal @ o  # ≥ 0 on every edge: o inside
+        if np.any(slack < 0.0):
+            return self.clamp(p)
         d = p - o
         rate = normal @ d
-        slack = np.einsum("ij,ij->i", normal, start) - normal @ o  # ≥ 0: o inside
         leaving = rate > 0.0
         t = float(np.min(slack[leaving] / rate[leaving])) if np.any(leaving) else 1.0
         return o + min(max(t, 0.0), 1.0) * d
