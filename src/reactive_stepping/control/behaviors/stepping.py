@@ -310,7 +310,10 @@ class ReactiveStep:
             sole = soles_polygon(
                 [kin.position_in_world_m], [kin.rotation_in_world], [corners_in_sole[nearer]]
             )
-            if not sole.contains(landing):
+            # Useful: the foot lands nearer the target than its sole now reaches, so that the
+            # CoP can get closer to the target after the step than it can now.
+            miss = float(np.linalg.norm(landing - target[:2]))
+            if miss < sole.signed_distance(target):
                 return nearer, farther, True
             return farther, nearer, not config.stepping.skip_useless_steps
         return farther, nearer, True
