@@ -26,6 +26,7 @@ from reactive_stepping.control.inputs import MomentumInputs, RespectedMomentum, 
 from reactive_stepping.control.momentum import MomentumController, MomentumControlResult
 from reactive_stepping.control.momentum.limits import joint_position
 from reactive_stepping.control.momentum.problem import assemble
+from reactive_stepping.control.momentum.tasks.swing_foot import clip_rise_first
 from reactive_stepping.errors import ControllerError
 from reactive_stepping.model import DynamicsSnapshot, RobotModel, load_robot
 
@@ -526,3 +527,15 @@ def test_unknown_solver_is_a_clear_error(model):
 
 def test_default_config_is_used_when_none_given(model):
     assert MomentumController(model).config == MomentumControllerConfig()
+
+
+def test_a_rising_swing_foot_is_not_starved_by_a_far_target():
+    """The swing PD's clip: rising, the upward part is clipped on its own (a target 0.8 m ahead
+    and 0.08 m up still gets the full upward acceleration); descending, the norm is clipped with
+    the direction kept."""
+    rising = clip_rise_first(np.array([2000.0, 0.0, 200.0]), 100.0)
+    np.testing.assert_allclose(rising, [100.0, 0.0, 100.0])
+    small = np.array([30.0, -40.0, 20.0])
+    np.testing.assert_array_equal(clip_rise_first(small, 100.0), small)
+    falling = clip_rise_first(np.array([300.0, 0.0, -400.0]), 100.0)
+    np.testing.assert_allclose(falling, [60.0, 0.0, -80.0])

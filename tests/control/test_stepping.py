@@ -8,6 +8,7 @@ Sec. III (or of this project's documented departures from it).
 from __future__ import annotations
 
 import dataclasses
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -237,3 +238,54 @@ def test_record_lazy_fields_equal_the_eager_values_and_the_record_is_frozen(mode
     with pytest.raises(AttributeError):
         _ = record.no_such_field
     assert {f.name for f in dataclasses.fields(record)} <= set(vars(record))
+
+
+def _stance(
+    left_xy: tuple[float, float],
+    right_xy: tuple[float, float],
+    com_xy: tuple[float, float],
+    velocity_xy: tuple[float, float],
+    angular_momentum_xy: tuple[float, float] = (0.0, 0.0),
+    pelvis_yaw_deg: float = 0.0,
+    mass_kg: float = 56.0,
+) -> SimpleNamespace:
+    """The fields of a DynamicsSnapshot that ReactiveStep.swing_choice reads: level feet at the
+    given ground points, the pelvis turned ``pelvis_yaw_deg`` from +x, the CoM 0.75 m high moving horizontally, the
+    centroidal angular momentum (k_x, k_y, 0)."""
+    feet = {
+        name: SimpleNamespace(position_in_world_m=np.array([*xy, 0.0]), rotation_in_world=np.eye(3))
+        for name, xy in (("left", left_xy), ("right", right_xy))
+    }
+    momentum = np.zeros(6)
+    momentum[:2] = mass_kg * np.asarray(velocity_xy)
+    momentum[3:5] = angular_momentum_xy
+    c, s = np.cos(np.radians(pelvis_yaw_deg)), np.sin(np.radians(pelvis_yaw_deg))
+    return SimpleNamespace(
+        feet=feet,
+        com_position_in_world_m=np.array([*com_xy, 0.75]),
+        centroidal_momentum=momentum,
+        mass_kg=mass_kg,
+        base_rotation_in_world=np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]),
+    )
+
+
+@pytest.mark.parametrize("pelvis_yaw_deg", [0.0, 6.3])
+def test_the_loaded_front_foot_is_not_lifted_to_shuffle(corners, pelvis_yaw_deg):
+    """Front-to-back stance after a long forward step, the body still running forward and a
+    little to the right, pitching forward (170 N forward, 60 ms after the first touchdown; the
+    pelvis had turned 6.3°, k_y puts the target at about (0.99, −0.10)). The front foot's own
+    step, kept within reach of the rear foot, would move it 6 cm and land no nearer the target
+    than its sole reaches now; lifting it would drop the body. Either the rear foot steps
+    through (pelvis straight: the target is within the margin of the front foot's line) or,
+    where that step would cross over (pelvis turned), no step is useful and the robot brakes."""
+    dynamics = _stance(
+        (-0.01, 0.096), (0.58, -0.078), (0.28, -0.027), (1.14, -0.18), (0.4, 7.9), pelvis_yaw_deg
+    )
+    swing, _, useful = ReactiveStep.swing_choice(dynamics, ControllerConfig(), corners)
+    assert swing == "left" and useful == (pelvis_yaw_deg == 0.0)
+
+
+def test_a_side_step_that_moves_the_foot_toward_the_target_is_useful(corners):
+    dynamics = _stance((0.0, 0.09), (0.0, -0.09), (0.0, 0.0), (0.0, 0.9))
+    swing, support, useful = ReactiveStep.swing_choice(dynamics, ControllerConfig(), corners)
+    assert (swing, support, useful) == ("left", "right", True)

@@ -19,12 +19,12 @@ from reactive_stepping.sim.disturbances import Push, box_sim_time_s, seeded_box_
 RUN_S = 4.0
 #: Upright again within this long after the push ends (issue 13's acceptance).
 SETTLE_MAX_S = 3.0
-#: 140 and 170 N forward fall since the joint limits are enforced (docs/stepping-robustness.md,
-#: "Still falling"): the first step lands at the reach limit while the push still acts, and the
-#: rear foot's long second swing starts while it is still loaded. Strict: a fix makes these tests
-#: fail until the marker goes.
-FORWARD_FALLS = pytest.mark.xfail(
-    reason="strong forward pushes fall after 1-2 steps (issue 15: step timing and reach)",
+#: Paper Fig. 9 says the first step grows with the push. Here the first steps of 110, 140 and
+#: 170 N all reach the leg's limit (max_step_length_m, about 0.57-0.58 m from the support foot),
+#: and the stronger pushes take a second step instead. Strict: a fix makes the test fail until
+#: the marker goes.
+FIRST_STEP_AT_REACH = pytest.mark.xfail(
+    reason="110-170 N forward: the first step reaches the 0.6 m step limit each time",
     strict=True,
 )
 #: The CoP measured from a foot's F/T sensor sits on the sole's edge when the foot rolls on that
@@ -74,8 +74,8 @@ def assert_upright_recovery(result: dict, push_end_s: float) -> None:
         (120.0, 45.0),
         (120.0, 315.0),
         (110.0, 0.0),
-        pytest.param(140.0, 0.0, marks=FORWARD_FALLS),
-        pytest.param(170.0, 0.0, marks=FORWARD_FALLS),
+        (140.0, 0.0),
+        (170.0, 0.0),
     ],
 )
 def test_stepping_recovers(force_n, direction_deg):
@@ -118,6 +118,8 @@ class _StopsAndMotors:
         (100.0, 90.0),
         (120.0, 45.0),
         (110.0, 0.0),
+        (140.0, 0.0),
+        (170.0, 0.0),
     ],
 )
 def test_no_joint_is_held_at_its_stop_and_no_motor_exceeds_its_limit(force_n, direction_deg):
@@ -141,7 +143,7 @@ def test_lateral_push_steps_without_touching_the_support_leg():
 
 @pytest.mark.parametrize(
     ("force_n", "direction_deg"),
-    [(100.0, 90.0), pytest.param(170.0, 0.0, marks=FORWARD_FALLS)],
+    [(100.0, 90.0), (170.0, 0.0)],
 )
 def test_postural_controller_falls_where_stepping_recovers(force_n, direction_deg):
     push = Push(force_n, 0.5, direction_deg, 0.5)
@@ -150,7 +152,7 @@ def test_postural_controller_falls_where_stepping_recovers(force_n, direction_de
     assert stepping_run(force_n, direction_deg)["recovered"]
 
 
-@FORWARD_FALLS
+@FIRST_STEP_AT_REACH
 def test_step_length_grows_with_the_forward_push():
     """Paper Fig. 9: the first step is longer the harder the push (110 < 140 < 170 N), by at
     least a centimetre each (today all three reach the leg's limit, about 0.57 m)."""
@@ -158,7 +160,6 @@ def test_step_length_grows_with_the_forward_push():
     assert first[1] - first[0] >= 0.01 and first[2] - first[1] >= 0.01, first
 
 
-@FORWARD_FALLS
 def test_a_push_one_step_cannot_absorb_takes_several():
     result = stepping_run(140.0, 0.0)
     assert result["recovered"]
