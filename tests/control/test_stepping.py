@@ -250,8 +250,8 @@ def _stance(
     mass_kg: float = 56.0,
 ) -> SimpleNamespace:
     """The fields of a DynamicsSnapshot that ReactiveStep.swing_choice reads: level feet at the
-    given ground points, the pelvis turned ``pelvis_yaw_deg`` from +x, the CoM 0.75 m high moving horizontally, the
-    centroidal angular momentum (k_x, k_y, 0)."""
+    given ground points, the pelvis turned ``pelvis_yaw_deg`` from +x, the CoM 0.75 m high
+    moving horizontally, the centroidal angular momentum (k_x, k_y, 0)."""
     feet = {
         name: SimpleNamespace(position_in_world_m=np.array([*xy, 0.0]), rotation_in_world=np.eye(3))
         for name, xy in (("left", left_xy), ("right", right_xy))

@@ -197,8 +197,10 @@ class SteppingConfig:
             ahead, where the swing foot hovers at full extension while the body falls; a
             reachable step lands sooner and another step follows if needed. Large = paper.
         skip_useless_steps: with "no_crossover", no step starts while the farther foot's step
-            would cross over and the nearer foot's would not be useful (ReactiveStep.swing_choice):
-            the robot brakes on its feet under postural balance until a useful step exists.
+            would cross over and the nearer foot's would not be useful (ReactiveStep.swing_choice:
+            it would not land nearer the target stepping point than that foot's sole reaches
+            now): the robot brakes on its feet under postural balance until a useful step
+            exists.
         rechoose_swing_in_preparatory: re-apply the swing-foot rule every preparatory tick
             (both feet are still down) instead of only at the trigger: the target stepping
             point keeps moving while the weight shifts, and a choice made at the trigger can

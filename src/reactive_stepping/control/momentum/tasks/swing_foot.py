@@ -5,10 +5,11 @@
 (LOCAL_WORLD_ALIGNED: the sole origin's linear acceleration and the angular one, world axes).
 Linear and angular parts are each clipped to a maximum norm a_max: a PD on a far target would
 ask for hundreds of m/s², met only by flailing the rest of the body. While the PD asks the foot
-to rise (a_z > 0), a_z and the horizontal part are clipped to a_max each. A norm clip alone would scale a far target's small upward part down with the
-rest (a target 0.8 m ahead and 0.08 m up leaves ~10 m/s² upward of 100), and the swing foot
-would skim the ground, stubbing its toe, instead of lifting. Going down, the norm clip stands:
-the foot travels while it descends instead of touching down short.
+to rise (a_z > 0), a_z and the horizontal part are clipped to a_max each. A norm clip alone
+would scale a far target's small upward part down with the rest (a target 0.8 m ahead and
+0.08 m up leaves ~10 m/s² upward of 100), and the swing foot would skim the ground, stubbing its
+toe, instead of lifting. Going down, the norm clip stands: the foot travels while it descends
+instead of touching down short.
 """
 
 from __future__ import annotations
