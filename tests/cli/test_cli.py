@@ -27,6 +27,8 @@ SUMMARY_KEYS = {
     "settle_time_s",
     "final_trunk_tilt_deg",
     "final_pelvis_tilt_deg",
+    "peak_trunk_tilt_deg",
+    "peak_pelvis_tilt_deg",
     "upper_body_pose_error_deg",
     "com_height_error",
     "foot_events",

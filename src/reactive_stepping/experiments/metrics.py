@@ -395,6 +395,10 @@ def summary(outcome: RunOutcome) -> dict[str, Any]:
         "settle_time_s": upright.settle_time_s,
         "final_trunk_tilt_deg": upright.final_trunk_tilt_deg,
         "final_pelvis_tilt_deg": upright.final_pelvis_tilt_deg,
+        # How far over the robot bent on the way (a recovery through a trunk bent double is
+        # upright at the end but not a graceful one).
+        "peak_trunk_tilt_deg": math.degrees(float(np.max(log.trunk_tilt_rad))),
+        "peak_pelvis_tilt_deg": math.degrees(float(np.max(log.pelvis_tilt_rad))),
         "upper_body_pose_error_deg": upright.upper_body_pose_error_deg,
         "com_height_error": upright.com_height_error,
         "recovery_checks": upright.checks,
