@@ -90,7 +90,7 @@ def test_target_outside_triangle_is_unchanged():
 
 
 def test_scaling_uses_area_centroid_not_vertex_mean():
-    # Two soles side by side, one 0.5 mm behind: Qhull keeps near-collinear inner corners,
+    # Two soles side by side, one 0.5 mm behind: the hull keeps near-collinear inner corners,
     # bunching vertices on one side. The scaled polygon must stay centred.
     left = np.array([[0.11, 0.145], [-0.11, 0.145], [-0.11, 0.035], [0.11, 0.035]])
     right = left * [1, -1] + [0.0005, 0.0]
