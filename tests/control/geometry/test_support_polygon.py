@@ -132,3 +132,14 @@ def test_signed_distance_and_clamp_agree():
             assert abs(polygon.signed_distance(clamped)) < 1e-12
         else:
             np.testing.assert_array_equal(clamped, p)
+
+
+@pytest.mark.parametrize("point", [(math.nan, 0.0), (0.0, math.inf), (-math.inf, math.inf)])
+def test_a_point_that_is_not_finite_is_not_contained(point):
+    assert not SupportPolygon.from_points(SOLE).contains(point)
+
+
+def test_contains_is_signed_distance_not_positive_on_the_boundary():
+    square = SupportPolygon.from_points(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]))
+    for point in [(0.0, 0.0), (0.5, 0.0), (1.0, 0.3), (1.0 + 1e-12, 0.5), (0.5, 1.0 - 1e-12)]:
+        assert square.contains(point) == (square.signed_distance(point) <= 0.0)

@@ -33,20 +33,21 @@ def convex_hull(points: Sequence[Sequence[float]]) -> list[tuple[float, float]]:
     if not all(math.isfinite(x) and math.isfinite(y) for x, y in pts):
         raise ValueError("support polygon points must be finite")
 
-    def chain(ordered: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
-        # Keep only left turns: a point that makes a right turn, runs straight on or repeats the
-        # last one pops it.
+    # Andrew's monotone chain, the lower then the upper half: only left turns are kept (a point
+    # that makes a right turn, runs straight on or repeats the last one pops it).
+    hull: list[tuple[float, float]] = []
+    for ordered in (pts, pts[::-1]):
         kept: list[tuple[float, float]] = []
-        for x, y in ordered:
+        for point in ordered:
+            x, y = point
             while len(kept) >= 2:
-                (ax, ay), (bx, by) = kept[-2], kept[-1]
+                ax, ay = kept[-2]
+                bx, by = kept[-1]
                 if (bx - ax) * (y - ay) - (by - ay) * (x - ax) > 0.0:
                     break
                 kept.pop()
-            kept.append((x, y))
-        return kept
-
-    hull = chain(pts)[:-1] + chain(pts[::-1])[:-1]
+            kept.append(point)
+        hull += kept[:-1]
     if len(hull) < 3:
         raise ValueError("support polygon points span no area: they are collinear")
     ys = [y for _, y in hull]
@@ -73,9 +74,21 @@ class SupportPolygon:
     vertices: np.ndarray
     #: the vertices as plain floats, for the point tests
     _xy: tuple[tuple[float, float], ...] = field(init=False, repr=False, compare=False)
+    #: whether an edge has no length (a polygon scaled to a point): distances are then NaN
+    _flat: bool = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "_xy", tuple((x, y) for x, y in self.vertices.tolist()))
+        self._set_xy(tuple((x, y) for x, y in self.vertices.tolist()))
+
+    def _set_xy(self, xy: tuple[tuple[float, float], ...]) -> None:
+        object.__setattr__(self, "_xy", xy)
+        x0, y0 = xy[-1] if xy else (0.0, 0.0)
+        flat = False
+        for x1, y1 in xy:
+            ex, ey = x1 - x0, y1 - y0
+            flat = flat or ex * ex + ey * ey == 0.0
+            x0, y0 = x1, y1
+        object.__setattr__(self, "_flat", flat)
 
     @classmethod
     def from_points(cls, points_xy: np.ndarray | Sequence[Sequence[float]]) -> SupportPolygon:
@@ -91,7 +104,7 @@ class SupportPolygon:
         """The polygon of :func:`convex_hull`'s vertices (without converting them back)."""
         polygon = cls.__new__(cls)
         object.__setattr__(polygon, "vertices", np.array(hull))
-        object.__setattr__(polygon, "_xy", tuple(hull))
+        polygon._set_xy(tuple(hull))
         return polygon
 
     @property
@@ -154,8 +167,15 @@ class SupportPolygon:
         return distance if self._outside(px, py) else -distance
 
     def contains(self, point_xy: Point) -> bool:
-        """Whether the point is inside or on the boundary."""
-        return self.signed_distance(point_xy) <= 0.0
+        """Whether the point is inside or on the boundary: ``signed_distance <= 0``, False for a
+        point that is not finite."""
+        px, py = float(point_xy[0]), float(point_xy[1])
+        if self._flat or not (math.isfinite(px) and math.isfinite(py)):
+            return False  # the distance is NaN
+        if not self._outside(px, py):
+            return True
+        # A rounding-level right turn of a point on the boundary: the distance is exactly 0.
+        return self._nearest_on_boundary(px, py)[2] <= 0.0
 
     def clamp(self, point_xy: Point) -> np.ndarray:
         """The point itself if inside, else the nearest point of the boundary (2,)."""
