@@ -143,3 +143,14 @@ def test_contains_is_signed_distance_not_positive_on_the_boundary():
     square = SupportPolygon.from_points(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]))
     for point in [(0.0, 0.0), (0.5, 0.0), (1.0, 0.3), (1.0 + 1e-12, 0.5), (0.5, 1.0 - 1e-12)]:
         assert square.contains(point) == (square.signed_distance(point) <= 0.0)
+
+
+def test_scaled_about_the_area_centroid():
+    polygon = soles_polygon(
+        [np.zeros(3), np.array([0.25, -0.2, 0.0])], [_yaw(0.3), _yaw(-0.2)], [SOLE, SOLE]
+    )
+    c = polygon.centroid
+    scaled = polygon.scaled(0.7)
+    np.testing.assert_allclose(scaled.vertices, c + 0.7 * (polygon.vertices - c), atol=1e-15)
+    np.testing.assert_allclose(scaled.centroid, c, atol=1e-12)
+    assert scaled.contains(c) and not scaled.contains(polygon.vertices[0])

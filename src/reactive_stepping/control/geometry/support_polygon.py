@@ -110,22 +110,30 @@ class SupportPolygon:
     @property
     def centroid(self) -> np.ndarray:
         """Area centroid: c = Σ (v_i + v_{i+1}) (v_i × v_{i+1}) / (6 A)."""
+        return np.array(self._centroid_xy())
+
+    def _centroid_xy(self) -> tuple[float, float]:
         xy = self._xy
         area2 = sx = sy = 0.0
-        for i, (x0, y0) in enumerate(xy):
-            x1, y1 = xy[i + 1] if i + 1 < len(xy) else xy[0]
+        x0, y0 = xy[0]
+        for x1, y1 in xy[1:] + xy[:1]:  # the edges v_i → v_{i+1} from the first vertex on
             cross = x0 * y1 - x1 * y0
             area2 += cross
             sx += (x0 + x1) * cross
             sy += (y0 + y1) * cross
+            x0, y0 = x1, y1
         if abs(area2) < 2e-12:
-            return self.vertices.mean(axis=0)
-        return np.array([sx / (3.0 * area2), sy / (3.0 * area2)])
+            return sum(x for x, _ in xy) / len(xy), sum(y for _, y in xy) / len(xy)
+        return sx / (3.0 * area2), sy / (3.0 * area2)
 
     def scaled(self, factor: float) -> SupportPolygon:
         """The polygon scaled by ``factor`` about its area centroid."""
-        c = self.centroid
-        return SupportPolygon(c + factor * (self.vertices - c))
+        cx, cy = self._centroid_xy()
+        polygon = SupportPolygon.__new__(SupportPolygon)
+        xy = tuple((cx + factor * (x - cx), cy + factor * (y - cy)) for x, y in self._xy)
+        object.__setattr__(polygon, "vertices", np.array(xy))
+        polygon._set_xy(xy)
+        return polygon
 
     def _outside(self, px: float, py: float) -> bool:
         """Whether p lies strictly to the right of an edge (counter-clockwise: outside)."""
