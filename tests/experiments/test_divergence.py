@@ -72,3 +72,34 @@ def test_gains_of_the_wrong_sign_or_size_are_refused(key: str, value: object) ->
     config = apply_overrides(ControllerConfig(), {key: value})
     with pytest.raises(InvalidInputError, match=key.split(".")[-1]):
         validate_config(config)
+
+
+def _diverging_after(time_s: float):
+    """A check_diverged that also calls every state from ``time_s`` on a divergence."""
+
+    def check(state, previous_time_s, start_xy):
+        check_diverged(state, previous_time_s, start_xy)
+        if float(state.time_s) >= time_s:
+            raise SimulationDivergedError(f"the simulation diverged at t = {state.time_s:.3f} s")
+
+    return check
+
+
+def test_a_divergence_after_a_fall_ends_the_run_as_fallen(monkeypatch) -> None:
+    """The fall, detected on valid states, is the result; what the engine does with the robot on
+    the floor afterwards (Bullet can blow up there) is not simulated on. Before a fall a
+    divergence is an error."""
+    from reactive_stepping.experiments import closed_loop
+    from reactive_stepping.experiments.scenario import Scenario
+    from reactive_stepping.sim.disturbances import Push
+
+    scenario = Scenario(controller="postural", sim_time_s=3.0, pushes=(Push(170.0, 0.5, 0.0, 0.5),))
+    plain = closed_loop.run_scenario(scenario)
+    assert plain.fell and plain.fall_time_s is not None
+    monkeypatch.setattr(closed_loop, "check_diverged", _diverging_after(plain.fall_time_s + 0.1))
+    cut = closed_loop.run_scenario(scenario)
+    assert cut.fell and cut.fall_time_s == plain.fall_time_s
+    assert cut.log.time_s[-1] < plain.fall_time_s + 0.1 <= plain.log.time_s[-1]
+    monkeypatch.setattr(closed_loop, "check_diverged", _diverging_after(0.2))
+    with pytest.raises(SimulationDivergedError):
+        closed_loop.run_scenario(scenario)

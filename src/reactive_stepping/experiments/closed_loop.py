@@ -18,6 +18,7 @@ import pinocchio as pin
 from ..config import apply_overrides
 from ..control.config import ControllerConfig
 from ..control.controller import BalanceController, ControlRecord
+from ..errors import SimulationDivergedError
 from ..model.description import load_robot
 from ..model.dynamics import RobotModel
 from ..model.state import FootSensing
@@ -188,8 +189,6 @@ def check_diverged(state: Any, previous_time_s: float, start_xy: np.ndarray) -> 
     """Raise :class:`SimulationDivergedError` if ``state`` is not a state a robot can be in:
     non-finite values, time gone back (the engine reset itself), or speeds and distances past
     the limits above."""
-    from ..errors import SimulationDivergedError
-
     t = float(state.time_s)
     base = state.base_position_in_world_m
     problem = None
@@ -266,7 +265,15 @@ def run_scenario(
         out = ctrl.step(state)
         sim.step(out.torques_nm)
         state = sim.read_state()
-        check_diverged(state, previous_time, start_xy)
+        try:
+            check_diverged(state, previous_time, start_xy)
+        except SimulationDivergedError:
+            if fall_time is None:
+                raise
+            # Fallen already, on valid states: the fall is the result. What the engine does
+            # with a robot flailing on the floor afterwards (Bullet can blow up there) is not
+            # simulated on; the run ends at the last valid tick.
+            break
         previous_time = float(state.time_s)
         log.time_s.append(state.time_s)
         log.records.append(out.record)
