@@ -16,7 +16,7 @@ import pytest
 
 from reactive_stepping.experiments import envelope as env
 from reactive_stepping.experiments.scenario import Scenario
-from reactive_stepping.viz.envelope_plot import plot_envelope, plot_timing
+from reactive_stepping.viz.envelope_plot import plot_envelope, plot_envelopes, plot_timing
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 #: Fake limits (N) per controller; backward pushes (|θ| > 90°) get 80 % of it.
@@ -179,6 +179,11 @@ def test_outputs_csv_and_figure(fake, tmp_path):
     png = tmp_path / "envelope.png"
     plot_envelope(data, png)
     assert png.read_bytes()[:8] == PNG_MAGIC
+    both = tmp_path / "engines.png"
+    plot_envelopes([data, {**data, "engine": "bullet"}], both)  # two engines on one plot
+    assert both.read_bytes()[:8] == PNG_MAGIC
+    with pytest.raises(ValueError, match="no envelope"):
+        plot_envelopes([], tmp_path / "none.png")
 
 
 def test_progress_bar_counts_jobs(fake, tmp_path, capsys):

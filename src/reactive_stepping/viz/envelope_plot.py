@@ -34,6 +34,18 @@ def _closed(angles_deg: list[float], radii: list[float]) -> tuple[np.ndarray, np
 
 def plot_envelope(result: dict[str, Any], path: str | Path) -> None:
     """Write the envelope figure of an :func:`~..experiments.envelope.envelope` result."""
+    plot_envelopes([result], path)
+
+
+def plot_envelopes(results: list[dict[str, Any]], path: str | Path) -> None:
+    """Write one polar figure of several envelope results of the same robot and push (e.g. the
+    same sweep in MuJoCo and in Bullet): each controller's curve labelled with its engine when
+    the results come from more than one engine, solid for the first result, dashed after."""
+    if not results:
+        raise ValueError("no envelope results to plot")
+    result = results[0]
+    engines = [r.get("engine", "mujoco") for r in results]
+    several = len(set(engines)) > 1
     fig = plt.figure(figsize=(7.5, 7.0))
     ax: Any = fig.add_subplot(projection="polar")  # a PolarAxes
     ax.set_theta_zero_location("N")
@@ -43,20 +55,23 @@ def plot_envelope(result: dict[str, Any], path: str | Path) -> None:
     for key, label, style in _BOUNDS:
         a, r = _closed(angles, [c[key] for c in curve])
         ax.plot(a, r, style, color="0.35", linewidth=1.2, label=label)
-    for controller in result["controllers"]:
-        rows = result["results"][controller]
-        a, r = _closed([x["direction_deg"] for x in rows], [x["delta_v_mps"] for x in rows])
-        ax.plot(a, r, "o-", markersize=4, linewidth=1.8, label=controller)
-        holes = [x for x in rows if x["holes_n"]]
-        if holes:
-            ax.plot(
-                np.radians([x["direction_deg"] for x in holes]),
-                [x["delta_v_mps"] for x in holes],
-                "x",
-                color="red",
-                markersize=9,
-                label=f"{controller}: hole below max",
-            )
+    for index, (one, engine) in enumerate(zip(results, engines, strict=True)):
+        for controller in one["controllers"]:
+            rows = one["results"][controller]
+            a, r = _closed([x["direction_deg"] for x in rows], [x["delta_v_mps"] for x in rows])
+            label = f"{controller} ({engine})" if several else controller
+            style = "o-" if index == 0 else "s--"
+            ax.plot(a, r, style, markersize=4, linewidth=1.8, label=label)
+            holes = [x for x in rows if x["holes_n"]]
+            if holes:
+                ax.plot(
+                    np.radians([x["direction_deg"] for x in holes]),
+                    [x["delta_v_mps"] for x in holes],
+                    "x",
+                    color="red",
+                    markersize=9,
+                    label=f"{label}: hole below max",
+                )
     for point in result["paper_points"]:
         ax.plot(
             np.radians(point["direction_deg"]),
@@ -74,8 +89,9 @@ def plot_envelope(result: dict[str, Any], path: str | Path) -> None:
         )
     push = result["push"]
     bound = result["bound"]
+    where = f" ({', '.join(dict.fromkeys(engines))})"
     ax.set_title(
-        f"{result['robot']}: largest recovered Δv (m/s), {push['duration_s']:g} s push on "
+        f"{result['robot']}{where}: largest recovered Δv (m/s), {push['duration_s']:g} s push on "
         f"{push['body']}\nLIP: z₀ = {bound['com_height_m']:.3f} m, "
         f"l_max = {bound['max_step_length_m']:g} m, Δt_s = {bound['step_time_s']:g} s",
         fontsize=10,
