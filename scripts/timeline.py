@@ -11,6 +11,7 @@ and phase changes are always printed.
 from __future__ import annotations
 
 import argparse
+
 import numpy as np
 
 from reactive_stepping.config import parse_set_options
@@ -61,7 +62,7 @@ def main() -> None:
             f"{r.com_position_m[2]:.3f}) v({r.com_velocity_mps[0]:+.2f},"
             f"{r.com_velocity_mps[1]:+.2f})  {feet}  sdes {_xy(r.target_step_m)}"
             f"  sproj {_xy(r.swing_target_m)}"
-            f"{' z%.3f' % r.swing_target_m[2] if r.swing_target_m is not None else ''}"
+            f"{f' z{r.swing_target_m[2]:.3f}' if r.swing_target_m is not None else ''}"
             f"{'  TOUCHDOWN' if r.touchdown else ''}"
         )
     result = summary(outcome)
