@@ -14,8 +14,10 @@ from typing import Any
 
 import pytest
 
+from reactive_stepping.errors import SimulationDivergedError
 from reactive_stepping.experiments import envelope as env
 from reactive_stepping.experiments.scenario import Scenario
+from reactive_stepping.sim.disturbances import Push
 from reactive_stepping.viz.envelope_plot import plot_envelope, plot_envelopes, plot_timing
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -23,6 +25,8 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 LIMITS = {"postural": 90.0, "stepping": 200.0, "capture-point": 150.0}
 #: The fake stepping controller also fails in this band: a hole.
 HOLE_BAND_N = (60.0, 70.0)
+#: The real simulate, before the ``fake`` fixture replaces it.
+REAL_SIMULATE = env.simulate
 
 
 class FakeSimulation:
@@ -288,3 +292,30 @@ def test_ray_executor_gives_the_same_json(tmp_path: Path):
         ray.shutdown()
     assert env.result_json(remote) == env.result_json(local)
     assert remote["_simulated"] == local["_simulated"] > 0
+
+
+def test_a_diverged_run_is_an_error_never_a_success(fake, tmp_path, monkeypatch):
+    """A run whose simulation diverged before any fall is no result: recorded with its error,
+    it counts as a failure under both criteria, and the envelope lists it (errors_n)."""
+    from reactive_stepping.experiments import closed_loop
+
+    def blow_up(scenario: Scenario, *args: Any, **kwargs: Any) -> Any:
+        raise SimulationDivergedError("the simulation diverged at t = 1.6 s (test)")
+
+    monkeypatch.setattr(closed_loop, "run_scenario", blow_up)
+    record = REAL_SIMULATE(Scenario(controller="postural", pushes=(Push(80.0, 0.5, 0.0, 0.5),)))
+    assert "diverged" in record["error"]
+    assert not env.succeeded(record, "recovered") and not env.succeeded(record, "not_fallen")
+
+    def mixed(scenario: Scenario) -> dict[str, Any]:
+        return dict(record) if scenario.pushes[-1].force_n >= 80.0 else fake(scenario)
+
+    monkeypatch.setattr(env, "simulate", mixed)
+    for criterion in ("recovered", "not_fallen"):
+        settings = env.SweepSettings(criterion=criterion)
+        spec = small_spec(controllers=("postural",), settings=settings)
+        result = env.envelope(spec, str(tmp_path / criterion), progress=False)
+        for row in result["results"]["postural"]:
+            assert row["max_force_n"] < 80.0
+            assert row["errors_n"] and min(row["errors_n"]) >= 80.0
+        assert "diverged at" in env.format_envelope(result)

@@ -44,7 +44,13 @@ from ..atomic import write_atomic
 from ..config import to_dict
 from ..control.behaviors.capture_point import capture_point_config, config_dict, split_overrides
 from ..control.config import ControllerConfig
-from ..errors import InvalidInputError, UnknownNameError, require_non_negative, require_positive
+from ..errors import (
+    InvalidInputError,
+    SimulationDivergedError,
+    UnknownNameError,
+    require_non_negative,
+    require_positive,
+)
 from ..sim.disturbances import Push
 from .capturability import CapturabilityBounds, robot_bounds
 from .executor import Progress, run_jobs
@@ -120,7 +126,20 @@ def simulate(scenario: Scenario) -> dict[str, Any]:
     from .closed_loop import run_scenario
     from .metrics import summary
 
-    outcome = run_scenario(scenario)
+    try:
+        outcome = run_scenario(scenario)
+    except SimulationDivergedError as exc:
+        # Not a result (the engine blew up before any fall): recorded as an error, which never
+        # counts as a success under either criterion and is reported with its force.
+        return {
+            "error": str(exc),
+            "recovered": False,
+            "survived": False,
+            "fell": False,
+            "settle_time_s": None,
+            "final_trunk_tilt_deg": None,
+            "steps": 0,
+        }
     s = summary(outcome)
     return {
         "recovered": bool(s["recovered"]),
@@ -164,7 +183,10 @@ def cached_run(scenario: Scenario, cache_dir: str | None) -> tuple[dict[str, Any
 
 
 def succeeded(record: dict[str, Any], criterion: str) -> bool:
-    """Whether a run counts as a recovery under ``criterion``."""
+    """Whether a run counts as a recovery under ``criterion`` (a run that ended in an error
+    never does)."""
+    if record.get("error"):
+        return False
     return bool(record["recovered"]) if criterion == "recovered" else not record["fell"]
 
 
@@ -337,7 +359,13 @@ def bisect_direction(job: BisectionJob) -> dict[str, Any]:
             recovered(lo * i / (job.hole_checks + 1))
     holes = sorted(f for f, r in runs.items() if f < lo and not succeeded(r, settings.criterion))
     at_max = runs.get(_force(lo))
-    mass = next(iter(runs.values()))["total_mass_kg"]
+    masses = [r["total_mass_kg"] for r in runs.values() if "total_mass_kg" in r]
+    if not masses:
+        first = runs[min(runs)]
+        raise SimulationDivergedError(
+            f"{job.controller} at {job.direction_deg:g}°: {first['error']}"
+        )
+    mass = masses[0]
     impulse = lo * settings.duration_s
     return {
         "controller": job.controller,
@@ -350,6 +378,7 @@ def bisect_direction(job: BisectionJob) -> dict[str, Any]:
         "steps_at_max": at_max["steps"] if at_max is not None else 0,
         **{f"{key}_at_max": at_max[key] if at_max is not None else None for key in AT_MAX_FIELDS},
         "holes_n": holes,
+        "errors_n": sorted(f for f, r in runs.items() if r.get("error")),
         "runs": [
             {
                 "force_n": f,
@@ -359,6 +388,7 @@ def bisect_direction(job: BisectionJob) -> dict[str, Any]:
                 "steps": runs[f]["steps"],
                 "settle_time_s": runs[f]["settle_time_s"],
                 "final_trunk_tilt_deg": runs[f]["final_trunk_tilt_deg"],
+                "error": runs[f].get("error"),
             }
             for f in sorted(runs)
         ],
@@ -536,6 +566,7 @@ ENVELOPE_CSV_FIELDS = (
     "settle_time_s_at_max",
     "final_trunk_tilt_deg_at_max",
     "holes_n",
+    "errors_n",
     "bound_no_step_mps",
     "bound_one_step_mps",
     "bound_n_steps_mps",
@@ -570,6 +601,7 @@ def envelope_csv(result: dict[str, Any]) -> str:
                     _blank_none(r["settle_time_s_at_max"]),
                     _blank_none(r["final_trunk_tilt_deg_at_max"]),
                     " ".join(f"{h:g}" for h in r["holes_n"]),
+                    " ".join(f"{h:g}" for h in r.get("errors_n", [])),
                     b["no_step"],
                     b["one_step"],
                     b["n_steps"],
@@ -605,6 +637,8 @@ def format_envelope(result: dict[str, Any]) -> str:
             q = r["ratio_to_bound"]
             capped = "+" if r["capped"] else " "
             holes = ", ".join(f"{h:g}" for h in r["holes_n"]) or "-"
+            if r.get("errors_n"):
+                holes += " (diverged at " + ", ".join(f"{h:g}" for h in r["errors_n"]) + " N)"
             settle, trunk = r.get("settle_time_s_at_max"), r.get("final_trunk_tilt_deg_at_max")
             lines.append(
                 f"{controller:<14}{r['direction_deg']:>7.1f}{r['max_force_n']:>8.1f}{capped}"
