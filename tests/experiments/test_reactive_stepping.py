@@ -203,7 +203,7 @@ def test_ten_seeded_boxes_from_random_directions_leave_the_robot_standing():
 
 
 @pytest.mark.xfail(
-    reason="a second push during the first step's lifting falls since the redesign (issue 15)",
+    reason="a second push during the first step's lifting: survived, not at rest by 4 s (issue 15)",
     strict=True,
 )
 def test_a_second_push_during_lifting_is_followed():
