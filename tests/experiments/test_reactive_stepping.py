@@ -7,6 +7,7 @@ CoP inside the soles, torques within limits and finite.
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 import pytest
@@ -26,14 +27,6 @@ SETTLE_MAX_S = 3.0
 FIRST_STEP_AT_REACH = pytest.mark.xfail(
     reason="110-170 N forward: the first step reaches the 0.6 m step limit each time",
     strict=True,
-)
-#: 110 N forward: while braking on the front foot after its step, postural balance swings the
-#: left arm up over the head to turn the trunk back; the hard QP is infeasible for ~70 ms, the
-#: joint limits are softened and the shoulders and clavicles sit on their stops for 83 of 4000
-#: ticks (docs/stepping-robustness.md, "Still falling"). Strict: a fix makes the test fail until
-#: the marker goes.
-ARMS_ON_STOPS = pytest.mark.xfail(
-    reason="110 N forward: arms on their stops for 2 % of the ticks (issue 12)", strict=True
 )
 #: The CoP measured from a foot's F/T sensor sits on the sole's edge when the foot rolls on that
 #: edge, and then reads up to ~6 mm beyond it: the formula p = o + (−τ_y, τ_x)/f_z assumes a
@@ -125,7 +118,7 @@ class _StopsAndMotors:
         (100.0, 180.0),
         (100.0, 90.0),
         (120.0, 45.0),
-        pytest.param(110.0, 0.0, marks=ARMS_ON_STOPS),
+        (110.0, 0.0),
         (140.0, 0.0),
         (170.0, 0.0),
     ],
@@ -169,12 +162,14 @@ def test_step_length_grows_with_the_forward_push():
 
 
 def test_a_push_one_step_cannot_absorb_takes_several():
-    result = stepping_run(140.0, 0.0)
-    assert result["recovered"]
+    """130 N × 0.5 s toward the back-left (157.5°): two steps, each one with the push."""
+    result = stepping_run(130.0, 157.5)
+    assert_upright_recovery(result, 1.0)
     assert result["steps"] >= 2
-    # Each step goes forward, with the push.
+    push = np.array([math.cos(math.radians(157.5)), math.sin(math.radians(157.5))])
     for event in result["step_events"]:
-        assert event["touchdown_position_m"][0] > event["liftoff_position_m"][0]
+        moved = np.subtract(event["touchdown_position_m"], event["liftoff_position_m"])[:2]
+        assert float(moved @ push) > 0.1
 
 
 def test_diagonal_push_without_collision_avoidance_hits_the_support_leg():

@@ -50,6 +50,15 @@ class MomentumControllerConfig:
             clipped to these norms (a human swing foot peaks near 30-50 m/s²).
         pelvis_kp / pelvis_kd: pelvis orientation PD toward upright (1/s², 1/s); not in the paper,
             whose k_d = 0 damps rotation but does not restore the trunk's attitude after a lean.
+            ω² and 2ω (critically damped) with ω = √(g / z₀) = 3.5 rad/s, the bundled robot's
+            inverted-pendulum frequency: the trunk is turned back no faster than the body can be
+            carried by its feet. With 100 and 20 s⁻¹ (stop 12) the task asked for up to
+            100 rad/s² after a strong push, which the ground cannot give once the CoP is at the
+            sole's edge; the QP met it by whipping the arms (elbows at 24 rad/s) into their
+            stops (110 N forward: 2 % of the ticks), and in a wide stance, where the pelvis
+            cannot be quite level at the standing CoM height, its standing demand made the upper
+            body creep from its pose at 4°/s (100 N backward: not recovered at 6 s).
+            (docs/stepping-robustness.md, change 7.)
         upper_body_kp / upper_body_kd: θ̈_d^u = Kp (θ_default − θ) − Kd θ̇ (paper: "the upper
             body maintains the default pose").
         posture_kp / posture_kd: gains of the weak whole-body posture term.
@@ -98,8 +107,8 @@ class MomentumControllerConfig:
     swing_rotation_kd: float = 100.0
     swing_max_acceleration_mps2: float = 100.0
     swing_max_angular_acceleration_radps2: float = 1000.0
-    pelvis_kp: float = 100.0
-    pelvis_kd: float = 20.0
+    pelvis_kp: float = 12.3
+    pelvis_kd: float = 7.0
     upper_body_kp: float = 100.0
     upper_body_kd: float = 20.0
     posture_kp: float = 25.0
