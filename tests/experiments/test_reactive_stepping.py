@@ -197,10 +197,6 @@ def test_ten_seeded_boxes_from_random_directions_leave_the_robot_standing():
     assert result["max_cop_outside_sole"] <= COP_TOLERANCE_M
 
 
-@pytest.mark.xfail(
-    reason="a second push during the first step's lifting: survived, not at rest by 4 s (issue 15)",
-    strict=True,
-)
 def test_a_second_push_during_lifting_is_followed():
     first = Push(110.0, 0.5, 0.0, 0.5)
     second = Push(60.0, 0.3, 45.0, 0.75)  # arrives while the first step's foot is in the air
