@@ -32,7 +32,9 @@ def test_capture_point_stepping_recovers_a_push_postural_balance_cannot():
         run_scenario(Scenario(controller="postural", sim_time_s=3.0, pushes=(BACKWARD,)))
     )
     assert postural["fell"]
-    outcome = run_scenario(Scenario(controller="capture-point", sim_time_s=4.0, pushes=(BACKWARD,)))
+    # 6 s: the baseline's second step lands late and, with the pelvis task at the pendulum's
+    # frequency (stop 13), its trunk is upright again 3.0 s after the push (at 4 s: 5.3°).
+    outcome = run_scenario(Scenario(controller="capture-point", sim_time_s=6.0, pushes=(BACKWARD,)))
     result = summary(outcome)
     assert not result["fell"], result["fall_reason"]
     assert result["recovered"], result["recovery_checks"]
