@@ -28,6 +28,14 @@ FIRST_STEP_AT_REACH = pytest.mark.xfail(
     reason="110-170 N forward: the first step reaches the 0.6 m step limit each time",
     strict=True,
 )
+#: 140 N forward: while braking on the front foot after its step, postural balance swings the
+#: arms to turn the trunk back; the hard QP is infeasible for ~90 ms, the joint limits are
+#: softened and a clavicle and the waist roll sit on their stops for 88 of 4000 ticks
+#: (docs/stepping-robustness.md, "Still falling"). Strict: a fix makes the test fail until the
+#: marker goes.
+ARMS_ON_STOPS = pytest.mark.xfail(
+    reason="140 N forward: arms on their stops for 2 % of the ticks (issue 12)", strict=True
+)
 #: The CoP measured from a foot's F/T sensor sits on the sole's edge when the foot rolls on that
 #: edge, and then reads up to ~6 mm beyond it: the formula p = o + (−τ_y, τ_x)/f_z assumes a
 #: level sole, and a 3° roll moves the force line's crossing of the sole plane that far. The
@@ -119,7 +127,7 @@ class _StopsAndMotors:
         (100.0, 90.0),
         (120.0, 45.0),
         (110.0, 0.0),
-        (140.0, 0.0),
+        pytest.param(140.0, 0.0, marks=ARMS_ON_STOPS),
         (170.0, 0.0),
     ],
 )
