@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 from types import SimpleNamespace
+from typing import cast
 
 import numpy as np
 import pytest
@@ -248,7 +249,7 @@ def _stance(
     angular_momentum_xy: tuple[float, float] = (0.0, 0.0),
     pelvis_yaw_deg: float = 0.0,
     mass_kg: float = 56.0,
-) -> SimpleNamespace:
+) -> DynamicsSnapshot:
     """The fields of a DynamicsSnapshot that ReactiveStep.swing_choice reads: level feet at the
     given ground points, the pelvis turned ``pelvis_yaw_deg`` from +x, the CoM 0.75 m high
     moving horizontally, the centroidal angular momentum (k_x, k_y, 0)."""
@@ -260,13 +261,14 @@ def _stance(
     momentum[:2] = mass_kg * np.asarray(velocity_xy)
     momentum[3:5] = angular_momentum_xy
     c, s = np.cos(np.radians(pelvis_yaw_deg)), np.sin(np.radians(pelvis_yaw_deg))
-    return SimpleNamespace(
+    stand_in = SimpleNamespace(
         feet=feet,
         com_position_in_world_m=np.array([*com_xy, 0.75]),
         centroidal_momentum=momentum,
         mass_kg=mass_kg,
         base_rotation_in_world=np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]),
     )
+    return cast(DynamicsSnapshot, stand_in)
 
 
 @pytest.mark.parametrize("pelvis_yaw_deg", [0.0, 6.3])
