@@ -24,6 +24,7 @@ from scipy.spatial.transform import Rotation
 from reactive_stepping.control.config import MomentumControllerConfig
 from reactive_stepping.control.inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
 from reactive_stepping.control.momentum import MomentumController, MomentumControlResult
+from reactive_stepping.control.momentum.context import knee_ranges
 from reactive_stepping.control.momentum.limits import joint_position
 from reactive_stepping.control.momentum.problem import assemble
 from reactive_stepping.control.momentum.tasks.swing_foot import clip_rise_first
@@ -301,6 +302,19 @@ def test_a_knee_straightening_fast_onto_its_stop_is_braked(model, controller):
         allowed_velocity = (0.05 - cfg.joint_limit_margin_rad) / cfg.joint_limit_time_constant_s
         needed = (-allowed_velocity + 3.0) / cfg.joint_limit_response_s
         assert result.joint_accelerations[k] >= needed - 1e-6, (foot, result.relaxed)
+
+
+def test_knees_are_kept_on_their_flexed_side_of_straight(model):
+    """The QP's knee range ends at straight (0) on the side away from the standing bend; the
+    other joints keep their stops (the bundled robot's knee stop is at straight already)."""
+    lower, upper = knee_ranges(model)
+    stops_lower, stops_upper = model.joint_position_limits_rad
+    knees = [model.joint_velocity_index(f"{foot}_knee") - 6 for foot in ("left", "right")]
+    assert model.default_joint_positions()[knees].min() > 0.0
+    assert np.all(lower[knees] == np.maximum(stops_lower[knees], 0.0))
+    others = np.setdiff1d(np.arange(model.nv - 6), knees)
+    assert np.array_equal(lower[others], stops_lower[others])
+    assert np.array_equal(upper, stops_upper)
 
 
 def test_assembled_qp_is_the_sum_of_the_task_objectives(model, controller):

@@ -378,3 +378,13 @@ def test_unreadable_collision_mesh_becomes_the_bodys_inertia_box(
     assert "torso_link.dae" in description.mjcf_path.read_text()  # the header's notes name it
     shipped = mujoco.MjModel.from_xml_path(str(g1.mjcf_path))
     assert m.body_subtreemass[1] == pytest.approx(shipped.body_subtreemass[1], rel=1e-12)
+
+
+def test_the_g1_knee_range_stops_at_straight() -> None:
+    """The G1's knee stops allow 5° of hyperextension (−0.087 rad); the QP's range ends at 0."""
+    from reactive_stepping.control.momentum.context import knee_ranges
+
+    model = RobotModel(load_robot("g1"))
+    k = model.joint_velocity_index("left_knee_joint") - 6
+    assert model.joint_position_limits_rad[0][k] < 0.0
+    assert knee_ranges(model)[0][k] == 0.0

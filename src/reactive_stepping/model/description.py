@@ -61,6 +61,8 @@ class FootDescription:
         force_sensor: MJCF force sensor (3 values) measuring the ground reaction on the sole.
         torque_sensor: MJCF torque sensor (3 values) at the same site.
         leg_joints: joint names from hip to ankle of this leg.
+        knee_joint: the leg joint that flexes the knee (straight at 0, bent toward the sign of
+            its standing angle), or None if the leg has no knee to name.
     """
 
     name: str
@@ -71,6 +73,7 @@ class FootDescription:
     force_sensor: str
     torque_sensor: str
     leg_joints: tuple[str, ...]
+    knee_joint: str | None = None
 
     @property
     def sole_corners_in_sole(self) -> np.ndarray:
@@ -246,6 +249,7 @@ def _load_mjcf_robot(name: str, raw: dict[str, Any], toml_path: Path) -> RobotDe
             force_sensor=f["force_sensor"],
             torque_sensor=f["torque_sensor"],
             leg_joints=tuple(f["leg_joints"]),
+            knee_joint=f.get("knee_joint"),
         )
         for f in raw["feet"]
     )
@@ -326,6 +330,7 @@ def _load_urdf_robot(name: str, raw: dict[str, Any], toml_path: Path) -> RobotDe
                 force_sensor=f"{foot}_sole_force",
                 torque_sensor=f"{foot}_sole_torque",
                 leg_joints=tuple(f.get("leg_joints", derived)),
+                knee_joint=f.get("knee_joint"),
             )
         )
     in_legs = {j for foot in feet for j in foot.leg_joints}
@@ -451,6 +456,15 @@ def _validate(d: RobotDescription) -> None:
         raise RobotDescriptionError(
             f"{d.name}: leg joints and upper-body joints must partition the joints once each "
             f"(unassigned: {missing})"
+        )
+    stray_knees = [
+        f.knee_joint
+        for f in d.feet
+        if f.knee_joint is not None and f.knee_joint not in f.leg_joints
+    ]
+    if stray_knees:
+        raise RobotDescriptionError(
+            f"{d.name}: knee_joint not in its foot's leg_joints: {stray_knees}"
         )
     no_motor = sorted(known - set(d.torque_limits_nm))
     if no_motor:

@@ -22,7 +22,9 @@ class RobotConstants:
         upper_body_indices: indices in v of the upper-body joints.
         default_joint_positions_rad: the standing pose θ₀ (nv − 6,).
         torque_limits_nm: τ_max (nv − 6,).
-        joint_lower_rad, joint_upper_rad: position limits (nv − 6,).
+        joint_lower_rad, joint_upper_rad: the position range the QP keeps the joints in
+            (nv − 6,): the stops, and for each knee straight (0) on the side away from its
+            standing bend (:func:`knee_ranges`).
         joint_velocity_limits_radps: |θ̇| limits (nv − 6,), inf where none.
         joint_indices: indices in v (and x) of the actuated joints, 6 … nv − 1.
         velocity_limited: (nv − 6,) whether each joint has a velocity limit.
@@ -41,7 +43,7 @@ class RobotConstants:
 
     @classmethod
     def of(cls, model: RobotModel) -> RobotConstants:
-        lower, upper = model.joint_position_limits_rad
+        lower, upper = knee_ranges(model)
         return cls(
             upper_body_indices=model.velocity_indices(model.description.upper_body_joints),
             default_joint_positions_rad=model.default_joint_positions(),
@@ -53,6 +55,31 @@ class RobotConstants:
             velocity_limited=np.isfinite(model.joint_velocity_limits_radps),
             inverse_torque_limits=1.0 / model.torque_limits_nm,
         )
+
+
+def knee_ranges(model: RobotModel) -> tuple[np.ndarray, np.ndarray]:
+    """The joint stops (lower, upper), with each named knee kept on its flexed side of straight.
+
+    A knee that can pass straight (the G1's stops at −0.087 rad) has a second, hyperextended
+    branch. There, bending it back toward the standing pose first *raises* the hip, which the
+    momentum task's CoM height forbids; with the pelvis task asking for an upright pelvis that
+    only a bent knee allows, the knee stays at its stop and the robot rests with the pelvis
+    tilted (G1, 25 N × 0.5 s forward: pelvis 23° back at 6 s). Straight itself is only
+    singular: the knee's first-order effect on the hip height vanishes there, so the QP can
+    still bend it. The knee is straight at θ = 0 (the description's convention) and flexes
+    toward the sign of its standing angle.
+    """
+    lower, upper = (limit.copy() for limit in model.joint_position_limits_rad)
+    standing = model.default_joint_positions()
+    for foot in model.description.feet:
+        if foot.knee_joint is None:
+            continue
+        k = model.joint_velocity_index(foot.knee_joint) - 6
+        if standing[k] > 0.0:
+            lower[k] = max(lower[k], 0.0)
+        elif standing[k] < 0.0:
+            upper[k] = min(upper[k], 0.0)
+    return lower, upper
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,8 @@ gives to its own inertia M_jj (the diagonal of the joint-space inertia; the rest
 left for gravity and coupling). Without it, d / T_p allows 20 rad/s a radian short of the stop,
 which no motor can brake in time: the QP becomes infeasible near the stop, the limit is softened
 and the joint hits the stop (an arm swung out at 17 rad/s after a 120 N push did). A joint already
-past the margin (an impact) is pushed back at d / T_p.
+past the margin (an impact) is pushed back at d / T_p. A knee's range ends at straight on the
+side away from its bend, where its stop lies beyond (:func:`..context.knee_ranges`).
 """
 
 from __future__ import annotations
