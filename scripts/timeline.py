@@ -34,7 +34,7 @@ def main() -> None:
     parser.add_argument("--sim-time", type=float, default=3.0)
     parser.add_argument("--every", type=int, default=20)
     parser.add_argument("--robot", default="paper_humanoid")
-    parser.add_argument("--body", default="trunk")
+    parser.add_argument("--body", default=None, help="default: the robot's trunk_body")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = parser.parse_args()
     scenario = Scenario(

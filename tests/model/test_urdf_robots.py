@@ -388,3 +388,15 @@ def test_the_g1_knee_range_stops_at_straight() -> None:
     k = model.joint_velocity_index("left_knee_joint") - 6
     assert model.joint_position_limits_rad[0][k] < 0.0
     assert knee_ranges(model)[0][k] == 0.0
+
+
+def test_a_push_without_a_body_acts_on_the_robots_trunk() -> None:
+    """Push(body=None) and BoxThrow(target_body=None) mean the description's trunk_body (the
+    G1's torso_link), in the simulator and in the summary."""
+    from reactive_stepping.sim.disturbances import BoxThrow, Push, body_or_trunk
+
+    description = load_robot("g1")
+    assert body_or_trunk(None, description) == "torso_link"
+    assert body_or_trunk("pelvis", description) == "pelvis"
+    sim = MujocoSimulation(description, pushes=(Push(10.0, 0.1, 0.0),), boxes=(BoxThrow(),))
+    sim.reset()

@@ -187,8 +187,10 @@ def robot_body_names(robot_name: str) -> tuple[str, ...]:
     return tuple(model.body(i).name for i in range(1, model.nbody))
 
 
-def check_body(robot_name: str, body: str, option: str) -> None:
-    """``body`` must be one of the robot's bodies."""
+def check_body(robot_name: str, body: str | None, option: str) -> None:
+    """``body`` must be one of the robot's bodies (None: its trunk, always there)."""
+    if body is None:
+        return
     bodies = robot_body_names(robot_name)
     if body not in bodies:
         allowed = ", ".join(sorted(bodies))

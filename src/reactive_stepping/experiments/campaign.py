@@ -403,7 +403,7 @@ def scenario_toml(scenario: Scenario) -> str:
             f"duration = {_toml_value(float(p.duration_s))}",
             f"direction = {_toml_value(float(p.direction_deg))}",
             f"start = {_toml_value(float(p.start_s))}",
-            f"body = {_toml_value(p.body)}",
+            *(() if p.body is None else (f"body = {_toml_value(p.body)}",)),
         ]
     for b in scenario.boxes:
         lines += [
@@ -415,7 +415,7 @@ def scenario_toml(scenario: Scenario) -> str:
             f"direction = {_toml_value(float(b.direction_deg))}",
             f"height = {_toml_value(float(b.height_m))}",
             f"start = {_toml_value(float(b.start_s))}",
-            f"body = {_toml_value(b.target_body)}",
+            *(() if b.target_body is None else (f"body = {_toml_value(b.target_body)}",)),
         ]
     if scenario.config_overrides:
         lines += ["", "[config]"]
@@ -466,8 +466,7 @@ def command(run: CampaignRun) -> str:
             repr(p.direction_deg),
             "--start",
             repr(p.start_s),
-            "--body",
-            p.body,
+            *(() if p.body is None else ("--body", p.body)),
             *common,
         ]
         return shlex.join(args)

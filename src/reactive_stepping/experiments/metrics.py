@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from ..model.description import load_robot
 from .closed_loop import RunOutcome
 
 # ------------------------------------------------------------ the recovery criterion (DESIGN §1)
@@ -417,7 +418,7 @@ def summary(outcome: RunOutcome) -> dict[str, Any]:
                 "duration": p.duration_s,
                 "direction": p.direction_deg,
                 "start": p.start_s,
-                "body": p.body,
+                "body": p.body if p.body is not None else load_robot(scenario.robot).trunk_body,
                 "impulse": p.impulse_ns,
                 "delta_v": p.impulse_ns / outcome.total_mass_kg,
             }

@@ -11,7 +11,7 @@ A scenario is plain data (a frozen dataclass, or a TOML file of the same shape):
     duration = 0.5                   # s
     direction = 0.0                  # deg, where the force points (0 = forward, 90 = left)
     start = 0.5                      # s
-    body = "trunk"
+    body = "trunk"                   # optional; default: the robot's trunk_body
     [[boxes]]
     mass = 3.0                       # kg
     size = 0.2                       # m (cube edge)

@@ -62,7 +62,7 @@ from ..model.description import RobotDescription
 from ..model.state import FootSensing, RobotState, to_pinocchio
 from .armature import ArmatureCompensation
 from .backend import ContactFacts
-from .disturbances import BoxThrow, Push
+from .disturbances import BoxThrow, Push, body_or_trunk
 from .urdf_export import UrdfExport, mjcf_to_urdf
 
 #: Standing-height fraction below which the pelvis counts as fallen (DESIGN §1).
@@ -222,12 +222,11 @@ class BulletSimulation:
         model = mujoco.MjModel.from_xml_path(str(description.mjcf_path))
         self._mj_model = model
         body_names = [model.body(b).name for b in range(1, model.nbody)]
-        for push in self._pushes:
-            if push.body not in body_names:
-                raise UnknownNameError("body", push.body, body_names)
-        for box in box_throws:
-            if box.target_body not in body_names:
-                raise UnknownNameError("body", box.target_body, body_names)
+        self._push_bodies = tuple(body_or_trunk(p.body, description) for p in self._pushes)
+        self._box_bodies = tuple(body_or_trunk(b.target_body, description) for b in box_throws)
+        for body in (*self._push_bodies, *self._box_bodies):
+            if body not in body_names:
+                raise UnknownNameError("body", body, body_names)
         sites = tuple(f.sole_site for f in description.feet)
         export = mjcf_to_urdf(model, description.pelvis_body, sites, description.name)
         self._export = export
@@ -417,7 +416,7 @@ class BulletSimulation:
         )
 
         # --- disturbances -----------------------------------------------------------------
-        self._push_links = tuple(self._link_index[export.body_links[p.body]] for p in self._pushes)
+        self._push_links = tuple(self._link_index[export.body_links[b]] for b in self._push_bodies)
         box_list: list[_Box] = []
         for i, box in enumerate(box_throws):
             park = self._parking_position(i, box)
@@ -441,7 +440,7 @@ class BulletSimulation:
             pb.setCollisionFilterGroupMask(
                 body, -1, BOX_CONTYPE, BOX_CONAFFINITY, physicsClientId=cid
             )
-            target = self._link_index[export.body_links[box.target_body]]
+            target = self._link_index[export.body_links[self._box_bodies[i]]]
             box_list.append(_Box(box, body, target, park))
         self._boxes = tuple(box_list)
         self._box_body_ids = {b.body_id: i for i, b in enumerate(self._boxes)}

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidInputError, require_finite, require_non_negative, require_positive
+from ..model.description import RobotDescription
 
 #: Tolerance (s) on the start/end of a push, so that a push starting at 0.5 s is active on the
 #: step that starts at 0.5 s even if accumulated sim time reads 0.49999999999.
@@ -35,10 +36,16 @@ def _snap(t_s: float, reference_s: float) -> float:
     return reference_s if abs(t_s - reference_s) <= TIME_TOLERANCE_S else t_s
 
 
-def _require_name(what: str, value: object) -> str:
-    if not isinstance(value, str) or not value:
+def _require_name(what: str, value: object) -> str | None:
+    """A body name, or None (the robot's trunk)."""
+    if value is not None and (not isinstance(value, str) or not value):
         raise InvalidInputError(f"{what} must be a non-empty body name, got {value!r}")
     return value
+
+
+def body_or_trunk(body: str | None, description: RobotDescription) -> str:
+    """The body a disturbance acts on: the one named, or the robot's ``trunk_body``."""
+    return description.trunk_body if body is None else body
 
 
 @dataclass(frozen=True)
@@ -51,14 +58,14 @@ class Push:
         direction_deg: where the force points, in the horizontal plane: 0° = +x (forward),
             90° = +y (left), 180° = backward.
         start_s: when it starts (s of sim time), >= 0.
-        body: the MJCF body it acts on.
+        body: the MJCF body it acts on; None: the robot's trunk (its ``trunk_body``).
     """
 
     force_n: float
     duration_s: float
     direction_deg: float
     start_s: float = 0.5
-    body: str = "trunk"
+    body: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "force_n", require_non_negative("push force_n (N)", self.force_n))
@@ -153,7 +160,7 @@ class BoxThrow:
             −x and pushing the robot backward; 90° = from the robot's left.
         height_m: launch height of the cube centre above the ground (m), > 0.
         start_s: launch time (s of sim time), >= 0.
-        target_body: the MJCF body it is aimed at.
+        target_body: the MJCF body it is aimed at; None: the robot's trunk.
         launch_distance_m: horizontal distance from the target's CoM at launch (m), > 0.
     """
 
@@ -163,7 +170,7 @@ class BoxThrow:
     direction_deg: float = 0.0
     height_m: float = 1.1
     start_s: float = 0.5
-    target_body: str = "trunk"
+    target_body: str | None = None
     launch_distance_m: float = 0.6
 
     def __post_init__(self) -> None:

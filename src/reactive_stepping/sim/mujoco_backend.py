@@ -49,7 +49,7 @@ from ..model.description import RobotDescription
 from ..model.state import FootSensing, RobotState
 from . import kernels
 from .backend import ContactFacts
-from .disturbances import TIME_TOLERANCE_S, BoxThrow, Push
+from .disturbances import TIME_TOLERANCE_S, BoxThrow, Push, body_or_trunk
 
 #: Standing-height fraction below which the pelvis counts as fallen (DESIGN §1).
 FALL_HEIGHT_FRACTION = 0.5
@@ -245,7 +245,9 @@ class MujocoSimulation:
         self._leg_geom_masks = [self._leg_geom_mask(foot.leg_joints) for foot in description.feet]
 
         # --- disturbances -----------------------------------------------------------
-        self._push_body_ids = tuple(self._body_id(p.body) for p in self._pushes)
+        self._push_body_ids = tuple(
+            self._body_id(body_or_trunk(p.body, description)) for p in self._pushes
+        )
         self._push_rows = np.array(sorted(set(self._push_body_ids)), dtype=int)
         box_index: list[_BoxIndex] = []
         for i, (box, park) in enumerate(zip(box_throws, parking, strict=True)):
@@ -258,7 +260,7 @@ class MujocoSimulation:
                     geom_id=int(model.geom(f"thrown_box_{i}_geom").id),
                     qpos_adr=int(model.jnt_qposadr[joint_id]),
                     qvel_adr=int(model.jnt_dofadr[joint_id]),
-                    target_body_id=self._body_id(box.target_body),
+                    target_body_id=self._body_id(body_or_trunk(box.target_body, description)),
                     parking_position_m=park,
                 )
             )
