@@ -143,3 +143,23 @@ def test_fraction_active_is_the_mean_force_share_near_every_edge() -> None:
                     assert np.array_equal(
                         fraction * push.force_in_world_n if fraction else np.zeros(3), expected
                     )
+
+
+def test_seeded_boxes_scale_with_the_robot() -> None:
+    """The paper's 2-4 kg boxes are for its 56 kg robot: another robot gets masses scaled by its
+    mass and launch heights by its CoM height; the paper robot's own sizes change nothing."""
+    from reactive_stepping.model.dynamics import robot_sizes
+    from reactive_stepping.model.sizes import RobotSizes
+    from reactive_stepping.sim.disturbances import seeded_box_throws
+
+    paper = robot_sizes("paper_humanoid")
+    assert seeded_box_throws(5, 3, paper) == seeded_box_throws(5, 3)
+    half = RobotSizes(paper.mass_kg / 2, paper.com_height_m * 0.75, 0.6, 0.2, 0.2, 0.08)
+    for box, base in zip(seeded_box_throws(5, 3, half), seeded_box_throws(5, 3), strict=True):
+        assert box.mass_kg == pytest.approx(base.mass_kg / 2)
+        assert box.height_m == pytest.approx(base.height_m * 0.75)
+        assert (box.speed_mps, box.direction_deg, box.start_s) == (
+            base.speed_mps,
+            base.direction_deg,
+            base.start_s,
+        )

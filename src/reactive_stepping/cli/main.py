@@ -274,9 +274,10 @@ def _scenario(args: argparse.Namespace) -> Scenario:
             engine=args.engine,
         )
     if args.command == "boxes":
+        from ..model.dynamics import robot_sizes
         from ..sim.disturbances import box_sim_time_s, seeded_box_throws
 
-        throws = seeded_box_throws(args.count, args.seed)
+        throws = seeded_box_throws(args.count, args.seed, robot_sizes(args.robot))
         sim_time = args.sim_time
         if sim_time is None:
             sim_time = box_sim_time_s(args.count)

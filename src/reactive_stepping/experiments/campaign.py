@@ -14,9 +14,9 @@ campaign with the same seed, and the same seed gives the same runs bit for bit):
   into the force F = m · n · bound / T rounded to 0.01 N;
 - a double push: two pushes drawn as above, the second starting 0-1 s (uniform) after the first
   ends;
-- boxes: ``seeded_box_throws(count, seed)`` of the ``boxes`` command (paper Fig. 11: 2-4 kg at
-  4-6 m/s from uniformly random directions, one every 1.5 s from 0.5 s) with a count uniform in
-  2..6 and a seed uniform in [0, 2³¹).
+- boxes: ``seeded_box_throws(count, seed, sizes)`` of the ``boxes`` command (paper Fig. 11: 2-4
+  kg at 4-6 m/s from uniformly random directions, one every 1.5 s from 0.5 s; masses and heights
+  scaled to the robot) with a count uniform in 2..6 and a seed uniform in [0, 2³¹).
 
 Normalisation (DESIGN §5): each push's Δv = F·T/m is divided by the robot's LIP one-step bound
 for that push's duration and direction (:mod:`.capturability`, l_max the stepping controller's
@@ -54,6 +54,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidInputError, UnknownNameError
+from ..model.dynamics import robot_sizes
 from ..sim.disturbances import (
     BOX_FIRST_S,
     BOX_INTERVAL_S,
@@ -319,7 +320,8 @@ def draw_run(spec: CampaignSpec, index: int) -> CampaignRun:
             sim_time = spec.sim_time_s
             latest = sim_time - END_MARGIN_S
             count = max(1, min(count, math.floor((latest - BOX_FIRST_S) / BOX_INTERVAL_S) + 1))
-        scenario = Scenario(sim_time_s=sim_time, boxes=seeded_box_throws(count, box_seed), **common)
+        boxes = seeded_box_throws(count, box_seed, robot_sizes(spec.robot))
+        scenario = Scenario(sim_time_s=sim_time, boxes=boxes, **common)
         return CampaignRun(index, kind, scenario, box_count=count, box_seed=box_seed)
     bodies = push_bodies(spec.robot)
     bounds = spec.bounds()

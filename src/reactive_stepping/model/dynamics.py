@@ -29,6 +29,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -415,3 +416,11 @@ class RobotModel:
                 "feet": feet,
             },
         )
+
+
+@lru_cache(maxsize=16)
+def robot_sizes(robot: str) -> RobotSizes:
+    """The sizes of a shipped robot (by name) or of a robot TOML (by path), measured once."""
+    from .description import load_robot
+
+    return RobotModel(load_robot(robot)).sizes

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..errors import InvalidInputError, require_finite, require_non_negative, require_positive
 from ..model.description import RobotDescription
+from ..model.sizes import RobotSizes
 
 #: Tolerance (s) on the start/end of a push, so that a push starting at 0.5 s is active on the
 #: step that starts at 0.5 s even if accumulated sim time reads 0.49999999999.
@@ -219,6 +220,11 @@ class BoxThrow:
         return t_s >= self.start_s - TIME_TOLERANCE_S
 
 
+#: The robot the paper's boxes (2-4 kg, launched 0.95-1.2 m high) were thrown at: its mass and
+#: standing CoM height (the bundled robot's, as RobotModel measures them). Other robots get boxes
+#: scaled by their own (:func:`seeded_box_throws`).
+PAPER_ROBOT_MASS_KG = 56.00000000000001
+PAPER_ROBOT_COM_HEIGHT_M = 0.7984379365951544
 #: Seeded box throws (paper Fig. 11): one every BOX_INTERVAL_S from BOX_FIRST_S; a run goes on
 #: BOX_SETTLE_S after the last throw.
 BOX_FIRST_S = 0.5
@@ -226,23 +232,30 @@ BOX_INTERVAL_S = 1.5
 BOX_SETTLE_S = 3.0
 
 
-def seeded_box_throws(count: int, seed: int) -> tuple[BoxThrow, ...]:
+def seeded_box_throws(
+    count: int, seed: int, sizes: RobotSizes | None = None
+) -> tuple[BoxThrow, ...]:
     """``count`` boxes thrown at the trunk from uniformly random directions (paper Fig. 11).
 
-    Mass 2-4 kg, speed 4-6 m/s, launch height 0.95-1.2 m, one every :data:`BOX_INTERVAL_S`
-    from :data:`BOX_FIRST_S`; the same ``seed`` gives the same throws.
+    For the paper's robot: mass 2-4 kg, speed 4-6 m/s, launch height 0.95-1.2 m, one every
+    :data:`BOX_INTERVAL_S` from :data:`BOX_FIRST_S`; the same ``seed`` gives the same throws.
+    For a robot of other ``sizes`` the masses scale with its mass m and the heights with its
+    CoM height z₀ (× m / 56 kg, × z₀ / 0.80 m): the same speed change of the robot, aimed at
+    the same part of its body. ``sizes`` None: the paper's robot.
     """
     if count < 0:
         raise InvalidInputError(f"box count must be >= 0, got {count}")
     if seed < 0:
         raise InvalidInputError(f"box seed must be >= 0, got {seed}")
+    mass_scale = 1.0 if sizes is None else sizes.mass_kg / PAPER_ROBOT_MASS_KG
+    height_scale = 1.0 if sizes is None else sizes.com_height_m / PAPER_ROBOT_COM_HEIGHT_M
     rng = np.random.default_rng(seed)
     return tuple(
         BoxThrow(
-            mass_kg=float(rng.uniform(2.0, 4.0)),
+            mass_kg=float(rng.uniform(2.0, 4.0)) * mass_scale,
             speed_mps=float(rng.uniform(4.0, 6.0)),
             direction_deg=float(rng.uniform(0.0, 360.0)),
-            height_m=float(rng.uniform(0.95, 1.2)),
+            height_m=float(rng.uniform(0.95, 1.2)) * height_scale,
             start_s=BOX_FIRST_S + BOX_INTERVAL_S * i,
         )
         for i in range(count)
