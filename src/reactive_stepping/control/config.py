@@ -68,6 +68,9 @@ class MomentumControllerConfig:
             time constant, the velocity bound met within the response time.
         joint_limit_braking_fraction: the share β of a joint's torque limit that the joint
             position limit counts on for braking its own inertia before the stop (0.5).
+        ankle_torque_fraction: stage 1 keeps the supporting ankles' torques within this share
+            of their limits whenever its first solution asks for more (momentum/admissible.py);
+            the rest is left for the foot's own dynamics, which stage 1 does not model.
         solver: the QP solver by name ("daqp" or "proxqp", momentum/solver.py).
         soft_limit_weight: when the joint limits make the QP infeasible, they are kept as soft
             bounds with this weight on their violation (per (rad/s²)²).
@@ -117,6 +120,7 @@ class MomentumControllerConfig:
     joint_limit_time_constant_s: float = 0.05
     joint_limit_response_s: float = 0.02
     joint_limit_braking_fraction: float = 0.5
+    ankle_torque_fraction: float = 0.9
     solver: str = "daqp"
     soft_limit_weight: float = 1.0e4
 

@@ -7,10 +7,23 @@ a bound-constrained least squares over the basis-force weights (:mod:`.contact`)
 same QP solver as stage 2. W weighs the respected momentum (``respected_weight``) far above the
 given-up part (1): postural balance keeps l̇ (the body leans), stepping keeps k̇ and the vertical
 force l̇_z (the body travels). ḣ_a = Φ ρ + [m g; 0].
+
+Ankle torques. The joints below a supporting leg's knee carry the foot only: their torque is,
+up to the foot's own weight and inertia, that of the ground reaction, τ_a ≈ b_a − (J_sᵀ B ρ)_a
+(b the bias forces of the joint-space dynamics at the support). A CoP at the edge of a long sole
+can ask for more than a weak ankle gives (the G1's 35 N·m ankle pitch reaches the CoP only
+0.107 m ahead of the ankle under its weight, its sole's toe is 0.142 m ahead); stage 2 then
+cannot realise ḣ_a and the motion tasks pay (the swing foot stops descending). So when the
+solution asks more than ``ankle_torque_fraction`` of a limit, stage 1 is solved again with
+
+    b_a − f τ_max ≤ (J_sᵀ B)_a ρ ≤ b_a + f τ_max,
+
+and otherwise stands as solved (a robot with strong ankles never sees the rows).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from functools import lru_cache
 
 import numpy as np
@@ -46,8 +59,13 @@ def admissible_momentum_rate(
     cfg: MomentumControllerConfig,
     mass_kg: float,
     solver: QPSolver,
+    ankle_torques: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray] | None:
-    """(ρ, ḣ_a) of stage 1, or None if the solver fails (no support: None)."""
+    """(ρ, ḣ_a) of stage 1, or None if the solver fails (no support: None).
+
+    ``ankle_torques``: (G, b_a, τ_max) of the supporting feet's ankle joints, τ_a = b_a − G ρ
+    (see the module docstring), or None.
+    """
     if basis.size == 0:
         return None
     weight_n = mass_kg * STANDARD_GRAVITY
@@ -74,6 +92,20 @@ def admissible_momentum_rate(
     if not solution.solved or solution.x is None:
         return None
     rho = solution.x
+    if ankle_torques is not None and ankle_torques[0].shape[0]:
+        rows, bias, limit = ankle_torques
+        allowed = cfg.ankle_torque_fraction * limit
+        if np.any(np.abs(bias - rows @ rho) > allowed):
+            limited = solver.solve(
+                dataclasses.replace(
+                    problem,
+                    constraint_matrix=rows,
+                    constraint_lower=bias - allowed,
+                    constraint_upper=bias + allowed,
+                )
+            )
+            if limited.solved and limited.x is not None:
+                rho = limited.x
     rate = phi @ rho
     rate[2] -= weight_n  # ḣ_a = Φ ρ + [m g; 0]
     return rho, rate

@@ -29,6 +29,8 @@ class RobotConstants:
         joint_indices: indices in v (and x) of the actuated joints, 6 … nv − 1.
         velocity_limited: (nv − 6,) whether each joint has a velocity limit.
         inverse_torque_limits: 1 / τ_max (nv − 6,).
+        ankle_indices: per foot, the indices in v of its leg's joints below the knee (empty
+            where the description names no knee).
     """
 
     upper_body_indices: np.ndarray
@@ -40,6 +42,7 @@ class RobotConstants:
     joint_indices: np.ndarray
     velocity_limited: np.ndarray
     inverse_torque_limits: np.ndarray
+    ankle_indices: dict[str, np.ndarray]
 
     @classmethod
     def of(cls, model: RobotModel) -> RobotConstants:
@@ -54,6 +57,14 @@ class RobotConstants:
             joint_indices=np.arange(6, model.nv),
             velocity_limited=np.isfinite(model.joint_velocity_limits_radps),
             inverse_torque_limits=1.0 / model.torque_limits_nm,
+            ankle_indices={
+                foot.name: model.velocity_indices(
+                    ()
+                    if foot.knee_joint is None
+                    else foot.leg_joints[foot.leg_joints.index(foot.knee_joint) + 1 :]
+                )
+                for foot in model.description.feet
+            },
         )
 
 

@@ -165,7 +165,12 @@ class MomentumController:
         )
         start = time.perf_counter()
         admissible = admissible_momentum_rate(
-            basis, inputs, self.config, dynamics.mass_kg, self._stage1_solver
+            basis,
+            inputs,
+            self.config,
+            dynamics.mass_kg,
+            self._stage1_solver,
+            self._ankle_torques(dynamics, inputs.support_feet, basis),
         )
         stage1_s = time.perf_counter() - start
         context = TickContext(
@@ -178,6 +183,22 @@ class MomentumController:
             admissible=admissible,
         )
         return context, stage1_s
+
+    def _ankle_torques(
+        self, dynamics: DynamicsSnapshot, support: tuple[str, ...], basis: ContactBasis
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """(G, b_a, τ_max) of the supporting feet's ankle joints for stage 1: τ_a = b_a − G ρ,
+        G the ankle rows of J_sᵀ B (:mod:`.admissible`); None without support or ankles."""
+        ankles = [self.robot.ankle_indices[f] for f in support]
+        if not support or not any(a.size for a in ankles):
+            return None
+        index = np.concatenate(ankles)
+        jacobian = np.concatenate([dynamics.feet[f].jacobian[:, index] for f in support])
+        return (
+            jacobian.T @ basis.at_soles,
+            dynamics.nonlinear_effects[index],
+            self.robot.torque_limits_nm[index - 6],
+        )
 
     def objectives(self, context: TickContext) -> list[Objective]:
         """Every task's objective this tick."""
