@@ -51,7 +51,7 @@ from ..errors import (
     require_non_negative,
     require_positive,
 )
-from ..sim.disturbances import Push
+from ..sim.disturbances import PAPER_ROBOT_MASS_KG, Push
 from .capturability import CapturabilityBounds, robot_bounds
 from .executor import Progress, run_jobs
 from .scenario import DEFAULT_ROBOT, Scenario
@@ -63,7 +63,8 @@ CACHE_VERSION = 2
 #: 0.5 s, DESIGN §1) or "not_fallen" (for short runs).
 CRITERIA = ("recovered", "not_fallen")
 TIMING_STARTS = ("standing", "preparatory", "lifting")
-#: The paper's two reported pushes: (force N, duration s, direction deg).
+#: The paper's two reported pushes: (force N, duration s, direction deg), on its 56 kg robot;
+#: drawn for every robot at the Δv they gave the paper's (PAPER_ROBOT_MASS_KG).
 PAPER_POINTS = ((170.0, 0.5, 0.0), (120.0, 0.5, 45.0))
 #: Bounds drawn in the plot at this angular resolution (deg).
 BOUND_CURVE_STEP_DEG = 5.0
@@ -543,7 +544,7 @@ def envelope(
                 "duration_s": t,
                 "direction_deg": d,
                 "impulse_ns": f * t,
-                "delta_v_mps": f * t / mass,
+                "delta_v_mps": f * t / PAPER_ROBOT_MASS_KG,
             }
             for f, t, d in PAPER_POINTS
         ],

@@ -3,7 +3,8 @@
 - :func:`plot_envelope`: polar plot, angle = push direction (0° forward at the top, 90° left
   to the left: a top view of the robot), radius = the largest recovered Δv = F·T/m (m/s) per
   controller, with the LIP capturability bounds (no step, one step, unlimited steps) and the
-  paper's two pushes (170 N forward and 120 N diagonal, × 0.5 s).
+  paper's two pushes (170 N forward and 120 N diagonal, × 0.5 s) at the Δv they gave its 56 kg
+  robot (for another robot: the paper's yardstick, not the same force).
 - :func:`plot_timing`: per controller a success heatmap over push force × push start.
 """
 
@@ -81,7 +82,8 @@ def plot_envelopes(results: list[dict[str, Any]], path: str | Path) -> None:
             markersize=13,
         )
         ax.annotate(
-            f"paper {point['force_n']:g} N × {point['duration_s']:g} s",
+            f"paper {point['force_n']:g} N × {point['duration_s']:g} s "
+            f"({point['delta_v_mps']:.2f} m/s)",
             (np.radians(point["direction_deg"]), point["delta_v_mps"]),
             textcoords="offset points",
             xytext=(6, 6),
