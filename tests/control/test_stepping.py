@@ -283,11 +283,11 @@ def test_the_loaded_front_foot_is_not_lifted_to_shuffle(corners, pelvis_yaw_deg)
     dynamics = _stance(
         (-0.01, 0.096), (0.58, -0.078), (0.28, -0.027), (1.14, -0.18), (0.4, 7.9), pelvis_yaw_deg
     )
-    swing, _, useful, _ = ReactiveStep.swing_choice(dynamics, ControllerConfig(), corners)
+    swing, _, useful = ReactiveStep.swing_choice(dynamics, ControllerConfig(), corners)
     assert swing == "left" and useful == (pelvis_yaw_deg == 0.0)
 
 
 def test_a_side_step_that_moves_the_foot_toward_the_target_is_useful(corners):
     dynamics = _stance((0.0, 0.09), (0.0, -0.09), (0.0, 0.0), (0.0, 0.9))
-    swing, support, useful, _ = ReactiveStep.swing_choice(dynamics, ControllerConfig(), corners)
+    swing, support, useful = ReactiveStep.swing_choice(dynamics, ControllerConfig(), corners)
     assert (swing, support, useful) == ("left", "right", True)

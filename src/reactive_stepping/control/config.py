@@ -218,12 +218,6 @@ class SteppingConfig:
             (both feet are still down) instead of only at the trigger: the target stepping
             point keeps moving while the weight shifts, and a choice made at the trigger can
             turn into a cross-over step by lift-off.
-        catch_up_steps: with "no_crossover", when the farther foot's straight step would cross
-            over and the nearer foot's side step cannot reach the target from where the farther
-            foot stands, the farther foot steps toward the target but lands on its own side of
-            the nearer one (the support sole's width plus the landing clearance out), if that
-            lands nearer the target than the nearer sole reaches or lets the nearer foot's next
-            step reach it (docs/stepping-robustness.md, change 10). Off: brake on the feet.
         min_step_width_m: with the "no_crossover" rule, s_des is kept at least this far to the
             swing foot's side of the support foot (across the support foot's heading), so that
             a target drifting across during the swing does not turn the step into a cross-over.
@@ -301,7 +295,6 @@ class SteppingConfig:
     landing_clearance_m: float = 0.04
     rechoose_swing_in_preparatory: bool = False
     min_step_width_m: float = 0.0
-    catch_up_steps: bool = True
     max_step_length_m: float = 0.6
     swing_foot_rule: str = "no_crossover"
     crossover_min_angle_deg: float = 0.0

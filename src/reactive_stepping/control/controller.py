@@ -291,12 +291,12 @@ class BalanceController:
             return None
         if not needs_step(dynamics, in_contact, self.corners_in_sole, self.config):
             return None
-        choice = ReactiveStep.swing_choice(dynamics, self.config, self.corners_in_sole)
-        if not choice.useful:  # no step can help now: brake on the feet (postural), test again
-            return None
-        return self._start_step(
-            dynamics, contacts, upper, time_s, choice.swing, choice.support, choice.side_width_m
+        swing, support, useful = ReactiveStep.swing_choice(
+            dynamics, self.config, self.corners_in_sole
         )
+        if not useful:  # no step can help now: brake on the feet (postural) and test again
+            return None
+        return self._start_step(dynamics, contacts, upper, time_s, swing, support)
 
     def _start_step(
         self,
@@ -306,7 +306,6 @@ class BalanceController:
         time_s: float,
         swing: str,
         support: str,
-        side_width_m: float = 0.0,
     ) -> StepTick:
         """Start a reactive step of ``swing`` on ``support`` (the supervisor has decided) and run
         its first tick."""
@@ -317,6 +316,5 @@ class BalanceController:
             support,
             self.standing_com_height_m,
             self.leg_reach_m,
-            side_width_m,
         )
         return self.step_in_progress.tick(dynamics, contacts, upper, time_s)

@@ -29,7 +29,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
-from typing import NamedTuple
 
 import numpy as np
 
@@ -193,42 +192,6 @@ def _step_tick(
     )
 
 
-class SwingChoice(NamedTuple):
-    """The supervisor's choice of a step: which foot swings, on which it stands, whether the
-    step can help and, for a catch-up step (the farther foot, whose straight step would cross
-    over the nearer one, kept on its own side of it), how far to that side it must land (0:
-    anywhere the swing geometry puts it)."""
-
-    swing: str
-    support: str
-    useful: bool
-    side_width_m: float = 0.0
-
-
-def passing_width_m(support_corners_in_sole: np.ndarray, config: ControllerConfig) -> float:
-    """How far to its own side of the support foot a catch-up step lands: the support sole's
-    width plus the landing clearance (the soles side by side, not overlapping)."""
-    return 2.0 * float(np.max(support_corners_in_sole[:, 1])) + config.stepping.landing_clearance_m
-
-
-def keep_on_side(
-    target_xy: np.ndarray,
-    support_xy: np.ndarray,
-    support_lateral: np.ndarray,
-    reference_xy: np.ndarray,
-    width_m: float,
-) -> np.ndarray:
-    """``target_xy`` moved across the support sole's heading (``support_lateral``, its ground
-    unit vector to the left) to at least ``width_m`` on the side of ``reference_xy``: y =
-    max(y, w), y the lateral coordinate toward that side."""
-    side = 1.0 if float(support_lateral @ (reference_xy - support_xy)) >= 0.0 else -1.0
-    lateral = side * support_lateral
-    across = float(lateral @ (target_xy - support_xy))
-    if across >= width_m:
-        return target_xy
-    return target_xy + (width_m - across) * lateral
-
-
 class ReactiveStep:
     """State machine of one reactive step, from trigger to touchdown."""
 
@@ -240,11 +203,8 @@ class ReactiveStep:
         support_foot: str,
         standing_com_height_m: float,
         leg_reach_m: dict[str, float] | None = None,
-        side_width_m: float = 0.0,
     ) -> None:
         self.config = config
-        #: a catch-up step lands at least this far to its own side of the support foot (0: any)
-        self.side_width_m = side_width_m
         #: per foot, the swing leg's usable length L, hip to sole (see :meth:`_com_star`).
         self.leg_reach_m = leg_reach_m or {}
         self.standing_com_height_m = standing_com_height_m
@@ -296,18 +256,17 @@ class ReactiveStep:
         """(swing, support) by ``stepping.swing_foot_rule``: "farther", the foot farther from the
         target stepping point (paper); "nearer"; or "no_crossover", the farther foot unless that
         step would cross over the other foot, then the nearer one (a side step)."""
-        choice = ReactiveStep.swing_choice(dynamics, config, corners_in_sole)
-        return choice.swing, choice.support
+        swing, support, _ = ReactiveStep.swing_choice(dynamics, config, corners_in_sole)
+        return swing, support
 
     @staticmethod
     def swing_choice(
         dynamics: DynamicsSnapshot,
         config: ControllerConfig,
         corners_in_sole: dict[str, np.ndarray],
-    ) -> SwingChoice:
-        """(swing, support, useful, width): :meth:`choose_swing_foot`'s choice, whether that
-        step can help, and for a catch-up step how far to its own side of the support foot it
-        must land. With "no_crossover" a step is of no use when the farther foot's step would
+    ) -> tuple[str, str, bool]:
+        """(swing, support, useful): :meth:`choose_swing_foot`'s choice, and whether that step
+        can help. With "no_crossover" a step is of no use when the farther foot's step would
         cross over the nearer foot and the nearer foot already stands where it would step to
         (the target lies on its sole, where its CoP can already go): the farther foot can then only
         land inside of the nearer one, and, while it swings, the body falls on the nearer foot
@@ -332,7 +291,7 @@ class ReactiveStep:
             nearer, farther = by_name[0], by_name[-1]
         rule = config.stepping.swing_foot_rule
         if rule == "nearer":
-            return SwingChoice(nearer, farther, True)
+            return nearer, farther, True
         margin = config.stepping.crossover_margin_m
         angle = config.stepping.crossover_min_angle_deg
         if rule == "no_crossover" and _crosses_over(
@@ -354,37 +313,10 @@ class ReactiveStep:
             # Useful: the foot lands nearer the target than its sole now reaches, so that the
             # CoP can get closer to the target after the step than it can now.
             miss = float(np.linalg.norm(landing - target[:2]))
-            reach = sole.signed_distance(target)
-            if miss < reach:
-                return SwingChoice(nearer, farther, True)
-            if config.stepping.catch_up_steps:
-                # The nearer foot cannot reach the target from where the farther one stands:
-                # the farther foot steps toward the target but lands on its own side of the
-                # nearer one, useful if it lands nearer than the nearer sole reaches (it passes
-                # the nearer foot) or if from there the nearer foot's next step would be
-                # (the trailing foot catches up, the leading one steps out again).
-                width = passing_width_m(corners_in_sole[nearer], config)
-                step = within_step_length(
-                    target[:2], kin.position_in_world_m[:2], config.stepping.max_step_length_m
-                )
-                step = keep_on_side(
-                    step,
-                    kin.position_in_world_m[:2],
-                    _lateral_axis(kin.rotation_in_world),
-                    dynamics.feet[farther].position_in_world_m[:2],
-                    width,
-                )
-                then = within_step_length(target[:2], step, config.stepping.max_step_length_m)
-                if (
-                    min(
-                        float(np.linalg.norm(step - target[:2])),
-                        float(np.linalg.norm(then - target[:2])),
-                    )
-                    < reach
-                ):
-                    return SwingChoice(farther, nearer, True, width)
-            return SwingChoice(farther, nearer, not config.stepping.skip_useless_steps)
-        return SwingChoice(farther, nearer, True)
+            if miss < sole.signed_distance(target):
+                return nearer, farther, True
+            return farther, nearer, not config.stepping.skip_useless_steps
+        return farther, nearer, True
 
     def swing_target(
         self,
@@ -593,9 +525,8 @@ class ReactiveStep:
         support_pos = dynamics.feet[self.support_foot].position_in_world_m
         swing_pos = dynamics.feet[self.swing_foot].position_in_world_m
         target[:2] = within_step_length(target[:2], support_pos[:2], cfg.max_step_length_m)
-        width = max(self.side_width_m, cfg.min_step_width_m)
-        if width > 0.0 and cfg.swing_foot_rule == "no_crossover":
-            target[:2] = self._keep_on_swing_side(dynamics, target[:2], width)
+        if cfg.min_step_width_m > 0.0 and cfg.swing_foot_rule == "no_crossover":
+            target[:2] = self._keep_on_swing_side(dynamics, target[:2], cfg.min_step_width_m)
         if self._liftoff_xy is None:
             self._liftoff_xy = swing_pos[:2].copy()
         if cfg.collision_avoidance:
