@@ -16,7 +16,7 @@ from reactive_stepping.experiments.closed_loop import run_scenario
 from reactive_stepping.experiments.metrics import summary
 from reactive_stepping.experiments.scenario import Scenario
 from reactive_stepping.model.description import load_robot
-from reactive_stepping.model.dynamics import RobotModel
+from reactive_stepping.model.dynamics import robot_sizes
 from reactive_stepping.model.packages import package_directory
 from reactive_stepping.sim.disturbances import Push
 
@@ -53,7 +53,7 @@ def test_a_mild_push_is_recovered_upright(robot: str, direction_deg: float) -> N
     once ended with the knees hyperextended on their stops and the pelvis tilted 23°
     (knee_ranges in control/momentum/context.py)."""
     description = load_robot(robot)
-    force_n = 0.375 * RobotModel(description).sizes.mass_kg / 0.5
+    force_n = 0.375 * robot_sizes(robot).mass_kg / 0.5
     push = Push(force_n, 0.5, direction_deg, 0.5, body=description.trunk_body)
     outcome = run_scenario(
         Scenario(robot=robot, controller="postural", sim_time_s=6.0, pushes=(push,))

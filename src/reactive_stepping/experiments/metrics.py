@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from ..model.description import load_robot
+from ..sim.disturbances import body_or_trunk
 from .closed_loop import RunOutcome
 
 # ------------------------------------------------------------ the recovery criterion (DESIGN §1)
@@ -383,6 +384,7 @@ def summary(outcome: RunOutcome) -> dict[str, Any]:
     upright = recovery(outcome)
     com_velocity = log.record_array("com_velocity_mps")
     impulse = float(sum(p.impulse_ns for p in scenario.pushes))
+    description = load_robot(scenario.robot) if scenario.pushes else None
     torques = log.array("torques_nm")
     times = np.array([[r.stage_times_us.get(k, 0.0) for k in ("total",)] for r in log.records])
     return {
@@ -418,7 +420,7 @@ def summary(outcome: RunOutcome) -> dict[str, Any]:
                 "duration": p.duration_s,
                 "direction": p.direction_deg,
                 "start": p.start_s,
-                "body": p.body if p.body is not None else load_robot(scenario.robot).trunk_body,
+                "body": body_or_trunk(p.body, description) if description else p.body,
                 "impulse": p.impulse_ns,
                 "delta_v": p.impulse_ns / outcome.total_mass_kg,
             }

@@ -63,8 +63,9 @@ def admissible_momentum_rate(
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """(ρ, ḣ_a) of stage 1, or None if the solver fails (no support: None).
 
-    ``ankle_torques``: (G, b_a, τ_max) of the supporting feet's ankle joints, τ_a = b_a − G ρ
-    (see the module docstring), or None.
+    ``ankle_torques``: (J_a, b_a, τ_max) of the supporting feet's ankle joints: J_a the ankle
+    columns of the stacked support Jacobians (6 n_feet, k), so that τ_a = b_a − J_aᵀ B ρ (see
+    the module docstring); or None. The rows J_aᵀ B are formed only when they bind.
     """
     if basis.size == 0:
         return None
@@ -92,10 +93,11 @@ def admissible_momentum_rate(
     if not solution.solved or solution.x is None:
         return None
     rho = solution.x
-    if ankle_torques is not None and ankle_torques[0].shape[0]:
-        rows, bias, limit = ankle_torques
+    if ankle_torques is not None:
+        jacobian, bias, limit = ankle_torques
         allowed = cfg.ankle_torque_fraction * limit
-        if np.any(np.abs(bias - rows @ rho) > allowed):
+        if np.any(np.abs(bias - jacobian.T @ (basis.at_soles @ rho)) > allowed):
+            rows = jacobian.T @ basis.at_soles
             limited = solver.solve(
                 dataclasses.replace(
                     problem,

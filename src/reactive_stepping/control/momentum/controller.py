@@ -170,7 +170,7 @@ class MomentumController:
             self.config,
             dynamics.mass_kg,
             self._stage1_solver,
-            self._ankle_torques(dynamics, inputs.support_feet, basis),
+            self._ankle_torques(dynamics, inputs.support_feet),
         )
         stage1_s = time.perf_counter() - start
         context = TickContext(
@@ -185,17 +185,18 @@ class MomentumController:
         return context, stage1_s
 
     def _ankle_torques(
-        self, dynamics: DynamicsSnapshot, support: tuple[str, ...], basis: ContactBasis
+        self, dynamics: DynamicsSnapshot, support: tuple[str, ...]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """(G, b_a, τ_max) of the supporting feet's ankle joints for stage 1: τ_a = b_a − G ρ,
-        G the ankle rows of J_sᵀ B (:mod:`.admissible`); None without support or ankles."""
-        ankles = [self.robot.ankle_indices[f] for f in support]
-        if not support or not any(a.size for a in ankles):
+        """(J_a, b_a, τ_max) of the supporting feet's ankle joints for stage 1: J_a the ankle
+        columns of the stacked support Jacobians, τ_a = b_a − J_aᵀ B ρ (:mod:`.admissible`);
+        None without support or ankles."""
+        if not support:
             return None
-        index = np.concatenate(ankles)
-        jacobian = np.concatenate([dynamics.feet[f].jacobian[:, index] for f in support])
+        index = np.concatenate([self.robot.ankle_indices[f] for f in support])
+        if not index.size:
+            return None
         return (
-            jacobian.T @ basis.at_soles,
+            np.concatenate([dynamics.feet[f].jacobian[:, index] for f in support]),
             dynamics.nonlinear_effects[index],
             self.robot.torque_limits_nm[index - 6],
         )
