@@ -105,6 +105,10 @@ BAD_INPUTS = [
     ("unknown boxes controller", ["boxes", "--controller", "magic"], "magic"),
     ("negative box count", ["boxes", "--count", "-1"], "-1"),
     ("missing scenario", ["run", "missing.toml"], "missing.toml"),
+    ("unknown --mismatch key", [*PUSH, "--mismatch", "mass=1.1"], "mass"),
+    ("bad --mismatch value", [*PUSH, "--mismatch", "mass_scale=heavy"], "heavy"),
+    ("--mismatch out of range", [*PUSH, "--mismatch", "friction=-1"], "friction"),
+    ("malformed --mismatch", ["stand", "--mismatch", "noise_seed"], "noise_seed"),
 ]
 
 

@@ -21,6 +21,7 @@ from reactive_stepping.errors import InvalidInputError
 from reactive_stepping.experiments import campaign as cmp
 from reactive_stepping.experiments import envelope as env
 from reactive_stepping.experiments.scenario import scenario_from_dict
+from reactive_stepping.sim.mismatch import PlantMismatch
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -151,6 +152,31 @@ def test_every_command_reproduces_its_run(sim_time: float | None) -> None:
             # --set gives strings ("0.05"), the campaign typed values: the same configuration
             assert replace(got, config_overrides={}) == replace(r.scenario, config_overrides={})
         assert env.resolved_config(got) == env.resolved_config(r.scenario)
+
+
+def test_a_band_keeps_the_pushes_at_most_that_hard_with_their_indices() -> None:
+    full = cmp.draw_runs(cmp.CampaignSpec(count=80, seed=3))
+    band = cmp.draw_runs(cmp.CampaignSpec(count=12, seed=3, max_normalized=0.4))
+    expected = [r for r in full if r.normalized and max(r.normalized) <= 0.4][:12]
+    assert [r.index for r in band] == [r.index for r in expected]
+    assert [r.scenario for r in band] == [r.scenario for r in expected]
+    assert all(r.kind != "boxes" and max(r.normalized) <= 0.4 for r in band)
+    with pytest.raises(InvalidInputError, match="max normalised"):
+        cmp.CampaignSpec(count=3, max_normalized=0.0).validate()
+
+
+def test_a_mass_mismatch_pushes_the_plant_as_hard_and_the_command_says_so() -> None:
+    nominal = cmp.draw_runs(cmp.CampaignSpec(count=30, seed=4))
+    heavy = cmp.draw_runs(cmp.CampaignSpec(count=30, seed=4, mismatch=PlantMismatch(1.1)))
+    for a, b in zip(nominal, heavy, strict=True):
+        assert b.normalized == pytest.approx(a.normalized, abs=1e-3)
+        for pa, pb in zip(a.scenario.pushes, b.scenario.pushes, strict=True):
+            assert pb.force_n == pytest.approx(1.1 * pa.force_n, abs=0.01)
+        text = cmp.command(b)
+        got = scenario_from_dict(tomllib.loads(text)) if b.kind == "double" else _cli_scenario(text)
+        assert got.mismatch == PlantMismatch(mass_scale=1.1)
+        assert env.scenario_key(got) == env.scenario_key(b.scenario)
+        assert env.scenario_key(b.scenario) != env.scenario_key(a.scenario)
 
 
 # ------------------------------------------------------------------------- real campaigns

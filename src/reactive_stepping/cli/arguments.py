@@ -178,6 +178,19 @@ def add_config_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_mismatch_option(p: argparse.ArgumentParser) -> None:
+    """Repeatable ``--mismatch KEY=VALUE``: how the simulated robot departs from its model."""
+    p.add_argument(
+        "--mismatch",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="simulate a robot that differs from the controller's model, e.g. mass_scale=1.1, "
+        "friction=0.5, force_noise_n=1, moment_noise_nm=0.05, joint_position_noise_rad=0.001, "
+        "joint_velocity_noise_radps=0.05, actuation_delay_s=0.002, noise_seed=0 (repeatable)",
+    )
+
+
 @cache
 def robot_body_names(robot_name: str) -> tuple[str, ...]:
     """The robot's MJCF bodies a push can act on (every body but the world)."""

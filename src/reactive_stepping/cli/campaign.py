@@ -15,11 +15,14 @@ from typing import Any
 
 from ..config import parse_set_options
 from ..control.controller import CONTROLLER_KINDS
+from ..sim.mismatch import parse_mismatch_options
 from .arguments import (
     add_engine,
     add_executor_options,
+    add_mismatch_option,
     add_robot,
     count,
+    number,
     sim_time,
     validated_overrides,
 )
@@ -82,6 +85,15 @@ def add_command(sub: Any) -> None:
         metavar="KEY=VALUE",
         help="controller-config override for every run, e.g. stepping.alpha_m=0.05 (repeatable)",
     )
+    add_mismatch_option(p)
+    p.add_argument(
+        "--max-normalized",
+        type=number("--max-normalized", 0.05),
+        default=None,
+        metavar="N",
+        help="only pushes and double pushes of normalised Δv ≤ N (the first --count such runs "
+        "of the seed; no box volleys), e.g. 0.4 for the band the sensitivity study checks",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -100,6 +112,8 @@ def run(args: argparse.Namespace) -> int:
         engine=args.engine,
         sim_time_s=args.sim_time,
         config_overrides=validated_overrides(overrides),
+        mismatch=parse_mismatch_options(args.mismatch),
+        max_normalized=args.max_normalized,
     )
     spec.validate()
     out = check_out(args.out)

@@ -15,6 +15,7 @@ import tempfile
 from collections.abc import Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import ExitStack, contextmanager, redirect_stdout
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -23,11 +24,14 @@ from ..control.controller import CONTROLLER_KINDS
 from ..errors import InvalidInputError, ReactiveSteppingError
 from ..experiments.scenario import MAX_BOXES, Scenario, load_scenario
 from ..model.description import load_robot
+from ..sim.mismatch import parse_mismatch_options
 from . import campaign as campaign_cli
 from . import figure
+from . import sensitivity as sensitivity_cli
 from .arguments import (
     add_config_options,
     add_engine,
+    add_mismatch_option,
     add_robot,
     check_body,
     check_path,
@@ -83,6 +87,7 @@ def _add_outputs(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plot", metavar="PNG", help="write CoM / CoP / desired-CoP traces to a PNG")
     p.add_argument("--video", metavar="MP4", help="render an offscreen video (needs OSMesa or EGL)")
     add_config_options(p)
+    add_mismatch_option(p)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -194,6 +199,7 @@ def build_parser() -> argparse.ArgumentParser:
     figure.add_parser(sub)
     add_envelope_commands(sub)
     campaign_cli.add_command(sub)
+    sensitivity_cli.add_command(sub)
     return parser
 
 
@@ -228,6 +234,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
     from ..sim.disturbances import Push
 
     overrides = _overrides(args)
+    mismatch = parse_mismatch_options(args.mismatch)
     if args.command == "run":
         check_path("scenario", args.scenario)
         if not Path(args.scenario).is_file():
@@ -241,6 +248,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
             boxes=loaded.boxes,
             config_overrides={**loaded.config_overrides, **overrides},
             engine=loaded.engine if args.engine is None else args.engine,
+            mismatch=replace(loaded.mismatch, **mismatch.changed()),
         )
         validated_overrides(scenario.config_overrides)
         for i, p in enumerate(scenario.pushes):
@@ -255,6 +263,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
             sim_time_s=args.sim_time,
             config_overrides=overrides,
             engine=args.engine,
+            mismatch=mismatch,
         )
     if args.command == "push":
         body = args.body if args.body is not None else load_robot(args.robot).trunk_body
@@ -272,6 +281,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
             pushes=(push,),
             config_overrides=overrides,
             engine=args.engine,
+            mismatch=mismatch,
         )
     if args.command == "boxes":
         from ..model.dynamics import robot_sizes
@@ -288,6 +298,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
             boxes=throws,
             config_overrides=overrides,
             engine=args.engine,
+            mismatch=mismatch,
         )
     raise AssertionError(f"unhandled command {args.command!r}")  # pragma: no cover
 
@@ -537,6 +548,8 @@ def _main(argv: Sequence[str] | None) -> int:
             return run_envelope(args)
         if args.command == campaign_cli.COMMAND:
             return campaign_cli.run(args)
+        if args.command == sensitivity_cli.COMMAND:
+            return sensitivity_cli.run(args)
         if args.command == "figure":
             return figure.run(args, _overrides(args), sys.modules[__name__])
         return _simulate(args)

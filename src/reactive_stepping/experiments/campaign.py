@@ -11,7 +11,8 @@ campaign with the same seed, and the same seed gives the same runs bit for bit):
   direction uniform in [0°, 360°) (0° forward, 90° left), rounded to 0.1°; duration
   log-uniform in [0.05, 1.0] s, rounded to 1 ms; start uniform in [0.2, 1.0] s, rounded to
   1 ms; a target normalised Δv n uniform in [0, 1.1] (each push of a double: [0, 0.8]), turned
-  into the force F = m · n · bound / T rounded to 0.01 N;
+  into the force F = m · n · bound / T rounded to 0.01 N (m the simulated robot's mass: the
+  described one times a mismatch's ``mass_scale``, so that n is the plant's);
 - a double push: two pushes drawn as above, the second starting 0-1 s (uniform) after the first
   ends;
 - boxes: ``seeded_box_throws(count, seed, sizes)`` of the ``boxes`` command (paper Fig. 11: 2-4
@@ -62,6 +63,7 @@ from ..sim.disturbances import (
     box_sim_time_s,
     seeded_box_throws,
 )
+from ..sim.mismatch import NO_MISMATCH, PlantMismatch
 from .capturability import CapturabilityBounds, robot_bounds
 from .executor import Progress, run_jobs
 from .scenario import DEFAULT_ROBOT, MAX_SIM_TIME_S, Scenario
@@ -86,6 +88,8 @@ MIN_SIM_TIME_S = 1.0
 STEP_TIME_S = 0.4
 #: Largest campaign (runs).
 MAX_COUNT = 100_000
+#: A band-filtered campaign looks at most this many draws per run it keeps.
+MAX_FILTER_DRAWS = 50
 #: Normalised-Δv bands of the report (upper edges; the last is open).
 NORMALIZED_BANDS = (0.2, 0.4, 0.6, 0.8, 1.0, math.inf)
 #: Push-duration bands of the report (upper edges, s).
@@ -204,6 +208,10 @@ class CampaignSpec:
         sim_time_s: every run's simulated time; None: until :data:`SETTLE_S` after its last
             disturbance.
         config_overrides: controller overrides of every run (typed values).
+        mismatch: how every run's simulated robot departs from the controller's model.
+        max_normalized: None, or keep only the pushes and double pushes whose normalised Δv is
+            at most this (the first ``count`` such runs of the seed's stream, each keeping its
+            index; no box volleys): a campaign of one band, e.g. the sensitivity study's.
     """
 
     count: int
@@ -213,6 +221,8 @@ class CampaignSpec:
     engine: str = "mujoco"
     sim_time_s: float | None = None
     config_overrides: dict[str, Any] = field(default_factory=dict)
+    mismatch: PlantMismatch = NO_MISMATCH
+    max_normalized: float | None = None
 
     def validate(self) -> None:
         from ..control.controller import CONTROLLER_KINDS
@@ -229,6 +239,14 @@ class CampaignSpec:
         check_engine(self.engine)
         if self.controller not in CONTROLLER_KINDS:
             raise UnknownNameError("controller", self.controller, CONTROLLER_KINDS)
+        if self.max_normalized is not None and not (
+            isinstance(self.max_normalized, int | float)
+            and not isinstance(self.max_normalized, bool)
+            and 0.05 <= self.max_normalized <= 2.0
+        ):
+            raise InvalidInputError(
+                f"max normalised Δv must be a number in [0.05, 2], got {self.max_normalized!r}"
+            )
         if self.sim_time_s is not None and not (
             MIN_SIM_TIME_S <= self.sim_time_s <= MAX_SIM_TIME_S
         ):
@@ -311,6 +329,7 @@ def draw_run(spec: CampaignSpec, index: int) -> CampaignRun:
         "controller": spec.controller,
         "engine": spec.engine,
         "config_overrides": dict(spec.config_overrides),
+        "mismatch": spec.mismatch,
     }
     if kind == "boxes":
         count = int(rng.integers(BOX_COUNT_RANGE[0], BOX_COUNT_RANGE[1] + 1))
@@ -354,9 +373,10 @@ def draw_run(spec: CampaignSpec, index: int) -> CampaignRun:
     ):
         direction = _round(direction, 1) % 360.0
         bound = bounds.delta_v_mps(direction, 1, duration)
-        force = _round(bounds.mass_kg * n * bound / duration, 2)
+        mass = bounds.mass_kg * spec.mismatch.mass_scale  # the plant's (the robot pushed)
+        force = _round(mass * n * bound / duration, 2)
         pushes.append(Push(force, duration, direction, start, body))
-        normalized.append(force * duration / bounds.mass_kg / bound)
+        normalized.append(force * duration / mass / bound)
         limits.append(bound)
     last_end = max(p.end_s for p in pushes)
     sim_time = spec.sim_time_s if spec.sim_time_s is not None else _round(last_end + SETTLE_S, 3)
@@ -374,7 +394,19 @@ def draw_run(spec: CampaignSpec, index: int) -> CampaignRun:
 def draw_runs(spec: CampaignSpec) -> list[CampaignRun]:
     """Every run of the campaign, in index order."""
     spec.validate()
-    return [draw_run(spec, i) for i in range(spec.count)]
+    if spec.max_normalized is None:
+        return [draw_run(spec, i) for i in range(spec.count)]
+    runs: list[CampaignRun] = []
+    for index in range(MAX_FILTER_DRAWS * spec.count):
+        run = draw_run(spec, index)
+        if run.normalized and max(run.normalized) <= spec.max_normalized:
+            runs.append(run)
+            if len(runs) == spec.count:
+                return runs
+    raise InvalidInputError(  # pragma: no cover - a band of ≥ 0.05 holds ~5 % of the draws
+        f"fewer than {spec.count} runs at normalised Δv ≤ {spec.max_normalized:g} in the first "
+        f"{MAX_FILTER_DRAWS * spec.count} draws of seed {spec.seed}"
+    )
 
 
 # ------------------------------------------------------------------------ reproducing
@@ -423,6 +455,10 @@ def scenario_toml(scenario: Scenario) -> str:
         lines += ["", "[config]"]
         for key in sorted(scenario.config_overrides):
             lines.append(f"{key} = {_toml_value(scenario.config_overrides[key])}")
+    mismatch = scenario.mismatch.changed()
+    if mismatch:
+        lines += ["", "[mismatch]"]
+        lines += [f"{key} = {_toml_value(mismatch[key])}" for key in sorted(mismatch)]
     return "\n".join(lines) + "\n"
 
 
@@ -440,6 +476,10 @@ def _set_args(overrides: dict[str, Any]) -> list[str]:
     return out
 
 
+def _mismatch_args(changed: dict[str, Any]) -> list[str]:
+    return [a for key in sorted(changed) for a in ("--mismatch", f"{key}={changed[key]!r}")]
+
+
 def command(run: CampaignRun) -> str:
     """The command line (single push, boxes) or scenario TOML text (double push) that
     reproduces ``run``."""
@@ -454,6 +494,7 @@ def command(run: CampaignRun) -> str:
         "--sim-time",
         repr(float(s.sim_time_s)),
         *_set_args(s.config_overrides),
+        *_mismatch_args(s.mismatch.changed()),
     ]
     if run.kind == "push":
         p = s.pushes[0]
@@ -532,6 +573,7 @@ def _run_entry(run: CampaignRun, outcome: dict[str, Any]) -> dict[str, Any]:
     s = run.scenario
     record = outcome.get("record")
     mass = _bounds(s.robot, _max_step_length(s.config_overrides)).mass_kg
+    mass *= s.mismatch.mass_scale
     pushes = [
         {
             "force_n": p.force_n,
@@ -703,6 +745,8 @@ def campaign(
         "engine": spec.engine,
         "sim_time_s": spec.sim_time_s,
         "config_overrides": dict(sorted(spec.config_overrides.items())),
+        "mismatch": spec.mismatch.changed(),
+        "max_normalized": spec.max_normalized,
         "distribution": {
             "kind_probabilities": dict(zip(KINDS, KIND_PROBABILITIES, strict=True)),
             "body_probabilities": dict(zip(BODY_GROUPS, BODY_PROBABILITIES, strict=True)),

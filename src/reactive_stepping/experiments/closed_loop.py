@@ -23,6 +23,7 @@ from ..model.description import load_robot
 from ..model.dynamics import RobotModel
 from ..model.state import FootSensing
 from ..sim.engines import make_simulation
+from ..sim.mismatch import ActuationDelay, SensorNoise
 from .scenario import Scenario
 
 
@@ -244,12 +245,23 @@ def run_scenario(
     hooks: Sequence[StepHook] = (),
     controller: BalanceController | None = None,
 ) -> RunOutcome:
-    """Simulate ``scenario`` in its engine (MuJoCo or Bullet) under the balance controller."""
+    """Simulate ``scenario`` in its engine (MuJoCo or Bullet) under the balance controller.
+
+    With a plant mismatch (``scenario.mismatch``), the engine simulates the departed robot, the
+    controller reads the noisy sensors and its torques reach the motors late; the log keeps
+    the true state."""
     description = load_robot(scenario.robot)
     ctrl = controller or build_controller(scenario, config)
+    mismatch = scenario.mismatch
     sim = make_simulation(
-        scenario.engine, description, pushes=scenario.pushes, boxes=scenario.boxes
+        scenario.engine,
+        description,
+        pushes=scenario.pushes,
+        boxes=scenario.boxes,
+        mismatch=mismatch,
     )
+    sensors = SensorNoise(mismatch) if mismatch.noisy else None
+    motors = ActuationDelay(mismatch.delay_steps(sim.timestep_s))
     state = sim.reset()
     ctrl.reset()
     start_xy = np.array(state.base_position_in_world_m[:2], dtype=float)
@@ -262,8 +274,8 @@ def run_scenario(
     push_forces = [(push, push.force_in_world_n) for push in scenario.pushes]
     wall0 = time.perf_counter()
     for _ in range(n_steps):
-        out = ctrl.step(state)
-        sim.step(out.torques_nm)
+        out = ctrl.step(state if sensors is None else sensors.measure(state))
+        sim.step(motors.apply(out.torques_nm))
         state = sim.read_state()
         try:
             check_diverged(state, previous_time, start_xy)

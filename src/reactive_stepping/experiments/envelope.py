@@ -74,15 +74,18 @@ BOUND_CURVE_STEP_DEG = 5.0
 def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     """A JSON-ready, canonical dict of a scenario.
 
-    The engine is named only when it is not MuJoCo, and the boxes only when there are some, so
-    that the cache keys of push-only MuJoCo runs stay those of the caches made before there was
-    a second engine or a campaign throwing boxes.
+    The engine is named only when it is not MuJoCo, the boxes only when there are some and the
+    plant mismatch only where the plant departs from the model, so that the cache keys of
+    push-only MuJoCo runs stay those of the caches made before there was a second engine, a
+    campaign throwing boxes or a mismatch.
     """
     engine = {} if scenario.engine == "mujoco" else {"engine": scenario.engine}
     boxes = {"boxes": [asdict(b) for b in scenario.boxes]} if scenario.boxes else {}
+    mismatch = scenario.mismatch.changed()
     return {
         **engine,
         **boxes,
+        **({"mismatch": mismatch} if mismatch else {}),
         "robot": scenario.robot,
         "controller": scenario.controller,
         "sim_time_s": scenario.sim_time_s,

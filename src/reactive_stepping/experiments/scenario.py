@@ -21,6 +21,9 @@ A scenario is plain data (a frozen dataclass, or a TOML file of the same shape):
     start = 1.0                      # s
     [config]                         # optional controller overrides, tables mirror ControllerConfig
     stepping.alpha_m = 0.04
+    [mismatch]                       # optional: how the simulated robot departs from its model
+    mass_scale = 1.1                 # (reactive_stepping.sim.mismatch.PlantMismatch)
+    friction = 0.5
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ from ..errors import InvalidInputError, UnknownNameError
 from ..model.description import check_robot
 from ..sim.disturbances import BoxThrow, Push
 from ..sim.engines import DEFAULT_ENGINE, check_engine
+from ..sim.mismatch import NO_MISMATCH, PlantMismatch, mismatch_from_mapping
 
 DEFAULT_ROBOT = "paper_humanoid"
 #: Simulated time of a run: at least 10 physics steps, at most 10 minutes (s).
@@ -116,6 +120,8 @@ class Scenario:
         config_overrides: dotted controller-config overrides (``{"stepping.alpha_m": 0.05}``).
         stop_on_fall_s: stop this long after a fall is detected (the rest is not informative).
         engine: the physics engine, "mujoco" or "bullet".
+        mismatch: how the simulated robot departs from the controller's model (default: not at
+            all).
     """
 
     robot: str = DEFAULT_ROBOT
@@ -126,9 +132,12 @@ class Scenario:
     config_overrides: dict[str, Any] = field(default_factory=dict)
     stop_on_fall_s: float = 0.5
     engine: str = DEFAULT_ENGINE
+    mismatch: PlantMismatch = NO_MISMATCH
 
     def __post_init__(self) -> None:
         check_engine(self.engine)
+        if not isinstance(self.mismatch, PlantMismatch):
+            raise InvalidInputError(f"mismatch must be a PlantMismatch, got {self.mismatch!r}")
         try:
             check_robot(self.robot)
         except OSError as exc:  # a path the system cannot look up (a name over 255 bytes, ...)
@@ -217,7 +226,7 @@ def scenario_from_dict(raw: dict[str, Any]) -> Scenario:
     ``sim_time = true`` are rejected), names are strings, ``pushes`` and ``boxes`` arrays of
     tables, ``config`` a table.
     """
-    allowed = {"controller", "sim_time", "robot", "engine", "pushes", "boxes", "config"}
+    allowed = {"controller", "sim_time", "robot", "engine", "pushes", "boxes", "config", "mismatch"}
     unknown = sorted(set(raw) - allowed)
     if unknown:
         raise InvalidInputError(f"scenario: unknown keys {unknown}; allowed: {sorted(allowed)}")
@@ -234,7 +243,13 @@ def scenario_from_dict(raw: dict[str, Any]) -> Scenario:
         raise InvalidInputError(
             f"config must be a table of controller overrides ([config]), got {config!r}"
         )
+    mismatch = raw.get("mismatch", {})
+    if not isinstance(mismatch, dict):
+        raise InvalidInputError(
+            f"mismatch must be a table of plant-model differences ([mismatch]), got {mismatch!r}"
+        )
     return Scenario(
+        mismatch=mismatch_from_mapping(mismatch),
         robot=_name("robot", raw.get("robot", DEFAULT_ROBOT)),
         controller=_name("controller", raw.get("controller", "stepping")),
         sim_time_s=check_sim_time("sim_time", raw.get("sim_time", 5.0)),

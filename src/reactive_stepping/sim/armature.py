@@ -73,8 +73,22 @@ class ArmatureCompensation:
         armature: per joint (same order), the armature (kg·m²).
     """
 
-    def __init__(self, mjcf_path: Path, joint_names: Sequence[str], armature: np.ndarray) -> None:
+    def __init__(
+        self,
+        mjcf_path: Path,
+        joint_names: Sequence[str],
+        armature: np.ndarray,
+        mass_scale: float = 1.0,
+    ) -> None:
+        """``mass_scale``: the simulated robot's links weigh this many times the MJCF's (a
+        model mismatch, :mod:`.mismatch`); the correction uses the robot the engine simulates."""
         model = pin.buildModelFromMJCF(str(mjcf_path))
+        if mass_scale != 1.0:
+            for i in range(1, model.njoints):
+                inertia = model.inertias[i]
+                model.inertias[i] = pin.Inertia(
+                    inertia.mass * mass_scale, inertia.lever, inertia.inertia * mass_scale
+                )
         n = len(joint_names)
         if model.nv != 6 + n:
             raise RobotDescriptionError(

@@ -63,6 +63,7 @@ from ..model.state import FootSensing, RobotState, to_pinocchio
 from .armature import ArmatureCompensation
 from .backend import ContactFacts
 from .disturbances import BoxThrow, Push, body_or_trunk
+from .mismatch import NO_MISMATCH, PlantMismatch
 from .urdf_export import UrdfExport, mjcf_to_urdf
 
 #: Standing-height fraction below which the pelvis counts as fallen (DESIGN §1).
@@ -201,6 +202,7 @@ class BulletSimulation:
         boxes: Sequence[BoxThrow] = (),
         timestep_s: float = 0.001,
         settings: BulletSettings | None = None,
+        mismatch: PlantMismatch = NO_MISMATCH,
     ) -> None:
         self._client = -1
         timestep_s = float(timestep_s)
@@ -235,6 +237,7 @@ class BulletSimulation:
         with _silenced(sys.stdout):
             self._client = pb.connect(pb.DIRECT)
         self._box_throws = box_throws
+        self._mismatch = mismatch
         self._build_world()
         self._initial = self._compute_initial_state(model)
         self._place_initial()
@@ -248,6 +251,7 @@ class BulletSimulation:
         warm-start impulses and broadphase pairs that ``restoreState`` does not clear, so only a
         fresh world replays a run bit for bit.
         """
+        mismatch = self._mismatch
         cid = self._client
         pb.resetSimulation(physicsClientId=cid)
         model, description, export = self._mj_model, self._description, self._export
@@ -345,7 +349,11 @@ class BulletSimulation:
             pb.changeDynamics(
                 robot,
                 link,
-                lateralFriction=float(description.friction_coefficient),
+                lateralFriction=float(
+                    description.friction_coefficient
+                    if mismatch.friction is None
+                    else mismatch.friction
+                ),
                 spinningFriction=0.0,
                 rollingFriction=0.0,
                 restitution=0.0,
@@ -403,6 +411,16 @@ class BulletSimulation:
             for link in range(-1, pb.getNumJoints(robot, physicsClientId=cid))
             if pb.getDynamicsInfo(robot, link, physicsClientId=cid)[0] > 0.0
         ]
+        if mismatch.mass_scale != 1.0:  # the plant heavier or lighter than described
+            for link in self._mass_links:
+                info = pb.getDynamicsInfo(robot, link, physicsClientId=cid)
+                pb.changeDynamics(
+                    robot,
+                    link,
+                    mass=info[0] * mismatch.mass_scale,
+                    localInertiaDiagonal=[i * mismatch.mass_scale for i in info[2]],
+                    physicsClientId=cid,
+                )
         self._link_masses = np.array(
             [pb.getDynamicsInfo(robot, link, physicsClientId=cid)[0] for link in self._mass_links]
         )
@@ -452,7 +470,9 @@ class BulletSimulation:
         self._armature: ArmatureCompensation | None = None
         self._sole_frame_of_link: dict[int, int] = {}
         if self._settings.armature and armature.any():
-            self._armature = ArmatureCompensation(description.mjcf_path, names, armature)
+            self._armature = ArmatureCompensation(
+                description.mjcf_path, names, armature, mismatch.mass_scale
+            )
             for links in self._sole_links:
                 for link in links:
                     body = self._mj_model.body(

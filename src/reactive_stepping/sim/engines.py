@@ -12,6 +12,7 @@ from ..errors import UnknownNameError
 from ..model.description import RobotDescription
 from .backend import SimulationBackend
 from .disturbances import BoxThrow, Push
+from .mismatch import NO_MISMATCH, PlantMismatch
 
 #: The engines, the default first.
 ENGINES = ("mujoco", "bullet")
@@ -30,13 +31,15 @@ def make_simulation(
     description: RobotDescription,
     pushes: Sequence[Push] = (),
     boxes: Sequence[BoxThrow] = (),
+    mismatch: PlantMismatch = NO_MISMATCH,
 ) -> SimulationBackend:
-    """A fresh, reset simulation of ``description`` in ``engine``, 1 ms step."""
+    """A fresh, reset simulation of ``description`` in ``engine``, 1 ms step; ``mismatch``: how
+    the simulated robot departs from the description (:mod:`.mismatch`)."""
     check_engine(engine)
     if engine == "bullet":
         from .bullet_backend import BulletSimulation
 
-        return BulletSimulation(description, pushes=pushes, boxes=boxes)
+        return BulletSimulation(description, pushes=pushes, boxes=boxes, mismatch=mismatch)
     from .mujoco_backend import MujocoSimulation
 
-    return MujocoSimulation(description, pushes=pushes, boxes=boxes)
+    return MujocoSimulation(description, pushes=pushes, boxes=boxes, mismatch=mismatch)

@@ -50,6 +50,7 @@ from ..model.state import FootSensing, RobotState
 from . import kernels
 from .backend import ContactFacts
 from .disturbances import TIME_TOLERANCE_S, BoxThrow, Push, body_or_trunk
+from .mismatch import NO_MISMATCH, PlantMismatch
 
 #: Standing-height fraction below which the pelvis counts as fallen (DESIGN §1).
 FALL_HEIGHT_FRACTION = 0.5
@@ -124,6 +125,7 @@ class MujocoSimulation:
         pushes: Sequence[Push] = (),
         boxes: Sequence[BoxThrow] = (),
         timestep_s: float = 0.001,
+        mismatch: PlantMismatch = NO_MISMATCH,
     ) -> None:
         timestep_s = float(timestep_s)
         if not np.isfinite(timestep_s) or timestep_s <= 0.0 or timestep_s > 0.05:
@@ -219,8 +221,9 @@ class MujocoSimulation:
         # --- bodies, geoms ------------------------------------------------------------
         self._robot_body_mask = model.body_rootid == self._pelvis_id
         self._robot_geom_mask = self._robot_body_mask[model.geom_bodyid]
-        self._total_mass = float(model.body_subtreemass[self._pelvis_id])
         self._floor_geom_mask = self._find_floor(model)
+        self._apply_mismatch(mismatch)
+        self._total_mass = float(model.body_subtreemass[self._pelvis_id])
 
         feet: list[_FootIndex] = []
         for foot in description.feet:
@@ -965,6 +968,20 @@ class MujocoSimulation:
         raise RobotDescriptionError(
             f"{self._description.name}: unsupported sole geom type {mujoco.mjtGeom(kind).name}"
         )
+
+    def _apply_mismatch(self, mismatch: PlantMismatch) -> None:
+        """The plant's departures from the description (:mod:`.mismatch`): the robot's link
+        masses and inertias scaled, the sole-floor friction set on the floor and the robot's
+        geoms (MuJoCo takes the larger of a contact's two coefficients)."""
+        model = self._model
+        if mismatch.mass_scale != 1.0:
+            bodies = np.flatnonzero(self._robot_body_mask)
+            model.body_mass[bodies] *= mismatch.mass_scale
+            model.body_inertia[bodies] *= mismatch.mass_scale
+            mujoco.mj_setConst(model, self._data)
+        if mismatch.friction is not None:
+            geoms = np.flatnonzero(self._robot_geom_mask | self._floor_geom_mask)
+            model.geom_friction[geoms, 0] = mismatch.friction
 
     @staticmethod
     def _parking_position(index: int, box: BoxThrow) -> tuple[float, float, float]:
