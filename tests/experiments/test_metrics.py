@@ -49,6 +49,7 @@ def _record(time_s: float, phase: Phase = Phase.POSTURAL) -> ControlRecord:
         trigger_cop_m=np.zeros(3),
         lift_cop_m=np.zeros(3),
         target_cop_m=np.zeros(3),
+        external_wrench=None,
         cop_m=np.zeros(3),
         foot_cops_m={},
         target_step_m=None,

@@ -159,11 +159,26 @@ class IndicatorGains:
 
 @dataclass(frozen=True)
 class IndicatorsConfig:
-    """The three desired-CoP indicators (paper Sec. IV-A; values: paper)."""
+    """The three desired-CoP indicators (paper Sec. IV-A; values: paper).
+
+    external_wrench: add the estimated disturbance still acting to each indicator (the CoP
+        that holds it, :mod:`.external_wrench`; not in the paper): a long push then triggers,
+        lifts and aims its step as holding it needs. Off by default: measured, it recovers more
+        long pushes but makes 0.5 s forward pushes of 110-130 N take a second step that falls
+        (docs/stepping-robustness.md, "Tried and rejected").
+    external_wrench_time_constant_s: the observer's time constant T (its estimate is the
+        disturbance low-passed with T).
+    external_wrench_onset_fraction: a push counts from when its estimated horizontal force
+        exceeds this fraction of the weight; the indicators hold the part of it the pendulum
+        will still feel if it lasts as long again (``ExternalWrenchObserver.expected``).
+    """
 
     trigger: IndicatorGains = field(default_factory=lambda: IndicatorGains(4.0, 4.0))
     lift: IndicatorGains = field(default_factory=lambda: IndicatorGains(2.0, 2.0))
     target: IndicatorGains = field(default_factory=lambda: IndicatorGains(4.0, 25.0))
+    external_wrench: bool = False
+    external_wrench_time_constant_s: float = 0.03
+    external_wrench_onset_fraction: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -364,6 +379,8 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "stepping.leg_reach_fraction": (0.0, 1.0, True),
     "stepping.crossover_min_angle_deg": (0.0, 180.0, False),
     "stepping.touchdown_max_tilt_deg": (0.0, 90.0, True),
+    "indicators.external_wrench_time_constant_s": (0.001, 10.0, False),
+    "indicators.external_wrench_onset_fraction": (0.0, 1.0, False),
 }
 MAX_FACTOR_OVER_DEFAULT = 1000.0
 

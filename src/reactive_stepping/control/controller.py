@@ -23,6 +23,7 @@ from .behaviors.supervisor import needs_step
 from .behaviors.upper_body import UpperBodyPose
 from .config import ControllerConfig, IndicatorsConfig
 from .contact_estimation import ContactEstimator
+from .external_wrench import ExternalWrenchObserver
 from .geometry.desired_cop import desired_cops
 from .geometry.support_polygon import SupportPolygon, soles_polygon
 from .inputs import MomentumInputs
@@ -46,6 +47,9 @@ class ControlRecord(LazyFields):
         foot_positions_m: sole-centre position of every foot (3,).
         foot_rotations: sole orientation of every foot (3, 3), sole -> world.
         trigger_cop_m, lift_cop_m, target_cop_m: the three desired-CoP indicators (3,).
+        external_wrench: the estimated disturbance [f; τ about the CoM] (6,) (the indicators
+            hold its expected part, ``ExternalWrenchObserver.expected``), or None when
+            ``indicators.external_wrench`` is off.
         cop_m: the admissible net CoP of stage 1 (3,), or None without support.
         foot_cops_m: per supporting foot, the stage-1 CoP.
         target_step_m: s_des (after collision avoidance), or None.
@@ -71,6 +75,7 @@ class ControlRecord(LazyFields):
     trigger_cop_m: np.ndarray
     lift_cop_m: np.ndarray
     target_cop_m: np.ndarray
+    external_wrench: np.ndarray | None
     cop_m: np.ndarray | None
     foot_cops_m: dict[str, np.ndarray]
     target_step_m: np.ndarray | None
@@ -104,10 +109,15 @@ def _lazy_fields(
     indicators: IndicatorsConfig,
     contact: ContactSolution,
     inputs: MomentumInputs,
+    external_wrench: np.ndarray | None,
 ) -> dict[str, Any]:
     """The record fields of :data:`_LAZY_FIELDS` from the tick's values."""
     trigger_cop, lift_cop, target_cop = desired_cops(
-        com, momentum, mass_kg, (indicators.trigger, indicators.lift, indicators.target)
+        com,
+        momentum,
+        mass_kg,
+        (indicators.trigger, indicators.lift, indicators.target),
+        external_wrench,
     )
     return {
         "trigger_cop_m": trigger_cop,
@@ -167,6 +177,15 @@ class BalanceController:
             for f, length in model.straight_leg_lengths_m().items()
         }
         self.step_in_progress: ReactiveStep | None = None
+        indicators = self.config.indicators
+        self.disturbance = (
+            ExternalWrenchObserver(
+                indicators.external_wrench_time_constant_s,
+                indicators.external_wrench_onset_fraction,
+            )
+            if indicators.external_wrench
+            else None
+        )
 
     def reset(self) -> None:
         """Back to postural balance with both feet assumed in contact (and the momentum
@@ -174,6 +193,8 @@ class BalanceController:
         self.contacts.reset(True)
         self.step_in_progress = None
         self.momentum.reset()
+        if self.disturbance is not None:
+            self.disturbance.reset()
 
     def step(self, state: RobotState) -> ControlOutput:
         """One control tick."""
@@ -183,6 +204,12 @@ class BalanceController:
             raise ControllerError(f"state at t={state.time_s} contains NaN or infinite values")
         dynamics = self.model.compute(*converted, hand_over=True)  # fresh arrays: no copy
         t1 = time.perf_counter()
+        external = estimate = None
+        if self.disturbance is not None:
+            estimate = self.disturbance.update(state.time_s, dynamics, state.feet).copy()
+            external = self.disturbance.expected(
+                state.time_s, float(dynamics.com_position_in_world_m[2])
+            )
         contacts = self.contacts.update(state)
         in_contact = self.contacts.feet_on_ground(
             contacts, lambda name: self._lowest_corner_z(dynamics, name)
@@ -192,16 +219,20 @@ class BalanceController:
         tick: StepTick | None = None
         touched_down = False
         if self.step_in_progress is not None:
-            tick = self.step_in_progress.tick(dynamics, contacts, upper, state.time_s)
+            tick = self.step_in_progress.tick(dynamics, contacts, upper, state.time_s, external)
             touched_down = tick.touchdown
             if touched_down:
                 self.step_in_progress = None
                 tick = (
-                    self._maybe_start_step(dynamics, in_contact, contacts, upper, state.time_s)
+                    self._maybe_start_step(
+                        dynamics, in_contact, contacts, upper, state.time_s, external
+                    )
                     or tick
                 )
         else:
-            tick = self._maybe_start_step(dynamics, in_contact, contacts, upper, state.time_s)
+            tick = self._maybe_start_step(
+                dynamics, in_contact, contacts, upper, state.time_s, external
+            )
 
         if tick is None:
             inputs = postural_inputs(
@@ -238,6 +269,7 @@ class BalanceController:
                 "foot_positions_m": {f: k.position_in_world_m for f, k in dynamics.feet.items()},
                 "foot_rotations": {f: k.rotation_in_world for f, k in dynamics.feet.items()},
                 "cop_m": contact.cop_in_world_m,
+                "external_wrench": estimate,
                 "target_step_m": None if tick is None else tick.target_step_in_world_m,
                 "swing_target_m": None if tick is None else tick.swing_target_in_world_m,
                 "avoided": False if tick is None else tick.avoided,
@@ -256,6 +288,7 @@ class BalanceController:
             self.config.indicators,
             contact,
             inputs,
+            external,
         )
         return frozen_from_fields(
             ControlOutput, {"torques_nm": result.torques_nm, "record": record, "momentum": result}
@@ -285,18 +318,19 @@ class BalanceController:
         contacts: dict[str, bool],
         upper: np.ndarray,
         time_s: float,
+        external: np.ndarray | None = None,
     ) -> StepTick | None:
         """Start a reactive step if stepping is enabled and the trigger indicator says so."""
         if self.kind != "stepping" or len(in_contact) < len(self._foot_names):
             return None
-        if not needs_step(dynamics, in_contact, self.corners_in_sole, self.config):
+        if not needs_step(dynamics, in_contact, self.corners_in_sole, self.config, external):
             return None
         swing, support, useful = ReactiveStep.swing_choice(
-            dynamics, self.config, self.corners_in_sole
+            dynamics, self.config, self.corners_in_sole, external
         )
         if not useful:  # no step can help now: brake on the feet (postural) and test again
             return None
-        return self._start_step(dynamics, contacts, upper, time_s, swing, support)
+        return self._start_step(dynamics, contacts, upper, time_s, swing, support, external)
 
     def _start_step(
         self,
@@ -306,6 +340,7 @@ class BalanceController:
         time_s: float,
         swing: str,
         support: str,
+        external: np.ndarray | None = None,
     ) -> StepTick:
         """Start a reactive step of ``swing`` on ``support`` (the supervisor has decided) and run
         its first tick."""
@@ -317,4 +352,4 @@ class BalanceController:
             self.standing_com_height_m,
             self.leg_reach_m,
         )
-        return self.step_in_progress.tick(dynamics, contacts, upper, time_s)
+        return self.step_in_progress.tick(dynamics, contacts, upper, time_s, external)

@@ -414,8 +414,10 @@ class CapturePointStep(ReactiveStep):
         contacts: dict[str, bool],
         upper_body_accelerations: np.ndarray,
         time_s: float = 0.0,
+        external_wrench: np.ndarray | None = None,
     ) -> StepTick:
-        """Inputs for this tick; advances the phase when its planned time has come."""
+        """Inputs for this tick; advances the phase when its planned time has come (the
+        baseline plans on the ICP alone: ``external_wrench`` is not used)."""
         cp = self.cp
         both = (self.swing_foot, self.support_foot)
         if self.reference is None:  # the trigger tick
@@ -513,8 +515,10 @@ class CapturePointController(BalanceController):
         contacts: dict[str, bool],
         upper: np.ndarray,
         time_s: float,
+        external: np.ndarray | None = None,
     ) -> StepTick | None:
-        """Plan a step when both feet are down and the ICP has left their support polygon."""
+        """Plan a step when both feet are down and the ICP has left their support polygon
+        (on the ICP alone: ``external`` is not used)."""
         feet = self.model.description.foot_names
         if len(feet) != 2 or len(in_contact) < len(feet):
             return None

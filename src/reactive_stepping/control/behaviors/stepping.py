@@ -217,6 +217,7 @@ class ReactiveStep:
         self._left_ground = False  # the swing foot has been unloaded since the lift began
         self._liftoff_xy: np.ndarray | None = None  # swing sole's ground point at lift-off
         self._avoid_side = 0  # side of the collision triangle chosen for this step
+        self._external_wrench: np.ndarray | None = None  # this tick's estimate (see tick)
         # Per-step constants, once instead of every tick (speed): the sole half sizes for
         # keep_clear_of_support and the touchdown tilt limit as cos θ.
         self._sole_half_sizes = {
@@ -252,11 +253,14 @@ class ReactiveStep:
         dynamics: DynamicsSnapshot,
         config: ControllerConfig,
         corners_in_sole: dict[str, np.ndarray],
+        external_wrench: np.ndarray | None = None,
     ) -> tuple[str, str]:
         """(swing, support) by ``stepping.swing_foot_rule``: "farther", the foot farther from the
         target stepping point (paper); "nearer"; or "no_crossover", the farther foot unless that
         step would cross over the other foot, then the nearer one (a side step)."""
-        swing, support, _ = ReactiveStep.swing_choice(dynamics, config, corners_in_sole)
+        swing, support, _ = ReactiveStep.swing_choice(
+            dynamics, config, corners_in_sole, external_wrench
+        )
         return swing, support
 
     @staticmethod
@@ -264,6 +268,7 @@ class ReactiveStep:
         dynamics: DynamicsSnapshot,
         config: ControllerConfig,
         corners_in_sole: dict[str, np.ndarray],
+        external_wrench: np.ndarray | None = None,
     ) -> tuple[str, str, bool]:
         """(swing, support, useful): :meth:`choose_swing_foot`'s choice, and whether that step
         can help. With "no_crossover" a step is of no use when the farther foot's step would
@@ -278,6 +283,7 @@ class ReactiveStep:
             dynamics.centroidal_momentum,
             dynamics.mass_kg,
             config.indicators.target,
+            external_wrench,
         )
         distance = {
             f: float(np.linalg.norm(dynamics.feet[f].position_in_world_m[:2] - target[:2]))
@@ -424,18 +430,25 @@ class ReactiveStep:
         contacts: dict[str, bool],
         upper_body_accelerations: np.ndarray,
         time_s: float = 0.0,
+        external_wrench: np.ndarray | None = None,
     ) -> StepTick:
-        """Inputs for this tick; advances the phase when its exit condition holds."""
+        """Inputs for this tick; advances the phase when its exit condition holds
+        (``external_wrench``: the estimated disturbance still acting, for the indicators)."""
+        self._external_wrench = external_wrench
         cfg = self.config.stepping
         com = dynamics.com_position_in_world_m
 
         if self.phase is Phase.PREPARATORY:
             if cfg.rechoose_swing_in_preparatory:
                 self.swing_foot, self.support_foot = self.choose_swing_foot(
-                    dynamics, self.config, self.corners_in_sole
+                    dynamics, self.config, self.corners_in_sole, external_wrench
                 )
             lift = desired_cop(
-                com, dynamics.centroidal_momentum, dynamics.mass_kg, self.config.indicators.lift
+                com,
+                dynamics.centroidal_momentum,
+                dynamics.mass_kg,
+                self.config.indicators.lift,
+                external_wrench,
             )
             both = (dynamics.feet[self.swing_foot], dynamics.feet[self.support_foot])
             polygon = soles_polygon(
@@ -518,7 +531,11 @@ class ReactiveStep:
         cfg = self.config.stepping
         com = dynamics.com_position_in_world_m
         raw_target = desired_cop(
-            com, dynamics.centroidal_momentum, dynamics.mass_kg, self.config.indicators.target
+            com,
+            dynamics.centroidal_momentum,
+            dynamics.mass_kg,
+            self.config.indicators.target,
+            self._external_wrench,
         )
         target = raw_target.copy()
         avoided = False

@@ -20,8 +20,10 @@ def needs_step(
     support_feet: tuple[str, ...],
     corners_in_sole: dict[str, np.ndarray],
     config: ControllerConfig,
+    external_wrench: np.ndarray | None = None,
 ) -> bool:
-    """Whether the trigger indicator lies outside the support polygon of ``support_feet``."""
+    """Whether the trigger indicator lies outside the support polygon of ``support_feet``
+    (``external_wrench``: the estimated disturbance still acting, or None)."""
     if not support_feet:
         return False
     trigger = desired_cop(
@@ -29,6 +31,7 @@ def needs_step(
         dynamics.centroidal_momentum,
         dynamics.mass_kg,
         config.indicators.trigger,
+        external_wrench,
     )
     feet = dynamics.feet
     polygon = soles_polygon(

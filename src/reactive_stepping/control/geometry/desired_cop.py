@@ -7,6 +7,10 @@ CoP of stabilising the current momenta. With f_z ≈ m g and the CoM at r (groun
     p_d,y = r_y + (d_l r_z l_y − d_k k_x) / f_z
 
 With d_k = 0 and d_l = ω = √(g / r_z) this is the instantaneous capture point r + v / ω.
+
+With an estimate of an external wrench w_e = [f; τ] (about the CoM) still acting, the CoP that
+produces the same ḣ lies farther by its ground moment over the weight,
+Δp = ((r_z f_x + τ_y), (r_z f_y − τ_x)) / f_z (:mod:`..external_wrench`; not in the paper).
 """
 
 from __future__ import annotations
@@ -22,18 +26,25 @@ def desired_cop(
     centroidal_momentum: np.ndarray,
     mass_kg: float,
     gains: IndicatorGains,
+    external_wrench: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Ground point (3,) of the desired CoP for ``gains`` = (d_l, d_k)."""
+    """Ground point (3,) of the desired CoP for ``gains`` = (d_l, d_k); ``external_wrench``
+    (6,), if given, the disturbance still acting (module docstring)."""
     r = np.asarray(com_position_in_world_m, dtype=float)
     h = np.asarray(centroidal_momentum, dtype=float)
     fz = mass_kg * STANDARD_GRAVITY
-    return np.array(
+    cop = np.array(
         [
             r[0] + (gains.linear * r[2] * h[0] + gains.angular * h[4]) / fz,
             r[1] + (gains.linear * r[2] * h[1] - gains.angular * h[3]) / fz,
             0.0,
         ]
     )
+    if external_wrench is not None:
+        w = external_wrench
+        cop[0] += (r[2] * w[0] + w[4]) / fz
+        cop[1] += (r[2] * w[1] - w[3]) / fz
+    return cop
 
 
 def desired_cops(
@@ -41,6 +52,10 @@ def desired_cops(
     centroidal_momentum: np.ndarray,
     mass_kg: float,
     gains: tuple[IndicatorGains, ...],
+    external_wrench: np.ndarray | None = None,
 ) -> list[np.ndarray]:
     """:func:`desired_cop` for several gains."""
-    return [desired_cop(com_position_in_world_m, centroidal_momentum, mass_kg, g) for g in gains]
+    return [
+        desired_cop(com_position_in_world_m, centroidal_momentum, mass_kg, g, external_wrench)
+        for g in gains
+    ]
