@@ -157,8 +157,7 @@ class SensorNoise:
         q = state.joint_positions_rad + m.joint_position_noise_rad * rng.standard_normal(n)
         v = state.joint_velocities_radps + m.joint_velocity_noise_radps * rng.standard_normal(n)
         feet = {}
-        for name in sorted(state.feet):
-            reading = state.feet[name]
+        for name, reading in state.feet.items():  # the backend's order: the description's
             feet[name] = FootSensing(
                 force_in_world_n=reading.force_in_world_n
                 + m.force_noise_n * rng.standard_normal(3),
