@@ -39,6 +39,7 @@ SUMMARY_KEYS = {
     "max_com_speed",
     "controller",
     "robot",
+    "mismatch",
     "sim_time",
     "wall_time",
     "real_time_factor",

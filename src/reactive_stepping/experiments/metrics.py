@@ -390,6 +390,7 @@ def summary(outcome: RunOutcome) -> dict[str, Any]:
     return {
         "robot": scenario.robot,
         "controller": scenario.controller,
+        "mismatch": scenario.mismatch.changed(),
         "fell": outcome.fell,
         "fall_time": outcome.fall_time_s,
         "fall_reason": outcome.fall_reason,
