@@ -9,10 +9,9 @@ DIR/runs/ (an interrupted study resumes). Bad input: one line, exit code 2, noth
 from __future__ import annotations
 
 import argparse
-import os
 from typing import Any
 
-from .arguments import add_engine, add_robot, count, number
+from .arguments import add_engine, add_executor_options, add_robot, count, number
 
 COMMAND = "sensitivity"
 
@@ -48,13 +47,7 @@ def add_command(sub: Any) -> None:
     )
     add_robot(p)
     add_engine(p)
-    p.add_argument(
-        "--workers",
-        type=count("--workers", 1, 256),
-        default=os.cpu_count() or 1,
-        metavar="W",
-        help="parallel worker processes (default: the CPU count)",
-    )
+    add_executor_options(p)
     p.add_argument("--out", required=True, metavar="DIR", help="output and cache directory")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 
@@ -81,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
         chosen = [sens.variations()[0], *chosen]  # the figure compares with the defaults
     out = check_out(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    result = sens.sensitivity(spec, str(out), args.workers, not args.quiet, chosen)
+    result = sens.sensitivity(spec, str(out), args.workers, not args.quiet, chosen, args.executor)
     text = json.dumps(result, indent=1, sort_keys=True, allow_nan=False) + "\n"
     _write_outputs(
         out,

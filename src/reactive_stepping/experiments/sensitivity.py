@@ -144,13 +144,14 @@ def sensitivity(
     workers: int = 1,
     progress: bool = True,
     chosen: list[Variation] | None = None,
+    executor: str = "local",
 ) -> dict[str, Any]:
-    """Run every variation's campaign in one pool; the JSON-ready result."""
+    """Run every variation's campaign in one pool (or on Ray); the JSON-ready result."""
     conditions = chosen if chosen is not None else variations()
     drawn = [draw_runs(spec.campaign(v)) for v in conditions]
     jobs = [CampaignJob(r.scenario, cache_dir) for runs in drawn for r in runs]
     bar = Progress("sensitivity", len(jobs), enabled=progress)
-    outcomes = iter(run_jobs(simulate_job, jobs, workers, "local", bar))
+    outcomes = iter(run_jobs(simulate_job, jobs, workers, executor, bar))
     rows = []
     for variation, runs in zip(conditions, drawn, strict=True):
         entries = [_run_entry(r, next(outcomes)) for r in runs]
