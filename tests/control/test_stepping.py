@@ -129,12 +129,22 @@ def test_swing_target_lengths_follow_the_paper_factors(model, corners):
     np.testing.assert_allclose((lift - com) / np.linalg.norm(lift - com), direction, atol=1e-12)
 
 
-def test_landing_follows_the_ray_down_to_the_target(model, corners):
-    step = ReactiveStep(ControllerConfig(), corners, "right", "left", 0.8)
+def test_landing_follows_the_ray_down_to_just_below_the_target(model, corners):
+    """In landing the swing target lies on the ray through s_des, ``landing_press_m`` below
+    the ground: a target on the ground surface would leave the sole resting there unloaded
+    (a touchdown needs force), sliding after a receding s_des."""
+    config = ControllerConfig()
+    step = ReactiveStep(config, corners, "right", "left", 0.8)
     com = np.array([0.05, 0.0, 0.8])
     target = np.array([0.6, -0.05, 0.0])
     land = step.swing_target(com, target, np.array([0.0, 0.09, 0.0]), Phase.LANDING)
-    np.testing.assert_allclose(land, target, atol=1e-12)
+    press = config.stepping.landing_press_m
+    assert land[2] == pytest.approx(-press, abs=1e-12)
+    direction = (target - com) / np.linalg.norm(target - com)
+    np.testing.assert_allclose((land - com) / np.linalg.norm(land - com), direction, atol=1e-12)
+    # just past s_des: by the press over the CoM height, of the horizontal distance
+    overshoot = np.linalg.norm(land[:2] - target[:2])
+    assert overshoot == pytest.approx(press / com[2] * np.linalg.norm(target[:2] - com[:2]))
 
 
 def test_support_polygon_clamp_of_the_postural_rate():

@@ -171,6 +171,8 @@ class BalanceController:
             for b in standing.feet
             if a != b
         }
+        #: the distance between the sole centres, standing (a closing step's width).
+        self.stance_width_m = model.sizes.stance_width_m
         #: per foot, the usable length of the straight leg, hip to sole.
         self.leg_reach_m = {
             f: self.config.stepping.leg_reach_fraction * length
@@ -325,12 +327,19 @@ class BalanceController:
             return None
         if not needs_step(dynamics, in_contact, self.corners_in_sole, self.config, external):
             return None
-        swing, support, useful = ReactiveStep.swing_choice(
-            dynamics, self.config, self.corners_in_sole, external
-        )
-        if not useful:  # no step can help now: brake on the feet (postural) and test again
+        choice = ReactiveStep.swing_choice(dynamics, self.config, self.corners_in_sole, external)
+        if not choice.useful:  # no step can help now: brake on the feet (postural), test again
             return None
-        return self._start_step(dynamics, contacts, upper, time_s, swing, support, external)
+        return self._start_step(
+            dynamics,
+            contacts,
+            upper,
+            time_s,
+            choice.swing,
+            choice.support,
+            external,
+            self.stance_width_m if choice.closing else 0.0,
+        )
 
     def _start_step(
         self,
@@ -341,9 +350,10 @@ class BalanceController:
         swing: str,
         support: str,
         external: np.ndarray | None = None,
+        min_width_m: float = 0.0,
     ) -> StepTick:
         """Start a reactive step of ``swing`` on ``support`` (the supervisor has decided) and run
-        its first tick."""
+        its first tick (``min_width_m``: a closing step's width, ReactiveStep)."""
         self.step_in_progress = ReactiveStep(
             self.config,
             self.corners_in_sole,
@@ -351,5 +361,6 @@ class BalanceController:
             support,
             self.standing_com_height_m,
             self.leg_reach_m,
+            min_width_m,
         )
         return self.step_in_progress.tick(dynamics, contacts, upper, time_s, external)

@@ -29,11 +29,12 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
+from typing import NamedTuple
 
 import numpy as np
 
 from ...frozen import frozen_from_fields
-from ...model.dynamics import DynamicsSnapshot
+from ...model.dynamics import STANDARD_GRAVITY, DynamicsSnapshot
 from ..config import ControllerConfig
 from ..geometry.desired_cop import desired_cop
 from ..geometry.support_polygon import soles_polygon
@@ -147,6 +148,38 @@ def _crosses_over(
     return across and np.degrees(np.arctan2(abs(target_side), abs(along))) >= min_angle_deg
 
 
+def reach_miss_m(
+    dynamics: DynamicsSnapshot,
+    support: str,
+    corners_in_sole: dict[str, np.ndarray],
+    config: ControllerConfig,
+) -> float:
+    """How far the capture point will lie beyond the step reach of ``support`` once a step on
+    that foot alone is over (negative: within reach), by the linear inverted pendulum.
+
+    With ξ = r + ṙ/ω the capture point (ground plane, ω = √(g / r_z)) and c the point of the
+    support sole nearest it (the CoP can go no farther), ξ moves away from c as
+    ξ(T) = c + (ξ − c) e^{ωT} while the foot swings; T = κ/ω with κ =
+    ``stepping.step_time_constants``. The swing foot lands at most ``max_step_length_m`` from
+    the support sole's centre p, so the step captures the body if |ξ(T) − p| ≤ l_max:
+
+        miss = |c + (ξ − c) e^κ − p| − l_max.
+    """
+    com = dynamics.com_position_in_world_m
+    omega = math.sqrt(STANDARD_GRAVITY / max(float(com[2]), 1e-3))
+    velocity = dynamics.centroidal_momentum[:2] / dynamics.mass_kg
+    capture = com[:2] + velocity / omega
+    kin = dynamics.feet[support]
+    sole = soles_polygon(
+        [kin.position_in_world_m], [kin.rotation_in_world], [corners_in_sole[support]]
+    )
+    nearest = sole.clamp(capture)
+    growth = math.exp(config.stepping.step_time_constants)
+    later = nearest + (capture - nearest) * growth
+    offset = later - kin.position_in_world_m[:2]
+    return math.sqrt(float(offset @ offset)) - config.stepping.max_step_length_m
+
+
 def _momentum_inputs(
     l_rate: np.ndarray,
     k_rate: np.ndarray,
@@ -192,6 +225,22 @@ def _step_tick(
     )
 
 
+class SwingChoice(NamedTuple):
+    """The supervisor's choice of a step (:meth:`ReactiveStep.swing_choice`).
+
+    Attributes:
+        swing / support: the feet.
+        useful: whether the step can help (otherwise the robot brakes on its feet).
+        closing: a closing step: the swing foot lands on its own side of the support foot, at
+            least the standing stance width from it (``stepping.closing_steps``).
+    """
+
+    swing: str
+    support: str
+    useful: bool
+    closing: bool
+
+
 class ReactiveStep:
     """State machine of one reactive step, from trigger to touchdown."""
 
@@ -203,8 +252,12 @@ class ReactiveStep:
         support_foot: str,
         standing_com_height_m: float,
         leg_reach_m: dict[str, float] | None = None,
+        min_width_m: float = 0.0,
     ) -> None:
         self.config = config
+        #: s_des is kept at least this far to the swing foot's side of the support foot (a
+        #: closing step: the standing stance width; see also ``stepping.min_step_width_m``).
+        self.min_width_m = max(min_width_m, config.stepping.min_step_width_m)
         #: per foot, the swing leg's usable length L, hip to sole (see :meth:`_com_star`).
         self.leg_reach_m = leg_reach_m or {}
         self.standing_com_height_m = standing_com_height_m
@@ -258,10 +311,8 @@ class ReactiveStep:
         """(swing, support) by ``stepping.swing_foot_rule``: "farther", the foot farther from the
         target stepping point (paper); "nearer"; or "no_crossover", the farther foot unless that
         step would cross over the other foot, then the nearer one (a side step)."""
-        swing, support, _ = ReactiveStep.swing_choice(
-            dynamics, config, corners_in_sole, external_wrench
-        )
-        return swing, support
+        choice = ReactiveStep.swing_choice(dynamics, config, corners_in_sole, external_wrench)
+        return choice.swing, choice.support
 
     @staticmethod
     def swing_choice(
@@ -269,12 +320,14 @@ class ReactiveStep:
         config: ControllerConfig,
         corners_in_sole: dict[str, np.ndarray],
         external_wrench: np.ndarray | None = None,
-    ) -> tuple[str, str, bool]:
-        """(swing, support, useful): :meth:`choose_swing_foot`'s choice, and whether that step
-        can help. With "no_crossover" a step is of no use when the farther foot's step would
-        cross over the nearer foot and the nearer foot already stands where it would step to
-        (the target lies on its sole, where its CoP can already go): the farther foot can then only
-        land inside of the nearer one, and, while it swings, the body falls on the nearer foot
+    ) -> SwingChoice:
+        """(swing, support, useful, closing): :meth:`choose_swing_foot`'s choice, whether that
+        step can help, and whether it is a closing step (``stepping.closing_steps``).
+
+        With "no_crossover" a step is of no use when the farther foot's step would cross over
+        the nearer foot and the nearer foot already stands where it would step to (the target
+        lies on its sole, where its CoP can already go): the farther foot can then only land
+        inside of the nearer one, and, while it swings, the body falls on the nearer foot
         alone. (After a side step, with the body still moving sideways, the target stepping
         point lies at the leading foot: braking on it does more than swinging the trailing
         foot in, and once the target has moved on, the leading foot steps again.)"""
@@ -297,7 +350,7 @@ class ReactiveStep:
             nearer, farther = by_name[0], by_name[-1]
         rule = config.stepping.swing_foot_rule
         if rule == "nearer":
-            return nearer, farther, True
+            return SwingChoice(nearer, farther, True, False)
         margin = config.stepping.crossover_margin_m
         angle = config.stepping.crossover_min_angle_deg
         if rule == "no_crossover" and _crosses_over(
@@ -320,9 +373,20 @@ class ReactiveStep:
             # CoP can get closer to the target after the step than it can now.
             miss = float(np.linalg.norm(landing - target[:2]))
             if miss < sole.signed_distance(target):
-                return nearer, farther, True
-            return farther, nearer, not config.stepping.skip_useless_steps
-        return farther, nearer, True
+                if config.stepping.closing_steps:
+                    # The side step leaves the farther foot alone to carry the body while the
+                    # nearer one swings: if the pendulum runs out of that foot's reach meanwhile
+                    # and would stay nearer in reach on the nearer foot, the farther foot closes
+                    # in on its own side of the nearer one instead (a closing step).
+                    side = reach_miss_m(dynamics, farther, corners_in_sole, config)
+                    if (
+                        side > 0.0
+                        and reach_miss_m(dynamics, nearer, corners_in_sole, config) < side
+                    ):
+                        return SwingChoice(farther, nearer, True, True)
+                return SwingChoice(nearer, farther, True, False)
+            return SwingChoice(farther, nearer, not config.stepping.skip_useless_steps, False)
+        return SwingChoice(farther, nearer, True, False)
 
     def swing_target(
         self,
@@ -336,7 +400,8 @@ class ReactiveStep:
 
         Two safeguards of this project (see SteppingConfig): the point is kept at most
         ``max_swing_height_m`` above the ground, and in landing, if the point at distance L is
-        still above the ground, the ray is followed down to the ground, i.e. to s_des.
+        still above the ground, the ray is followed down to ``landing_press_m`` below the
+        ground, just past s_des.
         """
         cfg = self.config.stepping
         factor = cfg.lift_length_factor if phase is Phase.LIFTING else cfg.land_length_factor
@@ -346,7 +411,12 @@ class ReactiveStep:
         ray = target - com
         distance = max(math.sqrt(ray.dot(ray)), 1e-9)
         if phase is Phase.LANDING and cfg.landing_reaches_ground:
-            length = max(length, distance)
+            # At least to the ground, and on along the ray to landing_press_m below it: a target
+            # on the ground surface itself leaves the sole resting there unloaded, sliding after
+            # a receding s_des, and never touching down.
+            drop = float(com[2] - target[2])
+            press = (drop + cfg.landing_press_m) / drop if drop > 1e-6 else 1.0
+            length = max(length, distance * press)
         s_proj = com + length * ray / distance
         # Not deep into the floor (the paper's L can reach past s_des, below the ground); in
         # landing a little below it, so that the sole presses on the ground and loads rather
@@ -542,20 +612,24 @@ class ReactiveStep:
         support_pos = dynamics.feet[self.support_foot].position_in_world_m
         swing_pos = dynamics.feet[self.swing_foot].position_in_world_m
         target[:2] = within_step_length(target[:2], support_pos[:2], cfg.max_step_length_m)
-        if cfg.min_step_width_m > 0.0 and cfg.swing_foot_rule == "no_crossover":
-            target[:2] = self._keep_on_swing_side(dynamics, target[:2], cfg.min_step_width_m)
+        if self.min_width_m > 0.0 and cfg.swing_foot_rule == "no_crossover":
+            target[:2] = self._keep_on_swing_side(dynamics, target[:2], self.min_width_m)
         if self._liftoff_xy is None:
             self._liftoff_xy = swing_pos[:2].copy()
         if cfg.collision_avoidance:
-            apex = self._liftoff_xy if cfg.collision_apex_at_liftoff else swing_pos[:2]
-            xy, avoided, self._avoid_side = avoid_support_foot(
-                target[:2],
-                apex,
-                support_pos[:2],
-                cfg.collision_height_m,
-                cfg.collision_half_base_m,
-                self._avoid_side,
-            )
+            xy = target[:2]
+            if self.min_width_m <= 0.0:
+                # (The triangle guards targets beyond the support foot; a step kept to its own
+                # side needs only its landing kept clear of the support sole.)
+                apex = self._liftoff_xy if cfg.collision_apex_at_liftoff else swing_pos[:2]
+                xy, avoided, self._avoid_side = avoid_support_foot(
+                    xy,
+                    apex,
+                    support_pos[:2],
+                    cfg.collision_height_m,
+                    cfg.collision_half_base_m,
+                    self._avoid_side,
+                )
             half_length, half_width = self._sole_half_sizes[self.support_foot]
             xy, cleared = keep_clear_of_support(
                 xy,
