@@ -248,10 +248,11 @@ class SteppingConfig:
             while it would stay nearer in reach on the nearer foot, the farther foot makes a
             closing step instead: it lands on its own side of the nearer foot, at least the
             standing stance width from it. A side step that lifts the only loaded foot while
-            the other stands unloaded far behind drops the body onto that foot.
-        step_time_constants: the time a step takes, trigger to touchdown, in units of the
-            pendulum's time constant 1/ω (1.0: 0.285 s on the paper robot, whose swings take
-            0.14-0.25 s after a preparatory shift of 0.02-0.05 s).
+            the other stands unloaded far behind drops the body onto that foot. Only a foot
+            standing more than half a sole width wider than the stance width closes in.
+        step_time_constants: the time a side step takes, trigger to touchdown, in units of
+            the pendulum's time constant 1/ω: 0.6, 0.17 s on the paper robot (measured: its side
+            steps swing for 0.12-0.14 s after a preparatory shift of 0.02-0.05 s).
         landing_clearance_m: with avoidance on, s_des is also kept this far from the support
             sole (same-size soles), so that the foot does not land on or against it.
         collision_apex_at_liftoff: the triangle's apex is the swing foot's ground point at
@@ -322,7 +323,7 @@ class SteppingConfig:
     rechoose_swing_in_preparatory: bool = False
     min_step_width_m: float = 0.0
     closing_steps: bool = True
-    step_time_constants: float = 1.0
+    step_time_constants: float = 0.6
     max_step_length_m: float = 0.6
     swing_foot_rule: str = "no_crossover"
     crossover_min_angle_deg: float = 0.0

@@ -327,7 +327,9 @@ class BalanceController:
             return None
         if not needs_step(dynamics, in_contact, self.corners_in_sole, self.config, external):
             return None
-        choice = ReactiveStep.swing_choice(dynamics, self.config, self.corners_in_sole, external)
+        choice = ReactiveStep.swing_choice(
+            dynamics, self.config, self.corners_in_sole, external, self.stance_width_m
+        )
         if not choice.useful:  # no step can help now: brake on the feet (postural), test again
             return None
         return self._start_step(

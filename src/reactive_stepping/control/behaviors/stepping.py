@@ -320,9 +320,11 @@ class ReactiveStep:
         config: ControllerConfig,
         corners_in_sole: dict[str, np.ndarray],
         external_wrench: np.ndarray | None = None,
+        stance_width_m: float = 0.0,
     ) -> SwingChoice:
         """(swing, support, useful, closing): :meth:`choose_swing_foot`'s choice, whether that
-        step can help, and whether it is a closing step (``stepping.closing_steps``).
+        step can help, and whether it is a closing step (``stepping.closing_steps``; none
+        without the standing ``stance_width_m``, which a closing step keeps).
 
         With "no_crossover" a step is of no use when the farther foot's step would cross over
         the nearer foot and the nearer foot already stands where it would step to (the target
@@ -373,14 +375,27 @@ class ReactiveStep:
             # CoP can get closer to the target after the step than it can now.
             miss = float(np.linalg.norm(landing - target[:2]))
             if miss < sole.signed_distance(target):
-                if config.stepping.closing_steps:
+                if config.stepping.closing_steps and stance_width_m > 0.0:
                     # The side step leaves the farther foot alone to carry the body while the
                     # nearer one swings: if the pendulum runs out of that foot's reach meanwhile
                     # and would stay nearer in reach on the nearer foot, the farther foot closes
-                    # in on its own side of the nearer one instead (a closing step).
+                    # in on its own side of the nearer one instead (a closing step), provided
+                    # it stands more than half a sole width wider than the stance width.
+                    lateral = _lateral_axis(kin.rotation_in_world)
+                    apart = abs(
+                        float(
+                            lateral
+                            @ (
+                                dynamics.feet[farther].position_in_world_m[:2]
+                                - kin.position_in_world_m[:2]
+                            )
+                        )
+                    )
+                    half_width = float(np.max(corners_in_sole[farther][:, 1]))
                     side = reach_miss_m(dynamics, farther, corners_in_sole, config)
                     if (
-                        side > 0.0
+                        apart > stance_width_m + half_width
+                        and side > 0.0
                         and reach_miss_m(dynamics, nearer, corners_in_sole, config) < side
                     ):
                         return SwingChoice(farther, nearer, True, True)
