@@ -92,7 +92,6 @@ def test_in_the_closed_loop_the_estimate_is_the_push() -> None:
         controller="postural",
         sim_time_s=1.5,
         pushes=(push,),
-        config_overrides={"indicators.external_wrench": True},
     )
     outcome = run_scenario(scenario)
     times = np.array(outcome.log.time_s)
@@ -103,6 +102,10 @@ def test_in_the_closed_loop_the_estimate_is_the_push() -> None:
     assert np.linalg.norm(after[:2]) < 3.0
     before = estimates[np.argmin(np.abs(times - 0.45))]
     assert np.linalg.norm(before[:3]) < 3.0
-    # off (the default), there is no estimate
-    default = run_scenario(Scenario(controller="postural", sim_time_s=0.1))
-    assert default.log.records[-1].external_wrench is None
+    # off, there is no estimate
+    off = Scenario(
+        controller="postural",
+        sim_time_s=0.1,
+        config_overrides={"indicators.external_wrench": False},
+    )
+    assert run_scenario(off).log.records[-1].external_wrench is None

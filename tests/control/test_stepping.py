@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from reactive_stepping.config import apply_overrides
-from reactive_stepping.control.behaviors.stepping import Phase, ReactiveStep
+from reactive_stepping.control.behaviors.stepping import Phase, ReactiveStep, reach_miss_m
 from reactive_stepping.control.behaviors.supervisor import needs_step
 from reactive_stepping.control.config import ControllerConfig
 from reactive_stepping.control.inputs import RespectedMomentum
@@ -293,11 +293,73 @@ def test_the_loaded_front_foot_is_not_lifted_to_shuffle(corners, pelvis_yaw_deg)
     dynamics = _stance(
         (-0.01, 0.096), (0.58, -0.078), (0.28, -0.027), (1.14, -0.18), (0.4, 7.9), pelvis_yaw_deg
     )
-    swing, _, useful = ReactiveStep.swing_choice(dynamics, ControllerConfig(), corners)
-    assert swing == "left" and useful == (pelvis_yaw_deg == 0.0)
+    choice = ReactiveStep.swing_choice(dynamics, ControllerConfig(), corners, None, 0.18)
+    assert choice.swing == "left" and choice.useful == (pelvis_yaw_deg == 0.0)
+    assert not choice.closing
 
 
 def test_a_side_step_that_moves_the_foot_toward_the_target_is_useful(corners):
     dynamics = _stance((0.0, 0.09), (0.0, -0.09), (0.0, 0.0), (0.0, 0.9))
-    swing, support, useful = ReactiveStep.swing_choice(dynamics, ControllerConfig(), corners)
-    assert (swing, support, useful) == ("left", "right", True)
+    choice = ReactiveStep.swing_choice(dynamics, ControllerConfig(), corners, None, 0.18)
+    assert choice == ("left", "right", True, False)
+
+
+def test_reach_miss_is_the_pendulum_capture_point_beyond_the_step_length(corners):
+    """ξ = r + ṙ/ω moves away from the sole point c nearest it as c + (ξ − c) e^κ."""
+    config = ControllerConfig()
+    at_rest = _stance((0.0, 0.09), (0.0, -0.09), (0.0, 0.3), (0.0, 0.0))
+    # At rest, 0.3 m left of the right sole's centre, 0.245 m beyond its inner edge.
+    edge = -0.09 + float(np.max(corners["right"][:, 1]))  # the right sole's inner edge
+    grown = edge + (0.3 - edge) * np.exp(config.stepping.step_time_constants)
+    expected = abs(grown + 0.09) - config.stepping.max_step_length_m
+    assert reach_miss_m(at_rest, "right", corners, config) == pytest.approx(expected)
+    # A capture point on the sole stays where it is: the CoP can hold it.
+    on_left = _stance((0.0, 0.09), (0.0, -0.09), (0.05, 0.12), (0.0, 0.0))
+    assert reach_miss_m(on_left, "left", corners, config) == pytest.approx(
+        np.hypot(0.05, 0.03) - config.stepping.max_step_length_m
+    )
+
+
+def test_the_trailing_foot_closes_in_when_a_side_step_would_leave_it_alone(corners):
+    """A sustained push to the right, after the first side step (88 N × 0.89 s at 272°, at the
+    second trigger): the right foot stands 0.44 m right of the left one, the body moves right
+    at 0.63 m/s over the right foot. The right foot's side step would leave the body on the
+    left foot, whose reach the capture point leaves before the step is over; on the right foot
+    it stays in reach. The left foot closes in instead (no cross-over), and a foot already at
+    the stance width does not."""
+    config = ControllerConfig()
+    wide = _stance((-0.010, 0.094), (0.089, -0.343), (-0.003, -0.210), (0.0, -0.63))
+    choice = ReactiveStep.swing_choice(wide, config, corners, None, 0.18)
+    assert choice == ("left", "right", True, True)
+    assert reach_miss_m(wide, "left", corners, config) > 0.0
+    # Without the stance width (or with the option off), the paper-side side step.
+    assert ReactiveStep.swing_choice(wide, config, corners).closing is False
+    off = apply_overrides(config, {"stepping.closing_steps": False})
+    assert ReactiveStep.swing_choice(wide, off, corners, None, 0.18).closing is False
+    # After the closing step: the feet 0.19 m apart, the right foot side-steps.
+    closed = _stance((-0.005, -0.152), (0.089, -0.344), (-0.002, -0.300), (0.01, -0.75))
+    assert ReactiveStep.swing_choice(closed, config, corners, None, 0.18) == (
+        "right",
+        "left",
+        True,
+        False,
+    )
+
+
+def test_a_closing_step_lands_at_the_stance_width_on_its_own_side(model, corners):
+    """A closing step's target is kept at the standing stance width on the swing foot's side
+    of the support foot, and the collision triangle (made for targets beyond the support foot)
+    does not move it."""
+    config = ControllerConfig()
+    step = ReactiveStep(config, corners, "right", "left", 0.8, None, 0.18)
+    step.phase = Phase.LIFTING
+    dynamics = moving(model, (0.0, 0.8, 0.0))  # the target lies left of the left foot
+    upper = np.zeros(len(model.description.upper_body_joints))
+    tick = step.tick(dynamics, {"left": True, "right": False}, upper)
+    assert tick.target_step_in_world_m is not None and tick.raw_target_step_in_world_m is not None
+    left_y = dynamics.feet["left"].position_in_world_m[1]
+    assert tick.raw_target_step_in_world_m[1] > left_y
+    assert tick.target_step_in_world_m[1] == pytest.approx(left_y - 0.18, abs=1e-9)
+    assert tick.target_step_in_world_m[0] == pytest.approx(
+        tick.raw_target_step_in_world_m[0], abs=1e-9
+    )

@@ -20,22 +20,6 @@ from reactive_stepping.sim.disturbances import Push, box_sim_time_s, seeded_box_
 RUN_S = 4.0
 #: Upright again within this long after the push ends (issue 13's acceptance).
 SETTLE_MAX_S = 3.0
-#: Paper Fig. 9 says the first step grows with the push. Here the first steps of 110, 140 and
-#: 170 N all reach the leg's limit (max_step_length_m, about 0.57-0.58 m from the support foot),
-#: and the stronger pushes take a second step instead. Strict: a fix makes the test fail until
-#: the marker goes.
-FIRST_STEP_AT_REACH = pytest.mark.xfail(
-    reason="110-170 N forward: the first step reaches the 0.6 m step limit each time",
-    strict=True,
-)
-#: 140 N forward: while braking on the front foot after its step, postural balance swings the
-#: arms to turn the trunk back; the hard QP is infeasible for ~90 ms, the joint limits are
-#: softened and a clavicle and the waist roll sit on their stops for 88 of 4000 ticks
-#: (docs/stepping-robustness.md, "Still falling"). Strict: a fix makes the test fail until the
-#: marker goes.
-ARMS_ON_STOPS = pytest.mark.xfail(
-    reason="140 N forward: arms on their stops for 2 % of the ticks (issue 12)", strict=True
-)
 #: The CoP measured from a foot's F/T sensor sits on the sole's edge when the foot rolls on that
 #: edge, and then reads up to ~6 mm beyond it: the formula p = o + (−τ_y, τ_x)/f_z assumes a
 #: level sole, and a 3° roll moves the force line's crossing of the sole plane that far. The
@@ -127,7 +111,7 @@ class _StopsAndMotors:
         (100.0, 90.0),
         (120.0, 45.0),
         (110.0, 0.0),
-        pytest.param(140.0, 0.0, marks=ARMS_ON_STOPS),
+        (140.0, 0.0),
         (170.0, 0.0),
     ],
 )
@@ -161,10 +145,10 @@ def test_postural_controller_falls_where_stepping_recovers(force_n, direction_de
     assert stepping_run(force_n, direction_deg)["recovered"]
 
 
-@FIRST_STEP_AT_REACH
 def test_step_length_grows_with_the_forward_push():
     """Paper Fig. 9: the first step is longer the harder the push (110 < 140 < 170 N), by at
-    least a centimetre each (today all three reach the leg's limit, about 0.57 m)."""
+    least a centimetre each (0.40, 0.51, 0.57 m since the landing target presses into the
+    ground; before, all three slid on to the leg's limit, about 0.57 m)."""
     first = [stepping_run(force, 0.0)["step_lengths"][0] for force in (110.0, 140.0, 170.0)]
     assert first[1] - first[0] >= 0.01 and first[2] - first[1] >= 0.01, first
 

@@ -163,9 +163,10 @@ class IndicatorsConfig:
 
     external_wrench: add the estimated disturbance still acting to each indicator (the CoP
         that holds it, :mod:`.external_wrench`; not in the paper): a long push then triggers,
-        lifts and aims its step as holding it needs. Off by default: measured, it recovers more
-        long pushes but makes 0.5 s forward pushes of 110-130 N take a second step that falls
-        (docs/stepping-robustness.md, "Tried and rejected").
+        lifts and aims its steps as holding it needs. On by default since the landing target
+        presses into the ground (stop 16): on the first 300 runs of the seed-10 campaign it
+        recovers 231 against 215 without (normalised Δv 0.4-0.6: 47/51 against 45/51;
+        docs/stepping-robustness.md, change 10). False gives the paper's indicators.
     external_wrench_time_constant_s: the observer's time constant T (its estimate is the
         disturbance low-passed with T).
     external_wrench_onset_fraction: a push counts from when its estimated horizontal force
@@ -176,7 +177,7 @@ class IndicatorsConfig:
     trigger: IndicatorGains = field(default_factory=lambda: IndicatorGains(4.0, 4.0))
     lift: IndicatorGains = field(default_factory=lambda: IndicatorGains(2.0, 2.0))
     target: IndicatorGains = field(default_factory=lambda: IndicatorGains(4.0, 25.0))
-    external_wrench: bool = False
+    external_wrench: bool = True
     external_wrench_time_constant_s: float = 0.03
     external_wrench_onset_fraction: float = 0.05
 
