@@ -286,8 +286,9 @@ class SteppingConfig:
             ray rule the lift target sits 0.2-0.3 m high when s_des is far (a strong push), and
             the hip flexes to ~85° chasing it while the body falls. 0.08 m: a human-like
             clearance that keeps the swing short; with 0.10 m a fast forward swing overshot to
-            0.17 m and landed late. Outcomes of the strongest pushes are sensitive to it (the
-            170 N push is recovered with 0.08 m, not with 0.07 or 0.09 m; see docs/stepping.md).
+            0.17 m and landed late. Not a knife's edge since the landing presses into the
+            ground (stop 16): 170 N forward is recovered with 0.064, 0.07, 0.09 and 0.096 m
+            (before, with 0.08 m only; docs/stepping.md).
             Set it large to recover the paper's rule exactly.
         landing_reaches_ground: in landing, when the point at L = 1.0 × |r_G − p_support| along
             the ray is still above the ground, follow the ray down to s_des. The paper's rule
