@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from reactive_stepping.experiments.closed_loop import run_scenario
+from reactive_stepping.experiments.joint_stops import JointStopCounter
 from reactive_stepping.experiments.metrics import summary
 from reactive_stepping.experiments.scenario import Scenario
 from reactive_stepping.sim.disturbances import Push, box_sim_time_s, seeded_box_throws
@@ -89,31 +90,6 @@ def test_stepping_recovers(force_n, direction_deg):
     assert result["max_cop_outside_sole"] <= COP_TOLERANCE_M
 
 
-class _StopsAndMotors:
-    """Counts, from the simulator, the ticks with a joint held at its stop and the largest motor
-    torque relative to its limit."""
-
-    def __init__(self) -> None:
-        self.ticks = 0
-        self.at_stop = 0
-        self.joints: set[str] = set()
-        self.torque_ratio = 0.0
-
-    def on_step(self, sim, record) -> None:
-        self.ticks += 1
-        joints = sim.joints_at_limit()
-        if joints:
-            self.at_stop += 1
-            self.joints.update(joints)
-        limits = sim.description.torque_limits_nm
-        names = sim.description.joint_names
-        applied = sim.actuator_torques_nm()
-        self.torque_ratio = max(
-            self.torque_ratio,
-            max(abs(t) / limits[n] for t, n in zip(applied, names, strict=True)),
-        )
-
-
 @pytest.mark.parametrize(
     ("force_n", "direction_deg"),
     [
@@ -128,11 +104,11 @@ class _StopsAndMotors:
 def test_no_joint_is_held_at_its_stop_and_no_motor_exceeds_its_limit(force_n, direction_deg):
     """Issue 12's acceptance, read from MuJoCo, not from the controller's plan: a joint-limit
     constraint is active on at most 1 % of the ticks, and no applied torque exceeds its limit."""
-    hook = _StopsAndMotors()
+    counter = JointStopCounter()
     push = Push(force_n, 0.5, direction_deg, 0.5)
-    run_scenario(Scenario(controller="stepping", sim_time_s=RUN_S, pushes=(push,)), hooks=[hook])
-    assert hook.at_stop <= 0.01 * hook.ticks, (hook.at_stop, sorted(hook.joints))
-    assert hook.torque_ratio <= 1.0 + 1e-9
+    run_scenario(Scenario(controller="stepping", sim_time_s=RUN_S, pushes=(push,)), hooks=[counter])
+    assert counter.fraction_at_stop <= 0.01, counter.ticks_at_stop_by_joint
+    assert counter.max_torque_ratio <= 1.0 + 1e-9
 
 
 def test_lateral_push_steps_without_touching_the_support_leg():

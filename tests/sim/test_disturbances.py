@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -25,7 +26,7 @@ from reactive_stepping.sim.disturbances import TIME_TOLERANCE_S, BoxThrow, Push
     ],
 )
 def test_push_rejects_bad_values_naming_them(kwargs: dict, fragment: str) -> None:
-    values = {"force_n": 100.0, "duration_s": 0.1, "direction_deg": 0.0} | kwargs
+    values: dict[str, Any] = {"force_n": 100.0, "duration_s": 0.1, "direction_deg": 0.0} | kwargs
     with pytest.raises(InvalidInputError) as info:
         Push(**values)
     message = str(info.value)
