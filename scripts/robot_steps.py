@@ -1,6 +1,7 @@
 """Issue 14's stepping pushes on one robot, one JSON line per direction (developer tool).
 
     .venv/bin/python scripts/robot_steps.py talos [--sim-time 6] [--directions 0,45,...]
+        [--set KEY=VALUE ...]
 
 0.5 s pushes on the robot's trunk body at t = 0.5 s with the Δv issue 14 asks for: 0.9 m/s
 forward and backward, 0.6 m/s to either side, 0.7 m/s on the diagonals (force = Δv m / 0.5 s),
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from reactive_stepping.config import parse_set_options
 from reactive_stepping.experiments.closed_loop import run_scenario
 from reactive_stepping.experiments.joint_stops import JointStopCounter
 from reactive_stepping.experiments.metrics import summary
@@ -36,7 +38,9 @@ def main() -> None:
     parser.add_argument("robot")
     parser.add_argument("--sim-time", type=float, default=6.0)
     parser.add_argument("--directions", default="0,45,90,135,180,225,270,315")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = parser.parse_args()
+    overrides = parse_set_options(args.set)
     description = load_robot(args.robot)
     mass_kg = robot_sizes(args.robot).mass_kg
     for direction_deg in (float(d) for d in args.directions.split(",")):
@@ -44,7 +48,11 @@ def main() -> None:
         push = Push(delta_v * mass_kg / 0.5, 0.5, direction_deg, 0.5, body=description.trunk_body)
         counter = JointStopCounter()
         scenario = Scenario(
-            robot=args.robot, controller="stepping", sim_time_s=args.sim_time, pushes=(push,)
+            robot=args.robot,
+            controller="stepping",
+            sim_time_s=args.sim_time,
+            pushes=(push,),
+            config_overrides=overrides,
         )
         result = summary(run_scenario(scenario, hooks=[counter]))
         line = {

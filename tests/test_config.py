@@ -9,31 +9,32 @@ from reactive_stepping.errors import InvalidInputError, UnknownNameError
 
 def test_dotted_override_replaces_one_value():
     cfg = apply_overrides(
-        ControllerConfig(), {"stepping.alpha_m": "0.05", "indicators.lift.linear": 3}
+        ControllerConfig(),
+        {"stepping.alpha_stance_widths": "0.05", "indicators.lift.linear_omega": 3},
     )
-    assert cfg.stepping.alpha_m == 0.05
-    assert cfg.indicators.lift.linear == 3.0
-    assert ControllerConfig().stepping.alpha_m == 0.04  # the default is untouched
+    assert cfg.stepping.alpha_stance_widths == 0.05
+    assert cfg.indicators.lift.linear_omega == 3.0
+    assert ControllerConfig().stepping.alpha_stance_widths == 0.222  # the default is untouched
 
 
 def test_tuple_and_bool_overrides():
     cfg = apply_overrides(
         ControllerConfig(),
-        {"postural.com_stiffness": "30,30,50", "stepping.collision_avoidance": "false"},
+        {"postural.com_stiffness_omega2": "30,30,50", "stepping.collision_avoidance": "false"},
     )
-    assert cfg.postural.com_stiffness == (30.0, 30.0, 50.0)
+    assert cfg.postural.com_stiffness_omega2 == (30.0, 30.0, 50.0)
     assert cfg.stepping.collision_avoidance is False
 
 
 def test_unknown_key_names_the_allowed_keys():
-    with pytest.raises(UnknownNameError, match=r"stepping\.alpha_m"):
+    with pytest.raises(UnknownNameError, match=r"stepping\.alpha_stance_widths"):
         apply_overrides(ControllerConfig(), {"stepping.alpha": 1.0})
 
 
 @pytest.mark.parametrize("value", ["abc", "nan", "inf"])
 def test_bad_number_is_rejected(value):
-    with pytest.raises(InvalidInputError, match=r"stepping\.alpha_m"):
-        apply_overrides(ControllerConfig(), {"stepping.alpha_m": value})
+    with pytest.raises(InvalidInputError, match=r"stepping\.alpha_stance_widths"):
+        apply_overrides(ControllerConfig(), {"stepping.alpha_stance_widths": value})
 
 
 def test_set_option_parsing():
@@ -44,9 +45,11 @@ def test_set_option_parsing():
 
 def test_toml_file(tmp_path):
     path = tmp_path / "c.toml"
-    path.write_text("[stepping]\nalpha_m = 0.03\n[indicators.target]\nangular = 20\n")
+    path.write_text(
+        "[stepping]\nalpha_stance_widths = 0.3\n[indicators.target]\nangular_omega = 7\n"
+    )
     cfg = apply_overrides(ControllerConfig(), flatten(load_toml(path)))
-    assert cfg.stepping.alpha_m == 0.03 and cfg.indicators.target.angular == 20.0
+    assert cfg.stepping.alpha_stance_widths == 0.3 and cfg.indicators.target.angular_omega == 7.0
     with pytest.raises(InvalidInputError, match="does not exist"):
         load_toml(tmp_path / "missing.toml")
     (tmp_path / "bad.toml").write_text("[[[")

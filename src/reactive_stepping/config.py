@@ -111,7 +111,7 @@ def parse_set_options(items: list[str]) -> dict[str, str]:
         key, sep, value = item.partition("=")
         if not sep or not key.strip() or not value.strip():
             raise InvalidInputError(
-                f"--set expects KEY=VALUE (e.g. stepping.alpha_m=0.04), got {item!r}"
+                f"--set expects KEY=VALUE (e.g. stepping.alpha_stance_widths=0.25), got {item!r}"
             )
         out[key.strip()] = value.strip()
     return out

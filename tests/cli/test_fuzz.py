@@ -65,14 +65,14 @@ def _bad_values(inputs: Path, outputs: Path) -> dict[str, list[str]]:
         "--robot": ["nope", "", f"/tmp/{LONG}.toml", "/nonexistent.toml", str(inputs / "file")],
         "--engine": ["nope", "", "MuJoCo"],
         "--set": [
-            "stepping.alpha_m=-1",
-            "stepping.alpha_m=abc",
-            "stepping.alpha_m=1e9",
-            "stepping.alpha_m=nan",
+            "stepping.alpha_stance_widths=-1",
+            "stepping.alpha_stance_widths=abc",
+            "stepping.alpha_stance_widths=1e9",
+            "stepping.alpha_stance_widths=nan",
             "nope=1",
             "stepping=1",
             "=",
-            "stepping.alpha_m",
+            "stepping.alpha_stance_widths",
             "momentum.friction_margin=2",
             "stepping.collision_avoidance=maybe",
         ],
@@ -135,7 +135,7 @@ def _valid_commands(outputs: Path) -> dict[str, list[str]]:
             "--sim-time",
             "2",
             "--set",
-            "stepping.alpha_m=0.05",
+            "stepping.alpha_stance_widths=0.05",
             "--mismatch",
             "mass_scale=1.1",
             "--plot",
@@ -288,7 +288,7 @@ SCENARIO_BAD: dict[tuple[str, ...], list[Any]] = {
     ("boxes", "speed"): [*WRONG_TYPES, -1.0, 1e6],
     ("boxes", "start"): [-1.0, 5.0],
     ("boxes", "body"): [5, "nope"],
-    ("config", "stepping.alpha_m"): ["abc", -1.0, 1e9, True, NAN],
+    ("config", "stepping.alpha_stance_widths"): ["abc", -1.0, 1e9, True, NAN],
     ("config", "nope"): [1.0],
     ("config", "stepping.nope"): [1.0],
 }
@@ -304,7 +304,7 @@ def _valid_scenario() -> dict[str, Any]:
             {"force": 100.0, "duration": 0.1, "direction": 0.0, "start": 0.5, "body": "trunk"}
         ],
         "boxes": [{"mass": 3.0, "speed": 5.0, "start": 0.6, "body": "trunk"}],
-        "config": {"stepping.alpha_m": 0.05},
+        "config": {"stepping.alpha_stance_widths": 0.05},
     }
 
 

@@ -125,20 +125,24 @@ def test_landing_is_reachable_and_never_crosses_over():
 
 
 def test_overrides_and_validation():
-    base, cp = split_overrides({"stepping.alpha_m": 0.05, "capture_point.swing_duration_s": 0.35})
-    assert base == {"stepping.alpha_m": 0.05}
-    assert cp == {"swing_duration_s": 0.35}
-    assert capture_point_config(cp).swing_duration_s == 0.35
+    base, cp = split_overrides(
+        {"stepping.alpha_stance_widths": 0.3, "capture_point.swing_duration_time_constants": 1.2}
+    )
+    assert base == {"stepping.alpha_stance_widths": 0.3}
+    assert cp == {"swing_duration_time_constants": 1.2}
+    assert capture_point_config(cp).swing_duration_time_constants == 1.2
     with pytest.raises(
-        UnknownNameError, match=r"'capture_point\.nope'.*capture_point\.apex_height_m"
+        UnknownNameError, match=r"'capture_point\.nope'.*capture_point\.apex_height_leg_lengths"
     ):
         capture_point_config({"nope": 1})  # named as the user wrote it, with its prefix
-    with pytest.raises(InvalidInputError, match=r"capture_point\.apex_height_m must be a number"):
-        capture_point_config({"apex_height_m": "high"})
+    with pytest.raises(
+        InvalidInputError, match=r"capture_point\.apex_height_leg_lengths must be a number"
+    ):
+        capture_point_config({"apex_height_leg_lengths": "high"})
     with pytest.raises(InvalidInputError, match="respected"):
         capture_point_config({"respected": "both"})
-    with pytest.raises(InvalidInputError, match="swing_duration_s"):
-        capture_point_config({"swing_duration_s": 0.0})
+    with pytest.raises(InvalidInputError, match="swing_duration_time_constants"):
+        capture_point_config({"swing_duration_time_constants": 0.0})
     assert "capture-point" in CONTROLLER_KINDS
 
 
@@ -165,10 +169,13 @@ def test_a_fast_forward_body_plans_a_step_ahead_and_lifts_after_the_weight_shift
     # Landing near the ICP predicted at touchdown, ahead of the body, beside the support foot.
     support = record.foot_positions_m[step.support_foot]
     assert step.landing_m[0] > support[0] + 0.2
-    assert abs(step.landing_m[1] - support[1]) >= cfg.min_step_width_m - 1e-9
-    assert np.linalg.norm(step.landing_m[:2] - support[:2]) <= cfg.max_step_length_m + 1e-9
+    sizes = model.sizes
+    width = cfg.min_step_width_stance_widths * sizes.stance_width_m
+    assert abs(step.landing_m[1] - support[1]) >= width - 1e-9
+    reach = cfg.max_step_length_leg_lengths * sizes.leg_length_m
+    assert np.linalg.norm(step.landing_m[:2] - support[:2]) <= reach + 1e-9
     # After the weight shift: single support, the swing foot on its spline.
-    out = controller.step(state_moving(model, (0.6, 0.0), cfg.preparatory_duration_s + 0.01))
+    out = controller.step(state_moving(model, (0.6, 0.0), step.preparatory_s + 0.01))
     record = out.record
     assert record.phase is Phase.LIFTING
     assert record.support_feet == (step.support_foot,)
@@ -204,6 +211,6 @@ def _pin(state: RobotState):
 def test_a_side_push_steps_with_the_foot_on_its_side(model, velocity, swing):
     dynamics = model.compute(*_pin(state_moving(model, velocity, 0.0)))
     chosen, support = choose_swing_foot(
-        dynamics, ("left", "right"), CapturePointConfig(), OMEGA, 0.35
+        dynamics, ("left", "right"), CapturePointConfig(), model.sizes, 0.35
     )
     assert (chosen, support) == (swing, "right" if swing == "left" else "left")

@@ -78,10 +78,12 @@ def test_the_indicator_holds_the_push_by_its_ground_moment() -> None:
     f = np.array([40.0, 25.0, 0.0])
     z_a = 1.1
     wrench = np.concatenate([f, np.cross(np.array([0.3, 0.0, z_a]) - com, f)])
-    for gains in (IndicatorGains(4.0, 4.0), IndicatorGains(2.0, 25.0)):
-        cop = desired_cop(com, np.zeros(6), MASS, gains, wrench)
+    for gains in (IndicatorGains(1.14, 1.14), IndicatorGains(0.571, 7.13)):
+        cop = desired_cop(com, np.zeros(6), MASS, gains, 3.5, wrench)
         np.testing.assert_allclose(cop[:2], com[:2] + z_a * f[:2] / (MASS * STANDARD_GRAVITY))
-        np.testing.assert_array_equal(desired_cop(com, np.zeros(6), MASS, gains), [*com[:2], 0])
+        np.testing.assert_array_equal(
+            desired_cop(com, np.zeros(6), MASS, gains, 3.5), [*com[:2], 0]
+        )
 
 
 def test_in_the_closed_loop_the_estimate_is_the_push() -> None:

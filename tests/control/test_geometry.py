@@ -45,7 +45,7 @@ def test_desired_cop_is_capture_point_for_omega_gain():
     omega = np.sqrt(STANDARD_GRAVITY / height)
     com = np.array([0.1, 0.05, height])
     momentum = np.array([mass * vx, mass * vy, 0.0, 3.0, -2.0, 1.0])
-    p = desired_cop(com, momentum, mass, IndicatorGains(omega, 0.0))
+    p = desired_cop(com, momentum, mass, IndicatorGains(1.0, 0.0), omega)
     np.testing.assert_allclose(p[:2], com[:2] + np.array([vx, vy]) / omega, atol=1e-12)
     assert p[2] == 0.0
 
@@ -55,10 +55,10 @@ def test_desired_cop_angular_terms_follow_z_up_convention():
     # k_x > 0 (rolling left) moves it right.
     mass = 50.0
     com = np.array([0.0, 0.0, 1.0])
-    gains = IndicatorGains(0.0, 10.0)
-    p = desired_cop(com, np.array([0, 0, 0, 0, 5.0, 0]), mass, gains)
+    gains = IndicatorGains(0.0, 5.0)  # d_k = 5 ω = 10 s⁻¹ with ω = 2
+    p = desired_cop(com, np.array([0, 0, 0, 0, 5.0, 0]), mass, gains, 2.0)
     assert p[0] == pytest.approx(10.0 * 5.0 / (mass * STANDARD_GRAVITY)) and p[1] == 0.0
-    p = desired_cop(com, np.array([0, 0, 0, 5.0, 0, 0]), mass, gains)
+    p = desired_cop(com, np.array([0, 0, 0, 5.0, 0, 0]), mass, gains, 2.0)
     assert p[1] == pytest.approx(-10.0 * 5.0 / (mass * STANDARD_GRAVITY)) and p[0] == 0.0
 
 

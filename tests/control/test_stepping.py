@@ -21,6 +21,18 @@ from reactive_stepping.control.config import ControllerConfig
 from reactive_stepping.control.inputs import RespectedMomentum
 from reactive_stepping.model.description import load_robot
 from reactive_stepping.model.dynamics import DynamicsSnapshot, RobotModel
+from reactive_stepping.model.sizes import RobotSizes
+
+#: The paper robot's sizes (RobotModel(...).sizes, rounded), the units of the relative settings.
+SIZES = RobotSizes(
+    mass_kg=56.0,
+    com_height_m=0.7984,
+    leg_length_m=0.7238,
+    stance_width_m=0.18,
+    sole_length_m=0.22,
+    sole_width_m=0.11,
+)
+OMEGA = SIZES.natural_frequency_radps
 
 
 @pytest.fixture(scope="module")
@@ -42,36 +54,45 @@ def moving(model: RobotModel, velocity_in_world: tuple[float, float, float]) -> 
 
 
 def test_at_rest_no_step_is_needed(model, corners):
-    assert not needs_step(moving(model, (0, 0, 0)), ("left", "right"), corners, ControllerConfig())
+    assert not needs_step(
+        moving(model, (0, 0, 0)), ("left", "right"), corners, ControllerConfig(), OMEGA
+    )
 
 
 @pytest.mark.parametrize("velocity", [(0.6, 0.0, 0.0), (0.0, 0.6, 0.0), (-0.6, 0.0, 0.0)])
 def test_a_fast_body_triggers_a_step(model, corners, velocity):
-    # Trigger indicator (4, 4): p = r + 4 r_z v / g ≈ r + 0.33 v, out of the 0.22 × 0.29 m polygon.
-    assert needs_step(moving(model, velocity), ("left", "right"), corners, ControllerConfig())
+    # Trigger indicator (1.14 ω, 1.14 ω) = (4, 4) s⁻¹: p = r + 4 r_z v / g ≈ r + 0.33 v, out of
+    # the 0.22 × 0.29 m polygon.
+    assert needs_step(
+        moving(model, velocity), ("left", "right"), corners, ControllerConfig(), OMEGA
+    )
 
 
 def test_swing_foot_is_the_farther_one_under_the_paper_rule(model, corners):
     config = apply_overrides(ControllerConfig(), {"stepping.swing_foot_rule": "farther"})
-    swing, support = ReactiveStep.choose_swing_foot(moving(model, (0, 0.9, 0)), config, corners)
+    swing, support = ReactiveStep.choose_swing_foot(
+        moving(model, (0, 0.9, 0)), config, model.sizes, corners
+    )
     assert (swing, support) == ("right", "left")  # pushed to the left: the right foot crosses
 
 
 def test_no_crossover_rule_side_steps_with_the_nearer_foot(model, corners):
     swing, support = ReactiveStep.choose_swing_foot(
-        moving(model, (0, 0.9, 0)), ControllerConfig(), corners
+        moving(model, (0, 0.9, 0)), ControllerConfig(), model.sizes, corners
     )
     assert (swing, support) == ("left", "right")
 
 
 def test_no_crossover_rule_keeps_the_paper_choice_for_a_forward_push(model, corners):
     dynamics = moving(model, (0.6, 0.05, 0))  # drifting slightly left: the left foot is nearer
-    swing, support = ReactiveStep.choose_swing_foot(dynamics, ControllerConfig(), corners)
+    swing, support = ReactiveStep.choose_swing_foot(
+        dynamics, ControllerConfig(), model.sizes, corners
+    )
     assert (swing, support) == ("right", "left")
 
 
 def preparatory_step(model, corners, config: ControllerConfig) -> ReactiveStep:
-    return ReactiveStep(config, corners, "right", "left", 0.8)
+    return ReactiveStep(config, model.sizes, corners, "right", "left", 0.8)
 
 
 def test_preparatory_phase_shifts_toward_the_support_foot(model, corners):
@@ -86,7 +107,7 @@ def test_preparatory_phase_shifts_toward_the_support_foot(model, corners):
     # l̇_d points toward the support (left, +y) foot: r_Gd = r*_Gd + α s_lat.
     assert tick.inputs.linear_momentum_rate_n[1] > 0.0
     # k_d = 0: k̇_d = −Γ_kd k.
-    gains = np.asarray(config.stepping.angular_damping)
+    gains = np.asarray(config.stepping.angular_damping_omega) * model.sizes.natural_frequency_radps
     np.testing.assert_allclose(
         tick.inputs.angular_momentum_rate_nm, -gains * dynamics.centroidal_momentum[3:]
     )
@@ -105,7 +126,12 @@ def test_lift_starts_when_the_lift_indicator_leaves_the_scaled_polygon(model, co
     s_proj, s_des = tick.swing_target_in_world_m, tick.target_step_in_world_m
     assert s_proj is not None and s_des is not None
     assert s_des[0] > com[0] + 0.2
-    assert 0.0 <= s_proj[2] <= ControllerConfig().stepping.max_swing_height_m + 1e-12
+    assert (
+        0.0
+        <= s_proj[2]
+        <= ControllerConfig().stepping.max_swing_height_leg_lengths * model.sizes.leg_length_m
+        + 1e-12
+    )
 
 
 def test_swing_target_lengths_follow_the_paper_factors(model, corners):
@@ -113,10 +139,10 @@ def test_swing_target_lengths_follow_the_paper_factors(model, corners):
     unclamped = dataclasses.replace(
         config,
         stepping=dataclasses.replace(
-            config.stepping, max_swing_height_m=10.0, landing_reaches_ground=False
+            config.stepping, max_swing_height_leg_lengths=10.0, landing_reaches_ground=False
         ),
     )
-    step = ReactiveStep(unclamped, corners, "right", "left", 0.8)
+    step = ReactiveStep(unclamped, model.sizes, corners, "right", "left", 0.8)
     com = np.array([0.05, 0.0, 0.8])
     support = np.array([0.0, 0.09, 0.0])
     target = np.array([0.6, -0.05, 0.0])
@@ -130,15 +156,15 @@ def test_swing_target_lengths_follow_the_paper_factors(model, corners):
 
 
 def test_landing_follows_the_ray_down_to_just_below_the_target(model, corners):
-    """In landing the swing target lies on the ray through s_des, ``landing_press_m`` below
+    """In landing the swing target lies on the ray through s_des, the landing press below
     the ground: a target on the ground surface would leave the sole resting there unloaded
     (a touchdown needs force), sliding after a receding s_des."""
     config = ControllerConfig()
-    step = ReactiveStep(config, corners, "right", "left", 0.8)
+    step = ReactiveStep(config, model.sizes, corners, "right", "left", 0.8)
     com = np.array([0.05, 0.0, 0.8])
     target = np.array([0.6, -0.05, 0.0])
     land = step.swing_target(com, target, np.array([0.0, 0.09, 0.0]), Phase.LANDING)
-    press = config.stepping.landing_press_m
+    press = config.stepping.landing_press_leg_lengths * model.sizes.leg_length_m
     assert land[2] == pytest.approx(-press, abs=1e-12)
     direction = (target - com) / np.linalg.norm(target - com)
     np.testing.assert_allclose((land - com) / np.linalg.norm(land - com), direction, atol=1e-12)
@@ -169,11 +195,11 @@ def test_swing_foot_is_chosen_again_while_both_feet_are_down(model, corners):
     dynamics = moving(model, (0.0, 0.3, 0.0))  # slow: still preparatory; target just left
     upper = np.zeros(len(model.description.upper_body_joints))
     contacts = {"left": True, "right": True}
-    kept = ReactiveStep(ControllerConfig(), corners, "left", "right", 0.8)
+    kept = ReactiveStep(ControllerConfig(), model.sizes, corners, "left", "right", 0.8)
     assert kept.tick(dynamics, contacts, upper).phase is Phase.PREPARATORY
     assert kept.swing_foot == "left"  # the trigger's choice stands
     config = apply_overrides(ControllerConfig(), {"stepping.rechoose_swing_in_preparatory": True})
-    again = ReactiveStep(config, corners, "left", "right", 0.8)
+    again = ReactiveStep(config, model.sizes, corners, "left", "right", 0.8)
     tick = again.tick(dynamics, contacts, upper)
     assert tick.phase is Phase.PREPARATORY
     assert (again.swing_foot, again.support_foot) == ("right", "left")
@@ -181,9 +207,12 @@ def test_swing_foot_is_chosen_again_while_both_feet_are_down(model, corners):
 
 
 def test_target_is_kept_on_the_swing_side_of_the_support_foot(model, corners):
-    overrides = {"stepping.min_step_width_m": 0.12, "stepping.collision_avoidance": False}
+    overrides = {
+        "stepping.min_step_width_stance_widths": 0.12 / 0.18,
+        "stepping.collision_avoidance": False,
+    }
     config = apply_overrides(ControllerConfig(), overrides)
-    step = ReactiveStep(config, corners, "right", "left", 0.8)
+    step = ReactiveStep(config, model.sizes, corners, "right", "left", 0.8)
     step.phase = Phase.LIFTING
     dynamics = moving(model, (0.4, 0.8, 0.0))  # the target lies ahead, left of the left foot
     upper = np.zeros(len(model.description.upper_body_joints))
@@ -233,7 +262,11 @@ def test_record_lazy_fields_equal_the_eager_values_and_the_record_is_frozen(mode
         ("target_cop_m", indicators.target),
     ):
         expected = desired_cop(
-            snapshot.com_position_in_world_m, snapshot.centroidal_momentum, snapshot.mass_kg, gains
+            snapshot.com_position_in_world_m,
+            snapshot.centroidal_momentum,
+            snapshot.mass_kg,
+            gains,
+            model.sizes.natural_frequency_radps,
         )
         for r in (record, clone, copied):
             np.testing.assert_array_equal(getattr(r, name), expected)
@@ -293,14 +326,14 @@ def test_the_loaded_front_foot_is_not_lifted_to_shuffle(corners, pelvis_yaw_deg)
     dynamics = _stance(
         (-0.01, 0.096), (0.58, -0.078), (0.28, -0.027), (1.14, -0.18), (0.4, 7.9), pelvis_yaw_deg
     )
-    choice = ReactiveStep.swing_choice(dynamics, ControllerConfig(), corners, None, 0.18)
+    choice = ReactiveStep.swing_choice(dynamics, ControllerConfig(), SIZES, corners, None, 0.18)
     assert choice.swing == "left" and choice.useful == (pelvis_yaw_deg == 0.0)
     assert not choice.closing
 
 
 def test_a_side_step_that_moves_the_foot_toward_the_target_is_useful(corners):
     dynamics = _stance((0.0, 0.09), (0.0, -0.09), (0.0, 0.0), (0.0, 0.9))
-    choice = ReactiveStep.swing_choice(dynamics, ControllerConfig(), corners, None, 0.18)
+    choice = ReactiveStep.swing_choice(dynamics, ControllerConfig(), SIZES, corners, None, 0.18)
     assert choice == ("left", "right", True, False)
 
 
@@ -311,12 +344,12 @@ def test_reach_miss_is_the_pendulum_capture_point_beyond_the_step_length(corners
     # At rest, 0.3 m left of the right sole's centre, 0.245 m beyond its inner edge.
     edge = -0.09 + float(np.max(corners["right"][:, 1]))  # the right sole's inner edge
     grown = edge + (0.3 - edge) * np.exp(config.stepping.step_time_constants)
-    expected = abs(grown + 0.09) - config.stepping.max_step_length_m
-    assert reach_miss_m(at_rest, "right", corners, config) == pytest.approx(expected)
+    expected = abs(grown + 0.09) - config.stepping.max_step_length_leg_lengths * SIZES.leg_length_m
+    assert reach_miss_m(at_rest, "right", corners, config, SIZES) == pytest.approx(expected)
     # A capture point on the sole stays where it is: the CoP can hold it.
     on_left = _stance((0.0, 0.09), (0.0, -0.09), (0.05, 0.12), (0.0, 0.0))
-    assert reach_miss_m(on_left, "left", corners, config) == pytest.approx(
-        np.hypot(0.05, 0.03) - config.stepping.max_step_length_m
+    assert reach_miss_m(on_left, "left", corners, config, SIZES) == pytest.approx(
+        np.hypot(0.05, 0.03) - config.stepping.max_step_length_leg_lengths * SIZES.leg_length_m
     )
 
 
@@ -329,16 +362,16 @@ def test_the_trailing_foot_closes_in_when_a_side_step_would_leave_it_alone(corne
     the stance width does not."""
     config = ControllerConfig()
     wide = _stance((-0.010, 0.094), (0.089, -0.343), (-0.003, -0.210), (0.0, -0.63))
-    choice = ReactiveStep.swing_choice(wide, config, corners, None, 0.18)
+    choice = ReactiveStep.swing_choice(wide, config, SIZES, corners, None, 0.18)
     assert choice == ("left", "right", True, True)
-    assert reach_miss_m(wide, "left", corners, config) > 0.0
+    assert reach_miss_m(wide, "left", corners, config, SIZES) > 0.0
     # Without the stance width (or with the option off), the paper-side side step.
-    assert ReactiveStep.swing_choice(wide, config, corners).closing is False
+    assert ReactiveStep.swing_choice(wide, config, SIZES, corners).closing is False
     off = apply_overrides(config, {"stepping.closing_steps": False})
-    assert ReactiveStep.swing_choice(wide, off, corners, None, 0.18).closing is False
+    assert ReactiveStep.swing_choice(wide, off, SIZES, corners, None, 0.18).closing is False
     # After the closing step: the feet 0.19 m apart, the right foot side-steps.
     closed = _stance((-0.005, -0.152), (0.089, -0.344), (-0.002, -0.300), (0.01, -0.75))
-    assert ReactiveStep.swing_choice(closed, config, corners, None, 0.18) == (
+    assert ReactiveStep.swing_choice(closed, config, SIZES, corners, None, 0.18) == (
         "right",
         "left",
         True,
@@ -351,7 +384,7 @@ def test_a_closing_step_lands_at_the_stance_width_on_its_own_side(model, corners
     of the support foot, and the collision triangle (made for targets beyond the support foot)
     does not move it."""
     config = ControllerConfig()
-    step = ReactiveStep(config, corners, "right", "left", 0.8, None, 0.18)
+    step = ReactiveStep(config, model.sizes, corners, "right", "left", 0.8, None, 0.18)
     step.phase = Phase.LIFTING
     dynamics = moving(model, (0.0, 0.8, 0.0))  # the target lies left of the left foot
     upper = np.zeros(len(model.description.upper_body_joints))

@@ -138,7 +138,10 @@ def _cli_scenario(command: str) -> Any:
 @pytest.mark.parametrize("sim_time", [None, 2.0])
 def test_every_command_reproduces_its_run(sim_time: float | None) -> None:
     spec = cmp.CampaignSpec(
-        count=60, seed=1, sim_time_s=sim_time, config_overrides={"stepping.alpha_m": 0.05}
+        count=60,
+        seed=1,
+        sim_time_s=sim_time,
+        config_overrides={"stepping.alpha_stance_widths": 0.05},
     )
     runs = cmp.draw_runs(spec)
     assert {r.kind for r in runs} == set(cmp.KINDS)

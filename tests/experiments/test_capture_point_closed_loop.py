@@ -20,11 +20,12 @@ def test_build_controller_makes_the_baseline_with_its_overrides():
     from reactive_stepping.control.behaviors.capture_point import CapturePointController
 
     scenario = Scenario(
-        controller="capture-point", config_overrides={"capture_point.swing_duration_s": 0.35}
+        controller="capture-point",
+        config_overrides={"capture_point.swing_duration_time_constants": 1.2},
     )
     controller = build_controller(scenario)
     assert isinstance(controller, CapturePointController)
-    assert controller.cp_config.swing_duration_s == 0.35
+    assert controller.cp_config.swing_duration_time_constants == 1.2
 
 
 def test_capture_point_stepping_recovers_a_push_postural_balance_cannot():

@@ -59,13 +59,13 @@ def test_the_default_configuration_is_valid() -> None:
 @pytest.mark.parametrize(
     ("key", "value"),
     [
-        ("stepping.alpha_m", -1.0),
-        ("stepping.alpha_m", 1e6),
-        ("momentum.swing_kp", -2500.0),
+        ("stepping.alpha_stance_widths", -1.0),
+        ("stepping.alpha_stance_widths", 1e6),
+        ("momentum.swing_kp_omega2", -2500.0),
         ("momentum.friction_margin", 1.5),
         ("stepping.lift_polygon_scale", 0.0),
-        ("postural.com_stiffness", (40.0, -1.0, 40.0)),
-        ("indicators.target.angular", -25.0),
+        ("postural.com_stiffness_omega2", (40.0, -1.0, 40.0)),
+        ("indicators.target.angular_omega", -25.0),
     ],
 )
 def test_gains_of_the_wrong_sign_or_size_are_refused(key: str, value: object) -> None:

@@ -154,9 +154,13 @@ def test_rerun_reads_every_run_from_the_cache(fake, tmp_path):
     assert second["_cached"] == calls and second["_simulated"] == 0
     assert env.result_json(first) == env.result_json(second)
     # A changed controller setting is another run (another key).
-    changed = Scenario(controller="stepping", config_overrides={"stepping.alpha_m": 0.05})
+    changed = Scenario(
+        controller="stepping", config_overrides={"stepping.alpha_stance_widths": 0.05}
+    )
     assert env.scenario_key(changed) != env.scenario_key(Scenario(controller="stepping"))
-    cp = Scenario(controller="capture-point", config_overrides={"capture_point.apex_height_m": 0.1})
+    cp = Scenario(
+        controller="capture-point", config_overrides={"capture_point.apex_height_leg_lengths": 0.1}
+    )
     assert env.scenario_key(cp) != env.scenario_key(Scenario(controller="capture-point"))
 
 

@@ -35,8 +35,10 @@ def test_figure_specs_hold_the_papers_runs():
 
 
 def test_overrides_reach_every_run():
-    spec = figure_spec(9, {"stepping.alpha_m": 0.05})
-    assert all(run.scenario.config_overrides["stepping.alpha_m"] == 0.05 for run in spec.runs)
+    spec = figure_spec(9, {"stepping.alpha_stance_widths": 0.05})
+    assert all(
+        run.scenario.config_overrides["stepping.alpha_stance_widths"] == 0.05 for run in spec.runs
+    )
 
 
 def test_unknown_figure_is_named():

@@ -47,14 +47,14 @@ def test_a_tiny_study_writes_its_table_json_and_figure(
     result = json.loads((out / "sensitivity.json").read_text())
     assert [r["label"] for r in result["variations"]] == [
         "defaults",
-        "momentum.swing_kp ×0.8",
-        "momentum.swing_kp ×1.2",
+        "momentum.swing_kp_omega2 ×0.8",
+        "momentum.swing_kp_omega2 ×1.2",
     ]
     for row in result["variations"]:
         assert row["runs"] == 1 and row["errors"] == 0
         assert row["rate"] == row["recovered"] / row["runs"]
     assert (out / "sensitivity.png").read_bytes()[:4] == b"\x89PNG"
-    assert "momentum.swing_kp ×1.2" in printed
+    assert "momentum.swing_kp_omega2 ×1.2" in printed
     # a second call reads every run from the cache
     assert cli.main([*argv, "--out", str(out), "--quiet"]) == 0
 

@@ -174,7 +174,7 @@ def add_config_options(p: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="controller-config override, e.g. stepping.alpha_m=0.05 (repeatable)",
+        help="controller-config override, e.g. stepping.alpha_stance_widths=0.25 (repeatable)",
     )
 
 

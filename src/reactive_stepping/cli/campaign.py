@@ -83,7 +83,8 @@ def add_command(sub: Any) -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="controller-config override for every run, e.g. stepping.alpha_m=0.05 (repeatable)",
+        help="controller-config override for every run, e.g. stepping.alpha_stance_widths=0.25 "
+        "(repeatable)",
     )
     add_mismatch_option(p)
     p.add_argument(

@@ -145,8 +145,8 @@ def _add_common(p: argparse.ArgumentParser, controllers: str) -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="controller-config override for every run, e.g. stepping.alpha_m=0.05 or "
-        "capture_point.swing_duration_s=0.35 (repeatable)",
+        help="controller-config override for every run, e.g. stepping.alpha_stance_widths=0.25 or "
+        "capture_point.swing_duration_time_constants=1.2 (repeatable)",
     )
 
 

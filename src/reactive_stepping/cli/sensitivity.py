@@ -43,7 +43,7 @@ def add_command(sub: Any) -> None:
         default=[],
         metavar="LABEL",
         help="run only the variations whose label contains LABEL (repeatable; e.g. defaults, "
-        "swing_kp, mass)",
+        "swing_kp_omega2, mass)",
     )
     add_robot(p)
     add_engine(p)

@@ -3,6 +3,29 @@
 Values marked *paper* are those of Choi et al.; the others are this project's choices, with the
 reason next to them. Override any of them with ``--set group.key=value`` or a TOML file whose
 tables mirror the groups (see :mod:`reactive_stepping.config`).
+
+**Settings are relative to the robot** (DESIGN.md §1, :class:`~reactive_stepping.model.sizes.
+RobotSizes`), so that one set of defaults serves every robot; the suffix of a name is its unit:
+
+===================== ==================================================================
+suffix                the value is a multiple of
+===================== ==================================================================
+``_leg_lengths``      the leg length (hip joint to sole centre, standing)
+``_stance_widths``    the stance width (between the sole centres, standing)
+``_sole_lengths``     the sole's length; ``_sole_widths`` its width
+``_weights``          the robot's weight m g (forces)
+``_g``                gravity's acceleration g
+``_omega2``           ω² = g / z₀ (stiffness gains, s⁻², and angular accelerations, rad/s²)
+``_omega``            ω = √(g / z₀), the linear inverted pendulum's frequency (damping
+                      gains and rates, s⁻¹)
+``_time_constants``   the pendulum's time constant 1/ω (durations)
+===================== ==================================================================
+
+Servo and filter time constants (``_s``), angles (``_rad``, ``_deg``), weights of the QP's
+terms and plain ratios are the same for every robot. Each default was the paper robot's
+absolute value (56 kg, z₀ = 0.798 m, ω = 3.505 rad/s, leg 0.724 m, stance 0.18 m, soles 0.22 ×
+0.11 m) divided by its unit and rounded to three digits; the docstrings give both. Every PD pair
+is close to critically damped (K_d ≈ 2 √K_p).
 """
 
 from __future__ import annotations
@@ -23,9 +46,11 @@ class MomentumControllerConfig:
         force_regularization: weight of ‖ρ‖² in stage 1 (N⁻² relative to the wrench residual);
             spreads the load over the corners so that CoPs stay off the sole edges.
         friction_margin: the friction pyramid uses μ · margin (pyramid inscribed in the cone).
-        min_normal_force_n: each supporting foot's normal force is at least this (stage 1).
-        cop_margin_m: stage 1 places the basis forces at the sole corners moved this far inward,
-            so every planned CoP stays at least this far inside the sole's edges.
+        min_normal_force_weights: each supporting foot's normal force is at least this (stage
+            1): 0.0364 m g, 20 N on the paper robot.
+        cop_margin_sole_widths: stage 1 places the basis forces at the sole corners moved this
+            far inward, so every planned CoP stays at least this far inside the sole's edges:
+            0.136 sole widths, 15 mm on the paper robot.
         friction_basis_per_corner: edges of the friction pyramid at each sole corner.
         swing_weight / upper_body_weight / pelvis_weight / posture_weight: stage-2 task weights
             (momentum and support-foot constraints are hard). Swing foot first, then the trunk
@@ -44,14 +69,18 @@ class MomentumControllerConfig:
             stays hard: a soft yaw asks the support sole for more friction torque than it has.
         torque_weight: weight of the term ‖τ/τ_max‖² (momentum/tasks/torque_regularization.py).
         acceleration_regularization: ‖x‖² weight; keeps the QP strictly convex.
-        swing_kp / swing_kd: swing-foot PD (1/s², 1/s) giving a_sw = Kp (T_d ⊖ T) + Kd (v_d − v).
-        swing_rotation_kp / swing_rotation_kd: same for the swing-foot orientation.
-        swing_max_acceleration_mps2 / swing_max_angular_acceleration_radps2: the PD output is
-            clipped to these norms (a human swing foot peaks near 30-50 m/s²).
-        pelvis_kp / pelvis_kd: pelvis orientation PD toward upright (1/s², 1/s); not in the paper,
-            whose k_d = 0 damps rotation but does not restore the trunk's attitude after a lean.
-            ω² and 2ω (critically damped) with ω = √(g / z₀) = 3.5 rad/s, the bundled robot's
-            inverted-pendulum frequency: the trunk is turned back no faster than the body can be
+        swing_kp_omega2 / swing_kd_omega: swing-foot PD giving a_sw = Kp (T_d ⊖ T) + Kd (v_d −
+            v), Kp in ω², Kd in ω: 203 ω² and 28.5 ω, 2500 s⁻² and 100 s⁻¹ on the paper robot
+            (ω_n = 14.3 ω, critically damped).
+        swing_rotation_kp_omega2 / swing_rotation_kd_omega: same for the swing-foot orientation.
+        swing_max_acceleration_g / swing_max_angular_acceleration_omega2: the PD output is
+            clipped to these norms: 10.2 g and 81.4 ω² (100 m/s² and 1000 rad/s² on the paper
+            robot; a human swing foot peaks near 30-50 m/s²).
+        pelvis_kp_omega2 / pelvis_kd_omega: pelvis orientation PD toward upright; not in the
+            paper, whose k_d = 0 damps rotation but does not restore the trunk's attitude after
+            a lean. ω² and 2ω (critically damped), ω = √(g / z₀) the robot's inverted-pendulum
+            frequency (3.5 rad/s on the paper robot): the trunk is turned back no faster than
+            the body can be
             carried by its feet. With 100 and 20 s⁻¹ (stop 12) the task asked for up to
             100 rad/s² after a strong push, which the ground cannot give once the CoP is at the
             sole's edge; the QP met it by whipping the arms (elbows at 24 rad/s) into their
@@ -59,9 +88,11 @@ class MomentumControllerConfig:
             cannot be quite level at the standing CoM height, its standing demand made the upper
             body creep from its pose at 4°/s (100 N backward: not recovered at 6 s).
             (docs/stepping-robustness.md, change 7.)
-        upper_body_kp / upper_body_kd: θ̈_d^u = Kp (θ_default − θ) − Kd θ̇ (paper: "the upper
-            body maintains the default pose").
-        posture_kp / posture_kd: gains of the weak whole-body posture term.
+        upper_body_kp_omega2 / upper_body_kd_omega: θ̈_d^u = Kp (θ_default − θ) − Kd θ̇ (paper:
+            "the upper body maintains the default pose"): 8.14 ω², 5.71 ω (100 s⁻², 20 s⁻¹ on
+            the paper robot).
+        posture_kp_omega2 / posture_kd_omega: gains of the weak whole-body posture term: 2.03
+            ω², 2.85 ω (25 s⁻², 10 s⁻¹).
         joint_limit_margin_rad / joint_limit_time_constant_s / joint_limit_response_s: the
             joint position limit of the QP (momentum/limits/joint_position.py): joints stop this
             far short of their stops, approaching them no faster than a first-order decay of this
@@ -79,8 +110,8 @@ class MomentumControllerConfig:
     respected_weight: float = 1.0e3
     force_regularization: float = 1.0e-4
     friction_margin: float = 0.8
-    cop_margin_m: float = 0.015
-    min_normal_force_n: float = 20.0
+    cop_margin_sole_widths: float = 0.136
+    min_normal_force_weights: float = 0.0364
     friction_basis_per_corner: int = 4
     swing_weight: float = 100.0
     pelvis_weight: float = 3.0
@@ -104,18 +135,18 @@ class MomentumControllerConfig:
     )
     torque_weight: float = 10.0
     acceleration_regularization: float = 1.0e-6
-    swing_kp: float = 2500.0
-    swing_kd: float = 100.0
-    swing_rotation_kp: float = 2500.0
-    swing_rotation_kd: float = 100.0
-    swing_max_acceleration_mps2: float = 100.0
-    swing_max_angular_acceleration_radps2: float = 1000.0
-    pelvis_kp: float = 12.3
-    pelvis_kd: float = 7.0
-    upper_body_kp: float = 100.0
-    upper_body_kd: float = 20.0
-    posture_kp: float = 25.0
-    posture_kd: float = 10.0
+    swing_kp_omega2: float = 203.0
+    swing_kd_omega: float = 28.5
+    swing_rotation_kp_omega2: float = 203.0
+    swing_rotation_kd_omega: float = 28.5
+    swing_max_acceleration_g: float = 10.2
+    swing_max_angular_acceleration_omega2: float = 81.4
+    pelvis_kp_omega2: float = 1.0
+    pelvis_kd_omega: float = 2.0
+    upper_body_kp_omega2: float = 8.14
+    upper_body_kd_omega: float = 5.71
+    posture_kp_omega2: float = 2.03
+    posture_kd_omega: float = 2.85
     joint_limit_margin_rad: float = 0.03
     joint_limit_time_constant_s: float = 0.05
     joint_limit_response_s: float = 0.02
@@ -139,27 +170,47 @@ class PosturalConfig:
     the stepping case set (scripts/stepping_cases.py) it turns 6/8 recovered pushes into 7/8,
     most with a single step.
 
-    Gains are diagonal (x, y, z). Γ_lp = 40 s⁻² and Γ_ld = 12.6 s⁻¹ make the CoM a critically
-    damped second-order system (ω_n ≈ 6.3 rad/s); Γ_kd = 10 s⁻¹ damps angular momentum.
+    Gains are diagonal (x, y, z), in ω² (Γ_lp) and ω (Γ_ld, Γ_kd). Γ_lp = 3.26 ω² and Γ_ld =
+    3.59 ω make the CoM a critically damped second-order system (ω_n = 1.8 ω; 40 s⁻² and 12.6
+    s⁻¹ on the paper robot); Γ_kd = 2.85 ω (10 s⁻¹) damps angular momentum.
+
+    settle_reach_leg_lengths: an airborne foot (after a step that did not end in a touchdown)
+    is put down where it is if within this distance of the support foot, else moved toward its
+    standing place beside it until within it: 0.622 leg lengths (0.45 m).
+
+    lower_to_reach / max_lowering_leg_lengths: the CoM height held is lowered until both
+    supporting legs reach their soles (``stepping.leg_reach_fraction`` of the straight leg)
+    with the pelvis upright, by at most this many leg lengths
+    (:func:`.behaviors.postural.reachable_com_height_m`). After a long step the robot stands in
+    a lunge, where the standing height can only be held with the pelvis pitched: the G1 after
+    a 0.44 m forward step stood with its pelvis at 4.3° and its trunk at 5.3°, not upright.
+    0.05 leg lengths is about the 5 % of z₀ that DESIGN §1's "recovered" allows.
     """
 
-    com_stiffness: Vec3 = (40.0, 40.0, 40.0)
-    com_damping: Vec3 = (12.6, 12.6, 12.6)
-    angular_damping: Vec3 = (10.0, 10.0, 10.0)
+    com_stiffness_omega2: Vec3 = (3.26, 3.26, 3.26)
+    com_damping_omega: Vec3 = (3.59, 3.59, 3.59)
+    angular_damping_omega: Vec3 = (2.85, 2.85, 2.85)
     clamp_to_support_polygon: bool = True
+    settle_reach_leg_lengths: float = 0.622
+    lower_to_reach: bool = True
+    max_lowering_leg_lengths: float = 0.05
 
 
 @dataclass(frozen=True)
 class IndicatorGains:
-    """Gains (d_l, d_k) of a desired-CoP indicator (paper eq. 9-10)."""
+    """Gains (d_l, d_k) of a desired-CoP indicator (paper eq. 9-10), in multiples of ω: d_l = ω
+    with d_k = 0 is the instantaneous capture point (:mod:`.geometry.desired_cop`)."""
 
-    linear: float
-    angular: float
+    linear_omega: float
+    angular_omega: float
 
 
 @dataclass(frozen=True)
 class IndicatorsConfig:
-    """The three desired-CoP indicators (paper Sec. IV-A; values: paper).
+    """The three desired-CoP indicators (paper Sec. IV-A; values: paper, over ω).
+
+    trigger / lift / target: (d_l, d_k) in ω: (1.14, 1.14), (0.571, 0.571) and (1.14, 7.13),
+        the paper's (4, 4), (2, 2) and (4, 25) s⁻¹ on its robot.
 
     external_wrench: add the estimated disturbance still acting to each indicator (the CoP
         that holds it, :mod:`.external_wrench`; not in the paper): a long push then triggers,
@@ -174,9 +225,9 @@ class IndicatorsConfig:
         will still feel if it lasts as long again (``ExternalWrenchObserver.expected``).
     """
 
-    trigger: IndicatorGains = field(default_factory=lambda: IndicatorGains(4.0, 4.0))
-    lift: IndicatorGains = field(default_factory=lambda: IndicatorGains(2.0, 2.0))
-    target: IndicatorGains = field(default_factory=lambda: IndicatorGains(4.0, 25.0))
+    trigger: IndicatorGains = field(default_factory=lambda: IndicatorGains(1.14, 1.14))
+    lift: IndicatorGains = field(default_factory=lambda: IndicatorGains(0.571, 0.571))
+    target: IndicatorGains = field(default_factory=lambda: IndicatorGains(1.14, 7.13))
     external_wrench: bool = True
     external_wrench_time_constant_s: float = 0.03
     external_wrench_onset_fraction: float = 0.05
@@ -187,20 +238,22 @@ class SteppingConfig:
     """Reactive stepping (paper Sec. III).
 
     Attributes:
-        alpha_m: CoM shift toward the support foot in the preparatory phase (α of eq. 4). The
-            paper leaves it to experiment; 0.04 m moves the CoM ~45 % of the way to the support
-            foot's centre before the lift (feet 0.18 m apart).
+        alpha_stance_widths: CoM shift toward the support foot in the preparatory phase (α of
+            eq. 4), in stance widths. The paper leaves it to experiment; 0.222 (0.04 m on the
+            paper robot) moves the CoM ~45 % of the way to the support foot's centre before the
+            lift.
         lift_polygon_scale: the lift indicator is tested against the support polygon scaled by
             this factor about its centroid (paper: 70 %).
         lift_length_factor / land_length_factor: L = factor × |CoM − support foot| (paper: 0.8 and
             1.0).
-        landing_switch_distance_m: lifting → landing when the swing foot is this close to s_proj
-            (paper: 2 cm).
+        landing_switch_distance_sole_lengths: lifting → landing when the swing foot is this
+            close to s_proj (paper: 2 cm; 0.0909 sole lengths).
         collision_avoidance: foot-collision avoidance on (paper Sec. III-D).
-        collision_half_base_m: L_0, half of the triangle's base (not given in the paper).
-        collision_height_m: L_d, the triangle's height (not given in the paper). L_0 = L_d gives
-            a 45° half-angle: a target beyond the support foot is moved in front of its toe (or
-            behind its heel), far enough for a 0.22 m foot to pass the support foot.
+        collision_half_base_leg_lengths: L_0, half of the triangle's base (not given in the
+            paper): 0.829 leg lengths (0.6 m).
+        collision_height_leg_lengths: L_d, the triangle's height (not given in the paper). L_0 =
+            L_d gives a 45° half-angle: a target beyond the support foot is moved in front of
+            its toe (or behind its heel), far enough for the foot to pass the support foot.
         crossover_min_angle_deg: with "no_crossover", a step counts as a cross-over only when
             its target's direction from the support foot is at least this far off the pelvis
             heading. 0 (default): any target more than the margin across. 20° was used to let
@@ -209,11 +262,11 @@ class SteppingConfig:
             push at 45° (17° at the trigger), which fell. Since ``skip_useless_steps`` no step
             is forced when neither foot can usefully step, and 0 recovers more of the case set
             and of a random campaign (docs/stepping-robustness.md).
-        crossover_margin_m: with "no_crossover", a step counts as a cross-over only when its
-            target lies more than this far across the line through the support foot along the
-            pelvis heading: half a sole width (0.055 m). A forward step that drifts a little
-            inward is not a cross-over; a box from behind-right, whose target lies 0.1 m
-            beyond the left foot, is (with a full sole width the right foot crossed over in
+        crossover_margin_sole_widths: with "no_crossover", a step counts as a cross-over only when
+            its target lies more than this far across the line through the support foot along the
+            pelvis heading: half a sole width (0.055 m on the paper robot). A forward step that
+            drifts a little inward is not a cross-over; a box from behind-right, whose target lies
+            0.1 m beyond the left foot, is (with a full sole width the right foot crossed over in
             front of the left one and the robot fell).
         swing_foot_rule: "farther" (paper: the foot farther from the target stepping point,
             which makes lateral steps cross-over steps), "nearer", or "no_crossover" (default):
@@ -221,8 +274,9 @@ class SteppingConfig:
             with the nearer one. Cross-over steps of this robot catch the support leg even with
             the collision triangle (its 0.22 m soles must pass a 0.22 m sole); the paper's rule
             stays available, e.g. for the Fig. 10 comparison.
-        max_step_length_m: s_des is kept within this distance of the support sole's centre (the
-            legs' reach; DESIGN §5's l_max). The desired CoP of a strong push can lie a metre
+        max_step_length_leg_lengths: s_des is kept within this distance of the support sole's
+            centre (the legs' reach; DESIGN §5's l_max): 0.829 leg lengths, 0.6 m on the paper
+            robot. The desired CoP of a strong push can lie a metre
             ahead, where the swing foot hovers at full extension while the body falls; a
             reachable step lands sooner and another step follows if needed. Large = paper.
         skip_useless_steps: with "no_crossover", no step starts while the farther foot's step
@@ -234,18 +288,18 @@ class SteppingConfig:
             (both feet are still down) instead of only at the trigger: the target stepping
             point keeps moving while the weight shifts, and a choice made at the trigger can
             turn into a cross-over step by lift-off.
-        min_step_width_m: with the "no_crossover" rule, s_des is kept at least this far to the
-            swing foot's side of the support foot (across the support foot's heading), so that
-            a target drifting across during the swing does not turn the step into a cross-over.
-            Off (0) by default: 0.10 m (about a sole width) saves seed 3 of the box set, where a
-            box from behind draws the left foot in front of the right one and the robot stands
-            cross-legged until the next box fells it; but any width from 0.03 m on makes an
-            80 N sideways push fall, whose later steps bring the trailing foot in under the
+        min_step_width_stance_widths: with the "no_crossover" rule, s_des is kept at least this far
+            (in stance widths) to the swing foot's side of the support foot (across the support
+            foot's heading), so that a target drifting across during the swing does not turn the
+            step into a cross-over. Off (0) by default: 0.10 m (about a sole width) saves seed 3 of
+            the box set, where a box from behind draws the left foot in front of the right one and
+            the robot stands cross-legged until the next box fells it; but any width from 0.03 m on
+            makes an 80 N sideways push fall, whose later steps bring the trailing foot in under the
             body (docs/stepping.md).
         closing_steps: with "no_crossover", when the farther foot's step would cross over and
             the nearer foot's side step would leave the farther foot to carry the body beyond
             its reach (the linear inverted pendulum's capture point, after a step's time on it,
-            lies more than ``max_step_length_m`` from it: :func:`behaviors.stepping.reach_miss_m`)
+            lies more than the maximum step length from it: :func:`behaviors.stepping.reach_miss_m`)
             while it would stay nearer in reach on the nearer foot, the farther foot makes a
             closing step instead: it lands on its own side of the nearer foot, at least the
             standing stance width from it. A side step that lifts the only loaded foot while
@@ -254,16 +308,19 @@ class SteppingConfig:
         step_time_constants: the time a side step takes, trigger to touchdown, in units of
             the pendulum's time constant 1/ω: 0.6, 0.17 s on the paper robot (measured: its side
             steps swing for 0.12-0.14 s after a preparatory shift of 0.02-0.05 s).
-        landing_clearance_m: with avoidance on, s_des is also kept this far from the support
-            sole (same-size soles), so that the foot does not land on or against it.
+        landing_clearance_sole_widths: with avoidance on, s_des is also kept this far from the
+            support sole (same-size soles), so that the foot does not land on or against it:
+            0.364 sole widths (0.04 m).
         collision_apex_at_liftoff: the triangle's apex is the swing foot's ground point at
             lift-off, fixed for the step; otherwise it follows the swing foot (the triangle then
             turns as the foot swings and stops covering the support foot).
-        com_stiffness / angular_damping: Γ_lp and Γ_kd while stepping (l_d = l makes Γ_ld moot).
-            Γ_lp = 10 s⁻² horizontally: r*_Gd follows the swing foot, and the postural 40 s⁻²
-            would then pull the CoM forward with ~200 N as the foot swings out.
-        preparatory_com_stiffness: Γ_lp in the preparatory phase, which must actually move the
-            CoM by α toward the support foot before the lift (the lifting value is too soft).
+        com_stiffness_omega2 / angular_damping_omega: Γ_lp (in ω²) and Γ_kd (in ω) while
+            stepping (l_d = l makes Γ_ld moot). Γ_lp = 0.814 ω² (10 s⁻²) horizontally: r*_Gd
+            follows the swing foot, and the postural 3.26 ω² (40 s⁻²) would then pull the CoM
+            forward with ~200 N as the foot swings out.
+        preparatory_com_stiffness_omega2: Γ_lp in the preparatory phase, which must actually
+            move the CoM by α toward the support foot before the lift (the lifting value is too
+            soft).
         hold_standing_height: r_Gd's height is the standing CoM height instead of the paper's
             current CoM height (which leaves the height free to drift after a touchdown bounce,
             and a tall body cannot reach the ground on a long step).
@@ -272,9 +329,9 @@ class SteppingConfig:
             hip to sole) at the current hip height, r_Gd is lowered until it is in reach, by at
             most this many leg lengths. Holding the standing height, a long step ends with the
             swing knee straight and the foot hovering short of the ground while the body falls.
-        vertical_damping: Γ_ld,z while stepping, i.e. l_d = l only horizontally and l_d,z = 0.
-            The paper accepts all of l; accepting the vertical part lets a touchdown bounce
-            lift the body until the support knee locks straight.
+        vertical_damping_omega: Γ_ld,z while stepping (in ω: 3.59 ω, 12.6 s⁻¹), i.e. l_d = l only
+            horizontally and l_d,z = 0. The paper accepts all of l; accepting the vertical part lets
+            a touchdown bounce lift the body until the support knee locks straight.
         swing_velocity_feedforward: v_d = ṡ_proj (low-passed) instead of the paper's v_d = 0.
             s_proj moves with the CoM at 1-2 m/s during a strong push; with v_d = 0 the swing
             PD lags it by K_d/K_p · ṡ_proj (tens of cm), never comes within the 2 cm switch
@@ -282,9 +339,10 @@ class SteppingConfig:
             forward is not a trajectory: nothing is planned, the target is still recomputed from
             the momentum every tick.
         swing_velocity_filter_s: time constant of the low-pass on ṡ_proj.
-        max_swing_height_m: s_proj is kept at most this high above the ground. With the paper's
-            ray rule the lift target sits 0.2-0.3 m high when s_des is far (a strong push), and
-            the hip flexes to ~85° chasing it while the body falls. 0.08 m: a human-like
+        max_swing_height_leg_lengths: s_proj is kept at most this high above the ground. With
+            the paper's ray rule the lift target sits 0.2-0.3 m high when s_des is far (a strong
+            push), and the hip flexes to ~85° chasing it while the body falls. 0.111 leg
+            lengths (0.08 m on the paper robot): a human-like
             clearance that keeps the swing short; with 0.10 m a fast forward swing overshot to
             0.17 m and landed late. Not a knife's edge since the landing presses into the
             ground (stop 16): 170 N forward is recovered with 0.064, 0.07, 0.09 and 0.096 m
@@ -294,61 +352,70 @@ class SteppingConfig:
             the ray is still above the ground, follow the ray down to s_des. The paper's rule
             alone leaves the foot hovering until the CoM has travelled about half-way to s_des,
             which a receding s_des (the body still accelerating) may never allow.
-        landing_descent_slope: in landing, the swing target is kept at least this × the
-            horizontal distance still to go above the ground (capped by max_swing_height_m), so
-            that the foot comes down near s_des rather than on a straight line from its lift
-            height, which touches down short. 0 turns it off.
+        landing_descent_slope: in landing, the swing target is kept at least this × the horizontal
+            distance still to go above the ground (capped by the maximum swing height), so that the
+            foot comes down near s_des rather than on a straight line from its lift height, which
+            touches down short. 0 turns it off.
         switch_on_height: also go from lifting to landing once the swing foot has risen to within
             the switch distance of s_proj's height. s_proj runs ahead with the body during a
             strong push; the foot then trails it by several cm in the horizontal and may never
             come within 2 cm of it, so the paper's test alone can keep the foot up until a fall.
-        liftoff_clearance_m: the swing foot has left the ground once unloaded and its lowest
-            sole corner is this high; only then can lifting end or a touchdown count.
-        landing_press_m: in landing the swing target may lie this far below the ground (not
-            deeper), so that the sole presses on the ground and loads.
-        touchdown_max_tilt_deg / touchdown_height_m: touchdown needs the swing foot loaded
+        liftoff_clearance_leg_lengths: the swing foot has left the ground once unloaded and its
+            lowest sole corner is this high (0.0138 leg lengths, 1 cm); only then can lifting
+            end or a touchdown count.
+        landing_press_leg_lengths: in landing the swing target may lie this far below the
+            ground (not deeper), so that the sole presses on the ground and loads (0.0276 leg
+            lengths, 2 cm).
+        step_from_single_support: with one of two feet in the air (unloaded, and higher than the
+            contact's ground height), the trigger indicator is tested against the other foot's
+            sole, and a reactive step of the airborne foot starts from its lifting phase. Without
+            it a trailing foot that popped up blocked every step (issue 14: the G1 balanced on
+            one foot until it fell); postural balance only put it down where it was.
+        touchdown_max_tilt_deg / touchdown_height_leg_lengths: touchdown needs the swing foot
+            loaded
             (force sensing), its sole tilted less than this from level and its lowest corner
             this close to the ground (a swing foot pressed against the other leg also reads a
             load).
     """
 
-    alpha_m: float = 0.04
+    alpha_stance_widths: float = 0.222
     lift_polygon_scale: float = 0.7
     lift_length_factor: float = 0.8
     land_length_factor: float = 1.0
-    landing_switch_distance_m: float = 0.02
+    landing_switch_distance_sole_lengths: float = 0.0909
     collision_avoidance: bool = True
-    collision_half_base_m: float = 0.6
-    collision_height_m: float = 0.6
+    collision_half_base_leg_lengths: float = 0.829
+    collision_height_leg_lengths: float = 0.829
     collision_apex_at_liftoff: bool = True
-    landing_clearance_m: float = 0.04
+    landing_clearance_sole_widths: float = 0.364
     rechoose_swing_in_preparatory: bool = False
-    min_step_width_m: float = 0.0
+    min_step_width_stance_widths: float = 0.0
     closing_steps: bool = True
     step_time_constants: float = 0.6
-    max_step_length_m: float = 0.6
+    max_step_length_leg_lengths: float = 0.829
     swing_foot_rule: str = "no_crossover"
     crossover_min_angle_deg: float = 0.0
-    crossover_margin_m: float = 0.055
+    crossover_margin_sole_widths: float = 0.5
     skip_useless_steps: bool = True
-    com_stiffness: Vec3 = (10.0, 10.0, 40.0)
-    angular_damping: Vec3 = (10.0, 10.0, 10.0)
-    preparatory_com_stiffness: Vec3 = (40.0, 40.0, 40.0)
+    com_stiffness_omega2: Vec3 = (0.814, 0.814, 3.26)
+    angular_damping_omega: Vec3 = (2.85, 2.85, 2.85)
+    preparatory_com_stiffness_omega2: Vec3 = (3.26, 3.26, 3.26)
     hold_standing_height: bool = True
     lower_to_reach: bool = True
     leg_reach_fraction: float = 0.95
     max_lowering_leg_lengths: float = 0.15
-    vertical_damping: float = 12.6
+    vertical_damping_omega: float = 3.59
     swing_velocity_feedforward: bool = True
     swing_velocity_filter_s: float = 0.02
-    max_swing_height_m: float = 0.08
+    max_swing_height_leg_lengths: float = 0.111
     landing_reaches_ground: bool = True
     switch_on_height: bool = True
     landing_descent_slope: float = 0.0
     touchdown_max_tilt_deg: float = 10.0
-    liftoff_clearance_m: float = 0.01
-    touchdown_height_m: float = 0.01
-    landing_press_m: float = 0.02
+    liftoff_clearance_leg_lengths: float = 0.0138
+    touchdown_height_leg_lengths: float = 0.0138
+    landing_press_leg_lengths: float = 0.0276
+    step_from_single_support: bool = False
 
 
 @dataclass(frozen=True)
@@ -356,15 +423,17 @@ class ContactConfig:
     """Per-foot contact from force sensing, with hysteresis.
 
     Attributes:
-        touchdown_force_n: a foot is in contact once its normal force exceeds this.
-        liftoff_force_n: and out of contact once it falls below this.
-        ground_height_m: a sole whose lowest corner is this close to the ground counts as on the
-            ground even when unloaded (it still bounds the support polygon).
+        touchdown_force_weights: a foot is in contact once its normal force exceeds this
+            (0.0546 m g, 30 N on the paper robot).
+        liftoff_force_weights: and out of contact once it falls below this (0.0182 m g, 10 N).
+        ground_height_leg_lengths: a sole whose lowest corner is this close to the ground
+            counts as on the ground even when unloaded (it still bounds the support polygon):
+            0.00691 leg lengths, 5 mm.
     """
 
-    touchdown_force_n: float = 30.0
-    liftoff_force_n: float = 10.0
-    ground_height_m: float = 0.005
+    touchdown_force_weights: float = 0.0546
+    liftoff_force_weights: float = 0.0182
+    ground_height_leg_lengths: float = 0.00691
 
 
 @dataclass(frozen=True)
@@ -391,7 +460,7 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "stepping.lift_polygon_scale": (0.0, 1.0, True),
     "stepping.lift_length_factor": (0.0, float("inf"), True),
     "stepping.land_length_factor": (0.0, float("inf"), True),
-    "stepping.max_step_length_m": (0.0, float("inf"), True),
+    "stepping.max_step_length_leg_lengths": (0.0, float("inf"), True),
     "stepping.leg_reach_fraction": (0.0, 1.0, True),
     "stepping.crossover_min_angle_deg": (0.0, 180.0, False),
     "stepping.touchdown_max_tilt_deg": (0.0, 90.0, True),

@@ -17,7 +17,7 @@ from ..errors import ControllerError, InvalidInputError
 from ..frozen import LazyFields, frozen_from_fields, frozen_with_lazy_fields
 from ..model.dynamics import DynamicsSnapshot, RobotModel
 from ..model.state import RobotState, checked_to_pinocchio
-from .behaviors.postural import postural_inputs
+from .behaviors.postural import postural_inputs, reachable_com_height_m
 from .behaviors.stepping import Phase, ReactiveStep, StepTick, sole_corners_xyz
 from .behaviors.supervisor import needs_step
 from .behaviors.upper_body import UpperBodyPose
@@ -107,6 +107,7 @@ def _lazy_fields(
     momentum: np.ndarray,
     mass_kg: float,
     indicators: IndicatorsConfig,
+    omega_radps: float,
     contact: ContactSolution,
     inputs: MomentumInputs,
     external_wrench: np.ndarray | None,
@@ -117,6 +118,7 @@ def _lazy_fields(
         momentum,
         mass_kg,
         (indicators.trigger, indicators.lift, indicators.target),
+        omega_radps,
         external_wrench,
     )
     return {
@@ -156,11 +158,14 @@ class BalanceController:
         description = model.description
         self._foot_names = description.foot_names  # a property that builds a tuple: once
         self.corners_in_sole = {f.name: f.sole_corners_in_sole for f in description.feet}
-        margin = self.config.momentum.cop_margin_m
+        sizes = model.sizes
+        margin = self.config.momentum.cop_margin_sole_widths * sizes.sole_width_m
         self._inset_corners = {f.name: inset_sole_corners(f, margin) for f in description.feet}
         self.momentum = MomentumController(model, self.config.momentum)
         self.upper_body = UpperBodyPose(model, self.config.momentum)
-        self.contacts = ContactEstimator(description.foot_names, self.config.contact)
+        self.contacts = ContactEstimator(
+            description.foot_names, self.config.contact, sizes.weight_n, sizes.leg_length_m
+        )
         standing = model.compute(model.standing_configuration(), np.zeros(model.nv))
         self.standing_com_height_m = float(standing.com_position_in_world_m[2])
         #: (foot, support) -> foot's sole centre relative to the support sole, support frame.
@@ -237,12 +242,23 @@ class BalanceController:
             )
 
         if tick is None:
+            postural = self.config.postural
+            height_m = self.standing_com_height_m
+            if postural.lower_to_reach:
+                height_m = reachable_com_height_m(
+                    dynamics,
+                    in_contact,
+                    self.leg_reach_m,
+                    height_m,
+                    postural.max_lowering_leg_lengths * self.model.sizes.leg_length_m,
+                )
             inputs = postural_inputs(
                 dynamics,
                 in_contact,
-                self.standing_com_height_m,
+                height_m,
                 upper,
                 self.config.postural,
+                self.model.sizes,
                 self.stance_offsets,
                 self._inset_support_polygon(dynamics, in_contact)
                 if self.config.postural.clamp_to_support_polygon
@@ -288,6 +304,7 @@ class BalanceController:
             dynamics.centroidal_momentum,
             dynamics.mass_kg,
             self.config.indicators,
+            self.model.sizes.natural_frequency_radps,
             contact,
             inputs,
             external,
@@ -322,13 +339,27 @@ class BalanceController:
         time_s: float,
         external: np.ndarray | None = None,
     ) -> StepTick | None:
-        """Start a reactive step if stepping is enabled and the trigger indicator says so."""
-        if self.kind != "stepping" or len(in_contact) < len(self._foot_names):
+        """Start a reactive step if stepping is enabled and the trigger indicator says so
+        (with ``stepping.step_from_single_support``, also with one of two feet in the air: that
+        foot steps, from its lifting phase)."""
+        if self.kind != "stepping":
             return None
-        if not needs_step(dynamics, in_contact, self.corners_in_sole, self.config, external):
+        sizes = self.model.sizes
+        if len(in_contact) < len(self._foot_names):
+            return self._maybe_start_step_in_flight(
+                dynamics, in_contact, contacts, upper, time_s, external
+            )
+        if not needs_step(
+            dynamics,
+            in_contact,
+            self.corners_in_sole,
+            self.config,
+            sizes.natural_frequency_radps,
+            external,
+        ):
             return None
         choice = ReactiveStep.swing_choice(
-            dynamics, self.config, self.corners_in_sole, external, self.stance_width_m
+            dynamics, self.config, sizes, self.corners_in_sole, external, self.stance_width_m
         )
         if not choice.useful:  # no step can help now: brake on the feet (postural), test again
             return None
@@ -342,6 +373,47 @@ class BalanceController:
             external,
             self.stance_width_m if choice.closing else 0.0,
         )
+
+    def _maybe_start_step_in_flight(
+        self,
+        dynamics: DynamicsSnapshot,
+        in_contact: tuple[str, ...],
+        contacts: dict[str, bool],
+        upper: np.ndarray,
+        time_s: float,
+        external: np.ndarray | None,
+    ) -> StepTick | None:
+        """A reactive step of the one airborne foot of two, when the trigger indicator leaves
+        the other foot's sole (``stepping.step_from_single_support``)."""
+        if (
+            not self.config.stepping.step_from_single_support
+            or len(self._foot_names) != 2
+            or len(in_contact) != 1
+        ):
+            return None
+        sizes = self.model.sizes
+        if not needs_step(
+            dynamics,
+            in_contact,
+            self.corners_in_sole,
+            self.config,
+            sizes.natural_frequency_radps,
+            external,
+        ):
+            return None
+        support = in_contact[0]
+        swing = next(f for f in self._foot_names if f != support)
+        self.step_in_progress = ReactiveStep(
+            self.config,
+            sizes,
+            self.corners_in_sole,
+            swing,
+            support,
+            self.standing_com_height_m,
+            self.leg_reach_m,
+            airborne=True,
+        )
+        return self.step_in_progress.tick(dynamics, contacts, upper, time_s, external)
 
     def _start_step(
         self,
@@ -358,6 +430,7 @@ class BalanceController:
         its first tick (``min_width_m``: a closing step's width, ReactiveStep)."""
         self.step_in_progress = ReactiveStep(
             self.config,
+            self.model.sizes,
             self.corners_in_sole,
             swing,
             support,

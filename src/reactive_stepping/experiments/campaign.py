@@ -19,11 +19,11 @@ campaign with the same seed, and the same seed gives the same runs bit for bit):
   kg at 4-6 m/s from uniformly random directions, one every 1.5 s from 0.5 s; masses and heights
   scaled to the robot) with a count uniform in 2..6 and a seed uniform in [0, 2³¹).
 
-Normalisation (DESIGN §5): each push's Δv = F·T/m is divided by the robot's LIP one-step bound
-for that push's duration and direction (:mod:`.capturability`, l_max the stepping controller's
-``max_step_length_m``, Δt_s = :data:`STEP_TIME_S`): ``normalized_delta_v`` = Δv / bound, 1 at
-the one-step limit of the linear inverted pendulum. A double push reports the larger of its
-two pushes' values; a box volley none (null).
+Normalisation (DESIGN §5): each push's Δv = F·T/m is divided by the robot's LIP one-step bound for
+that push's duration and direction (:mod:`.capturability`, l_max the stepping controller's
+``max_step_length_leg_lengths`` × the leg length, Δt_s = :data:`STEP_TIME_S`):
+``normalized_delta_v`` = Δv / bound, 1 at the one-step limit of the linear inverted pendulum. A
+double push reports the larger of its two pushes' values; a box volley none (null).
 
 Simulated time: by default each run lasts until :data:`SETTLE_S` after its last disturbance
 ends (the boxes command's own time for a volley). With ``sim_time_s`` T every run lasts T; a
@@ -256,21 +256,21 @@ class CampaignSpec:
             )
 
     def bounds(self) -> CapturabilityBounds:
-        return _bounds(self.robot, _max_step_length(self.config_overrides))
+        return _bounds(self.robot, _max_step_length_leg_lengths(self.config_overrides))
 
 
-def _max_step_length(overrides: dict[str, Any]) -> float:
+def _max_step_length_leg_lengths(overrides: dict[str, Any]) -> float:
     from ..config import apply_overrides
     from ..control.behaviors.capture_point import split_overrides
     from ..control.config import ControllerConfig
 
     base, _ = split_overrides(overrides)
-    return float(apply_overrides(ControllerConfig(), base).stepping.max_step_length_m)
+    return float(apply_overrides(ControllerConfig(), base).stepping.max_step_length_leg_lengths)
 
 
 @cache
-def _bounds(robot: str, max_step_length_m: float) -> CapturabilityBounds:
-    return robot_bounds(robot, max_step_length_m, STEP_TIME_S)
+def _bounds(robot: str, max_step_length_leg_lengths: float) -> CapturabilityBounds:
+    return robot_bounds(robot, None, STEP_TIME_S, max_step_length_leg_lengths)
 
 
 # ------------------------------------------------------------------------- the draws
@@ -572,7 +572,7 @@ def simulate_job(job: CampaignJob) -> dict[str, Any]:
 def _run_entry(run: CampaignRun, outcome: dict[str, Any]) -> dict[str, Any]:
     s = run.scenario
     record = outcome.get("record")
-    mass = _bounds(s.robot, _max_step_length(s.config_overrides)).mass_kg
+    mass = _bounds(s.robot, _max_step_length_leg_lengths(s.config_overrides)).mass_kg
     mass *= s.mismatch.mass_scale
     pushes = [
         {

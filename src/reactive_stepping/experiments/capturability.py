@@ -193,15 +193,28 @@ class CapturabilityBounds:
 
 
 def robot_bounds(
-    robot: str, max_step_length_m: float = 0.6, step_time_s: float = 0.4
+    robot: str,
+    max_step_length_m: float | None = None,
+    step_time_s: float = 0.4,
+    max_step_length_leg_lengths: float | None = None,
 ) -> CapturabilityBounds:
-    """The bounds of a shipped robot: z₀ and the feet from its standing configuration."""
+    """The bounds of a shipped robot: z₀ and the feet from its standing configuration.
+
+    l_max is ``max_step_length_m``, or else ``max_step_length_leg_lengths`` (default: the
+    stepping controller's ``stepping.max_step_length_leg_lengths``) × the robot's leg length.
+    """
+    from ..control.config import SteppingConfig
     from ..control.geometry.support_polygon import SupportPolygon
     from ..model.description import load_robot
     from ..model.dynamics import RobotModel
 
     description = load_robot(robot)
     model = RobotModel(description)
+    if max_step_length_m is None:
+        fraction = max_step_length_leg_lengths
+        if fraction is None:
+            fraction = SteppingConfig().max_step_length_leg_lengths
+        max_step_length_m = fraction * model.sizes.leg_length_m
     standing = model.compute(model.standing_configuration(), np.zeros(model.nv))
     corners = []
     feet_xy = {}

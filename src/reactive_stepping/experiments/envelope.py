@@ -466,10 +466,7 @@ class EnvelopeSpec:
         ]
 
     def bounds(self) -> CapturabilityBounds:
-        step_length = self.max_step_length_m
-        if step_length is None:
-            step_length = ControllerConfig().stepping.max_step_length_m
-        return robot_bounds(self.settings.robot, step_length, self.step_time_s)
+        return robot_bounds(self.settings.robot, self.max_step_length_m, self.step_time_s)
 
 
 def _bound_entry(bounds: CapturabilityBounds, direction: float, duration: float) -> dict[str, Any]:

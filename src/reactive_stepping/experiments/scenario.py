@@ -20,7 +20,7 @@ A scenario is plain data (a frozen dataclass, or a TOML file of the same shape):
     height = 1.1                     # m
     start = 1.0                      # s
     [config]                         # optional controller overrides, tables mirror ControllerConfig
-    stepping.alpha_m = 0.04
+    stepping.alpha_stance_widths = 0.25
     [mismatch]                       # optional: how the simulated robot departs from its model
     mass_scale = 1.1                 # (reactive_stepping.sim.mismatch.PlantMismatch)
     friction = 0.5
@@ -117,7 +117,8 @@ class Scenario:
         controller: "postural" or "stepping".
         sim_time_s: simulated duration.
         pushes, boxes: disturbances.
-        config_overrides: dotted controller-config overrides (``{"stepping.alpha_m": 0.05}``).
+        config_overrides: dotted controller-config overrides
+            (``{"stepping.alpha_stance_widths": 0.25}``).
         stop_on_fall_s: stop this long after a fall is detected (the rest is not informative).
         engine: the physics engine, "mujoco" or "bullet".
         mismatch: how the simulated robot departs from the controller's model (default: not at

@@ -20,20 +20,20 @@ Plan (at the trigger, and once more at lift-off with ``replan_at_liftoff``):
 - swing foot: the foot on the ICP's side of the feet midpoint (along the pelvis's lateral
   axis), the other one supports, so that a side push gives a side step, never a cross-over;
 - landing point s: the ICP predicted at touchdown with the CoP at the support sole's centre,
-  s = p + (ξ − p) e^{ω T} (T the time left to touchdown), plus ``step_offset_m`` along the
-  ICP's direction of travel, then kept at least ``min_step_width_m`` to the swing side of the
-  support foot (support-heading frame) and within ``max_step_length_m`` of it;
+  s = p + (ξ − p) e^{ω T} (T the time left to touchdown), plus the step offset along the
+  ICP's direction of travel, then kept at least the minimum step width to the swing side of
+  the support foot (support-heading frame) and within the maximum step length of it;
 - CoM: the LIP trajectory above about p from the measured r₀, ṙ₀, tracked by PD,
   l̇_d = m (r̈_ref + K_p (r_ref − r) + K_d (ṙ_ref − ṙ)), height held at z₀;
-- swing foot: from its lift-off point to s in ``swing_duration_s`` along a minimum-jerk
+- swing foot: from its lift-off point to s in the swing duration along a minimum-jerk
   profile horizontally, m(τ) = 10τ³ − 15τ⁴ + 6τ⁵, and vertically a bump of apex h,
-  z(τ) = z_lo (1 − m) + z_end m + 16 h τ² (1 − τ)², with z_end = −``touchdown_depth_m`` so
+  z(τ) = z_lo (1 − m) + z_end m + 16 h τ² (1 − τ)², with z_end = −(touchdown depth) so
   that it presses onto the ground; T_d = (spline point, support heading), v_d = its derivative.
 
 Phases, as recorded: PREPARATORY (both feet support, the CoM reference already the LIP about the
 support foot: the weight moves onto it), LIFTING (τ < ½), LANDING (τ ≥ ½ and after the planned
 touchdown time until contact). The step ends at touchdown (swing foot loaded, low and nearly
-level, after ``touchdown_min_phase`` of the swing), or ``max_overrun_s`` after the planned
+level, after ``touchdown_min_phase`` of the swing), or the maximum overrun after the planned
 touchdown time; postural balance (or another planned step, if the ICP is still outside the
 support polygon) follows.
 
@@ -55,7 +55,8 @@ import numpy as np
 
 from ...config import apply_overrides
 from ...errors import InvalidInputError
-from ...model.dynamics import STANDARD_GRAVITY, DynamicsSnapshot, RobotModel
+from ...model.dynamics import DynamicsSnapshot, RobotModel
+from ...model.sizes import RobotSizes
 from ..config import ControllerConfig
 from ..controller import BalanceController
 from ..geometry.support_polygon import SupportPolygon
@@ -72,70 +73,76 @@ OVERRIDE_PREFIX = "capture_point."
 
 @dataclass(frozen=True)
 class CapturePointConfig:
-    """Parameters of the capture-point stepping baseline (SI units).
+    """Parameters of the capture-point stepping baseline, relative to the robot as the
+    controller's (control/config.py: ``_leg_lengths``, ``_stance_widths``, ``_omega2``,
+    ``_omega``, ``_time_constants`` = 1/ω; each default is the paper robot's former SI value
+    over its unit, given in brackets).
 
     Attributes:
         trigger_polygon_scale: the ICP is tested against the support polygon scaled by this
             about its centroid. 1.0: step as soon as postural balance (CoP in the polygon) can no
             longer capture the ICP in the LIP sense; smaller steps earlier (0.8 was tried: no
             better on 100 N sideways or 120 N forward, × 0.5 s).
-        preparatory_duration_s: double-support weight shift before lift-off (the CoP moves onto
-            the support foot while both feet still carry load). Tuned on a 100 N × 0.5 s
-            backward push: 0.1 s lets the ICP run too far before the swing starts (the robot
-            falls after two steps), 0.05 s recovers it; 0 lifts a loaded foot.
-        swing_duration_s: planned swing time, lift-off to touchdown. Tuned: 0.4 s (DESIGN §5's
+        preparatory_duration_time_constants: double-support weight shift before lift-off (the CoP
+            moves onto the support foot while both feet still carry load). Tuned on a 100 N × 0.5 s
+            backward push: 0.1 s lets the ICP run too far before the swing starts (the robot falls
+            after two steps), 0.05 s recovers it; 0 lifts a loaded foot.
+        swing_duration_time_constants: planned swing time, lift-off to touchdown: 1.05
+            (0.3 s). Tuned: 0.4 s (DESIGN §5's
             Δt_s) lets the ICP diverge by e^{ωT} ≈ 4 before touchdown, so the planned step hits
             the 0.6 m length limit and the robot falls on the same backward push; 0.3 s
             (e^{ωT} ≈ 2.9) recovers it with two steps, 0.25 s no better.
-        apex_height_m: swing apex above the lift-off height; 0.08 m clears the ground with a
-            human-like margin (the stepping controller keeps its swing target below 0.10 m).
-        touchdown_depth_m: the spline ends this far below the ground, so that the foot is pressed
-            onto it rather than hovering at z = 0 under PD error.
-        max_step_length_m: landing within this distance of the support sole centre. 0.6 m, the
-            same leg reach as the stepping controller's ``max_step_length_m`` (DESIGN §5 l_max).
-        min_step_width_m: the landing point is kept at least this far to the swing side of the
-            support sole centre (support-heading frame): the 0.11 m wide soles then keep 4 cm
-            between their edges, and the swing foot never crosses over (0.18 m, the standing
-            stance width, was tried: no better on 120 N forward or 140 N backward × 0.5 s).
-        step_offset_m: land this far beyond the predicted ICP, along its direction of travel
-            (0: step onto the ICP itself, the classical capture-point rule).
+        apex_height_leg_lengths: swing apex above the lift-off height; 0.111 (0.08 m) clears the
+            ground with a human-like margin (the stepping controller keeps its swing target below
+            0.10 m).
+        touchdown_depth_leg_lengths: the spline ends this far below the ground (0.0138, 1 cm), so
+            that the foot is pressed onto it rather than hovering at z = 0 under PD error.
+        max_step_length_leg_lengths: landing within this distance of the support sole centre.
+            0.829 (0.6 m), the same leg reach as the stepping controller's (DESIGN §5 l_max).
+        min_step_width_stance_widths: (0.833, 0.15 m) the landing point is kept at least this far to
+            the swing side of the support sole centre (support-heading frame): the 0.11 m wide soles
+            then keep 4 cm between their edges, and the swing foot never crosses over (0.18 m, the
+            standing stance width, was tried: no better on 120 N forward or 140 N backward × 0.5 s).
+        step_offset_leg_lengths: land this far beyond the predicted ICP, along its direction of
+            travel (0: step onto the ICP itself, the classical capture-point rule).
         replan_at_liftoff: plan again (landing point and CoM reference) from the state measured
             at lift-off; the push may have gone on during the weight shift. Nothing is re-planned
             during the swing.
-        com_stiffness / com_damping: PD gains (s⁻², s⁻¹) tracking the CoM reference. 30 s⁻² and
-            11 s⁻¹ horizontally (critically damped, ω_n ≈ 5.5 rad/s, near the LIP's ω ≈ 3.6 so
-            that tracking does not fight the pendulum's own motion), the postural 40 / 12.6
-            vertically.
-        angular_damping: Γ_kd (s⁻¹) with k_d = 0, as postural balance and stepping.
+        com_stiffness_omega2 / com_damping_omega: PD gains (in ω², ω) tracking the CoM reference.
+            2.44 ω² and 3.14 ω (30 s⁻² and 11 s⁻¹) horizontally (critically damped, ω_n ≈ 5.5 rad/s,
+            near the LIP's ω ≈ 3.6 so that tracking does not fight the pendulum's own motion), the
+            postural 3.26 ω² / 3.59 ω vertically.
+        angular_damping_omega: Γ_kd (in ω) with k_d = 0, as postural balance and stepping.
         respected: "angular" (the trunk kept upright, the CoM tracking given up first when not
             admissible; the stepping controller's choice) or "linear" (the CoM reference kept,
             the body leans). "angular" is the better baseline: with "linear" the 100 N × 0.5 s
             backward push, which "angular" recovers, ends in a fall after one step.
         touchdown_min_phase: a load on the swing foot counts as touchdown only after this
             fraction of the swing (the foot is still loaded right after lift-off).
-        touchdown_height_m / touchdown_max_tilt_deg: touchdown also needs the swing sole's lowest
-            corner this close to the ground and its tilt below this.
-        max_overrun_s: the step ends this long after the planned touchdown time even without a
-            detected touchdown (postural balance then puts the foot down).
+        touchdown_height_leg_lengths / touchdown_max_tilt_deg: touchdown also needs the swing sole's
+            lowest corner this close to the ground and its tilt below this.
+        max_overrun_time_constants: (1.05, 0.3 s) the step ends this long after the planned
+            touchdown time even without a detected touchdown (postural balance then puts the foot
+            down).
     """
 
     trigger_polygon_scale: float = 1.0
-    preparatory_duration_s: float = 0.05
-    swing_duration_s: float = 0.3
-    apex_height_m: float = 0.08
-    touchdown_depth_m: float = 0.01
-    max_step_length_m: float = 0.6
-    min_step_width_m: float = 0.15
-    step_offset_m: float = 0.0
+    preparatory_duration_time_constants: float = 0.175
+    swing_duration_time_constants: float = 1.05
+    apex_height_leg_lengths: float = 0.111
+    touchdown_depth_leg_lengths: float = 0.0138
+    max_step_length_leg_lengths: float = 0.829
+    min_step_width_stance_widths: float = 0.833
+    step_offset_leg_lengths: float = 0.0
     replan_at_liftoff: bool = True
-    com_stiffness: Vec3 = (30.0, 30.0, 40.0)
-    com_damping: Vec3 = (11.0, 11.0, 12.6)
-    angular_damping: Vec3 = (10.0, 10.0, 10.0)
+    com_stiffness_omega2: Vec3 = (2.44, 2.44, 3.26)
+    com_damping_omega: Vec3 = (3.14, 3.14, 3.59)
+    angular_damping_omega: Vec3 = (2.85, 2.85, 2.85)
     respected: str = "angular"
     touchdown_min_phase: float = 0.5
-    touchdown_height_m: float = 0.01
+    touchdown_height_leg_lengths: float = 0.0138
     touchdown_max_tilt_deg: float = 10.0
-    max_overrun_s: float = 0.3
+    max_overrun_time_constants: float = 1.05
 
 
 def split_overrides(overrides: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -154,7 +161,11 @@ def capture_point_config(overrides: Mapping[str, Any] | None = None) -> CaptureP
         raise InvalidInputError(
             f"capture_point.respected must be 'angular' or 'linear', got {cfg.respected!r}"
         )
-    for name in ("swing_duration_s", "max_step_length_m", "trigger_polygon_scale"):
+    for name in (
+        "swing_duration_time_constants",
+        "max_step_length_leg_lengths",
+        "trigger_polygon_scale",
+    ):
         if getattr(cfg, name) <= 0.0:
             raise InvalidInputError(f"capture_point.{name} must be > 0, got {getattr(cfg, name)!r}")
     return cfg
@@ -264,14 +275,16 @@ def plan_landing(
     swing_foot: str,
     support_foot: str,
     config: CapturePointConfig,
-    omega_radps: float,
+    sizes: RobotSizes,
     horizon_s: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(predicted ICP ξ(T) + offset, constrained landing point), both (2,), world frame.
 
-    ξ(T) = p + (ξ₀ − p) e^{ωT} about the support sole centre p, moved ``step_offset_m`` further
+    ξ(T) = p + (ξ₀ − p) e^{ωT} about the support sole centre p (ω the robot's, ``sizes``),
+    moved the step offset further
     along ξ(T) − p, then :func:`constrain_landing` on the swing foot's side of the support foot.
     """
+    omega_radps = sizes.natural_frequency_radps
     support = dynamics.feet[support_foot]
     pivot = support.position_in_world_m[:2]
     capture = capture_point_xy(dynamics, omega_radps)
@@ -279,7 +292,7 @@ def plan_landing(
     travel = predicted - pivot
     norm = float(np.linalg.norm(travel))
     if norm > 1e-9:
-        predicted = predicted + config.step_offset_m * travel / norm
+        predicted = predicted + config.step_offset_leg_lengths * sizes.leg_length_m * travel / norm
     heading = level_heading_rotation([support.rotation_in_world])
     swing_xy = dynamics.feet[swing_foot].position_in_world_m[:2]
     side = 1.0 if float(heading[:2, 1] @ (swing_xy - pivot)) >= 0.0 else -1.0
@@ -288,8 +301,8 @@ def plan_landing(
         pivot,
         support.rotation_in_world,
         side,
-        config.min_step_width_m,
-        config.max_step_length_m,
+        config.min_step_width_stance_widths * sizes.stance_width_m,
+        config.max_step_length_leg_lengths * sizes.leg_length_m,
     )
     return predicted, landing
 
@@ -298,7 +311,7 @@ def choose_swing_foot(
     dynamics: DynamicsSnapshot,
     feet: tuple[str, str],
     config: CapturePointConfig,
-    omega_radps: float,
+    sizes: RobotSizes,
     horizon_s: float,
 ) -> tuple[str, str]:
     """(swing, support): the choice whose reachable landing point comes nearest the ICP
@@ -307,7 +320,7 @@ def choose_swing_foot(
     could only cross over, which the landing constraint forbids); ties go to ``feet[0]``."""
     best: tuple[float, str, str] | None = None
     for swing, support in ((feet[0], feet[1]), (feet[1], feet[0])):
-        predicted, landing = plan_landing(dynamics, swing, support, config, omega_radps, horizon_s)
+        predicted, landing = plan_landing(dynamics, swing, support, config, sizes, horizon_s)
         miss = float(np.linalg.norm(predicted - landing))
         if best is None or miss < best[0] - 1e-9:
             best = (miss, swing, support)
@@ -327,14 +340,22 @@ class CapturePointStep(ReactiveStep):
         self,
         config: ControllerConfig,
         cp_config: CapturePointConfig,
+        sizes: RobotSizes,
         corners_in_sole: dict[str, np.ndarray],
         swing_foot: str,
         support_foot: str,
         standing_com_height_m: float,
     ) -> None:
-        super().__init__(config, corners_in_sole, swing_foot, support_foot, standing_com_height_m)
+        super().__init__(
+            config, sizes, corners_in_sole, swing_foot, support_foot, standing_com_height_m
+        )
         self.cp = cp_config
-        self.omega_radps = math.sqrt(STANDARD_GRAVITY / standing_com_height_m)
+        self.omega_radps = sizes.natural_frequency_radps
+        tau = 1.0 / self.omega_radps
+        #: the planned durations, s: weight shift, swing, and the overrun allowed after it.
+        self.preparatory_s = cp_config.preparatory_duration_time_constants * tau
+        self.swing_s = cp_config.swing_duration_time_constants * tau
+        self.overrun_s = cp_config.max_overrun_time_constants * tau
         self.respected = (
             RespectedMomentum.ANGULAR
             if cp_config.respected == "angular"
@@ -358,10 +379,11 @@ class CapturePointStep(ReactiveStep):
             self.omega_radps,
         )
         predicted, landing = plan_landing(
-            dynamics, self.swing_foot, self.support_foot, self.cp, self.omega_radps, horizon_s
+            dynamics, self.swing_foot, self.support_foot, self.cp, self.sizes, horizon_s
         )
         self.raw_landing_m = np.array([predicted[0], predicted[1], 0.0])
-        self.landing_m = np.array([landing[0], landing[1], -self.cp.touchdown_depth_m])
+        depth_m = self.cp.touchdown_depth_leg_lengths * self.sizes.leg_length_m
+        self.landing_m = np.array([landing[0], landing[1], -depth_m])
         self.touchdown_time_s = time_s + horizon_s
 
     def _momentum_inputs(
@@ -386,12 +408,13 @@ class CapturePointStep(ReactiveStep):
         r_ref = np.array([r_xy[0], r_xy[1], self.standing_com_height_m])
         v_ref = np.array([v_xy[0], v_xy[1], 0.0])
         a_ref = np.array([a_xy[0], a_xy[1], 0.0])
+        omega = self.omega_radps
         l_rate = mass * (
             a_ref
-            + np.asarray(cp.com_stiffness) * (r_ref - com)
-            + np.asarray(cp.com_damping) * (v_ref - velocity)
+            + omega * omega * np.asarray(cp.com_stiffness_omega2) * (r_ref - com)
+            + omega * np.asarray(cp.com_damping_omega) * (v_ref - velocity)
         )
-        k_rate = -np.asarray(cp.angular_damping) * dynamics.centroidal_momentum[3:]
+        k_rate = -omega * np.asarray(cp.angular_damping_omega) * dynamics.centroidal_momentum[3:]
         return MomentumInputs(
             l_rate, k_rate, upper_body_accelerations, support_feet, swing, self.respected
         )
@@ -404,9 +427,8 @@ class CapturePointStep(ReactiveStep):
         level = float(dynamics.feet[self.swing_foot].rotation_in_world[2, 2]) >= math.cos(
             math.radians(self.cp.touchdown_max_tilt_deg)
         )
-        return (
-            contacts.get(self.swing_foot, False) and lowest <= self.cp.touchdown_height_m and level
-        )
+        height_m = self.cp.touchdown_height_leg_lengths * self.sizes.leg_length_m
+        return contacts.get(self.swing_foot, False) and lowest <= height_m and level
 
     def tick(
         self,
@@ -421,8 +443,8 @@ class CapturePointStep(ReactiveStep):
         cp = self.cp
         both = (self.swing_foot, self.support_foot)
         if self.reference is None:  # the trigger tick
-            self.plan(dynamics, time_s, cp.preparatory_duration_s + cp.swing_duration_s)
-            self.liftoff_time_s = time_s + cp.preparatory_duration_s
+            self.plan(dynamics, time_s, self.preparatory_s + self.swing_s)
+            self.liftoff_time_s = time_s + self.preparatory_s
         assert self.liftoff_time_s is not None and self.landing_m is not None
         if self.phase is Phase.PREPARATORY:
             if time_s < self.liftoff_time_s - 1e-9:
@@ -431,18 +453,17 @@ class CapturePointStep(ReactiveStep):
                 )
                 return StepTick(inputs, Phase.PREPARATORY, None, None, None, False, False)
             if cp.replan_at_liftoff:
-                self.plan(dynamics, time_s, cp.swing_duration_s)
+                self.plan(dynamics, time_s, self.swing_s)
             start = dynamics.feet[self.swing_foot].position_in_world_m.copy()
-            self.spline = SwingSpline(
-                time_s, cp.swing_duration_s, start, self.landing_m.copy(), cp.apex_height_m
-            )
+            apex_m = cp.apex_height_leg_lengths * self.sizes.leg_length_m
+            self.spline = SwingSpline(time_s, self.swing_s, start, self.landing_m.copy(), apex_m)
             self.phase = Phase.LIFTING
         assert self.spline is not None and self.landing_m is not None
         tau = self.spline.phase(time_s)
         if tau >= 0.5:
             self.phase = Phase.LANDING
         landed = tau >= cp.touchdown_min_phase and self._touched_down(dynamics, contacts)
-        overrun = time_s >= self.spline.t0_s + self.spline.duration_s + cp.max_overrun_s
+        overrun = time_s >= self.spline.t0_s + self.spline.duration_s + self.overrun_s
         if landed or overrun:
             mid = feet_midpoint(dynamics, both)[:2]
             inputs = self._momentum_inputs(
@@ -494,7 +515,7 @@ class CapturePointController(BalanceController):
             if isinstance(cp_config, CapturePointConfig)
             else capture_point_config(cp_config)
         )
-        self.omega_radps = math.sqrt(STANDARD_GRAVITY / self.standing_com_height_m)
+        self.omega_radps = model.sizes.natural_frequency_radps
 
     def capture_point_outside(
         self, dynamics: DynamicsSnapshot, in_contact: tuple[str, ...]
@@ -525,16 +546,19 @@ class CapturePointController(BalanceController):
         if not self.capture_point_outside(dynamics, in_contact):
             return None
         cp = self.cp_config
+        sizes = self.model.sizes
         swing, support = choose_swing_foot(
             dynamics,
             (feet[0], feet[1]),
             cp,
-            self.omega_radps,
-            cp.preparatory_duration_s + cp.swing_duration_s,
+            sizes,
+            (cp.preparatory_duration_time_constants + cp.swing_duration_time_constants)
+            * sizes.time_constant_s,
         )
         self.step_in_progress = CapturePointStep(
             self.config,
             self.cp_config,
+            sizes,
             self.corners_in_sole,
             swing,
             support,

@@ -14,19 +14,18 @@ support foot when it is out of reach), so that it settles back onto the ground.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from ...frozen import frozen_from_fields
 from ...model.dynamics import STANDARD_GRAVITY, DynamicsSnapshot
+from ...model.sizes import RobotSizes
 from ..config import PosturalConfig
 from ..geometry.support_polygon import SupportPolygon
 from ..inputs import MomentumInputs, RespectedMomentum, SwingFootTarget
 from ..momentum.tasks.pelvis_orientation import level_heading_rotation
-
-#: An airborne foot is put down where it is if within this distance of the support foot.
-SETTLE_REACH_M = 0.45
 
 
 def feet_midpoint_xy(
@@ -50,22 +49,57 @@ def feet_midpoint(dynamics: DynamicsSnapshot, feet: tuple[str, ...] | None = Non
     return np.array([*feet_midpoint_xy(dynamics, feet), 0.0])
 
 
+def reachable_com_height_m(
+    dynamics: DynamicsSnapshot,
+    support_feet: tuple[str, ...],
+    leg_reach_m: dict[str, float],
+    com_height_m: float,
+    max_drop_m: float,
+) -> float:
+    """The CoM height to hold: ``com_height_m``, lowered until every supporting leg reaches
+    its sole with the pelvis upright (both hips at one height H), by at most ``max_drop_m``.
+
+    Leg f, its hip a horizontal distance d_f from its sole centre at height z_f and L_f its
+    reach, allows H ≤ z_f + √(L_f² − d_f²). With H̄ the mean hip height now and r_z the CoM's,
+    the target is min(z₀, r_z − H̄ + min_f (z_f + √(L_f² − d_f²))), not below z₀ − max_drop: the
+    CoM kept where it is relative to the hips. After a long step the robot stands in a lunge,
+    where the standing height can only be held with the pelvis (and the trunk) pitched.
+    """
+    if not support_feet or not leg_reach_m:
+        return com_height_m
+    allowed = math.inf
+    hips = 0.0
+    for foot in support_feet:
+        kin = dynamics.feet[foot]
+        hip, sole = kin.hip_position_in_world_m, kin.position_in_world_m
+        dx, dy = float(hip[0] - sole[0]), float(hip[1] - sole[1])
+        reach = leg_reach_m.get(foot, math.inf)
+        allowed = min(
+            allowed, float(sole[2]) + math.sqrt(max(reach * reach - dx * dx - dy * dy, 0.0))
+        )
+        hips += float(hip[2])
+    height = float(dynamics.com_position_in_world_m[2]) - hips / len(support_feet) + allowed
+    return max(min(com_height_m, height), com_height_m - max_drop_m)
+
+
 def postural_inputs(
     dynamics: DynamicsSnapshot,
     support_feet: tuple[str, ...],
     com_height_m: float,
     upper_body_accelerations: np.ndarray,
     config: PosturalConfig,
+    sizes: RobotSizes,
     stance_offsets: dict[tuple[str, str], np.ndarray] | None = None,
     support_polygon: SupportPolygon | None = None,
 ) -> MomentumInputs:
     """Inputs that hold the CoM above the middle of the supporting feet and damp both momenta.
 
+    ``sizes`` are the robot's, the units of the settings (:class:`PosturalConfig`).
     ``stance_offsets[(foot, support)]`` is where ``foot`` stands relative to ``support`` in the
     standing pose, in the support sole's frame; an airborne foot is put down there.
     """
-    l_rate_n, k_rate_n = _postural_rates(
-        dynamics, support_feet, com_height_m, config, support_polygon
+    l_rate_n, k_rate_n = postural_rates(
+        dynamics, support_feet, com_height_m, config, sizes.natural_frequency_radps, support_polygon
     )
     airborne = [f for f in dynamics.feet if f not in support_feet]
     swing = None
@@ -73,7 +107,8 @@ def postural_inputs(
         offset = (
             None if stance_offsets is None else stance_offsets.get((airborne[0], support_feet[0]))
         )
-        swing = settle_foot(dynamics, airborne[0], support_feet[0], offset)
+        reach_m = config.settle_reach_leg_lengths * sizes.leg_length_m
+        swing = settle_foot(dynamics, airborne[0], support_feet[0], offset, reach_m)
     return postural_momentum_inputs(
         np.asarray(l_rate_n, dtype=float),
         np.asarray(k_rate_n, dtype=float),
@@ -105,11 +140,12 @@ def postural_momentum_inputs(
     )
 
 
-def _postural_rates(
+def postural_rates(
     dynamics: DynamicsSnapshot,
     support_feet: tuple[str, ...],
     com_height_m: float,
     config: PosturalConfig,
+    omega_radps: float,
     support_polygon: SupportPolygon | None,
 ) -> tuple[list[float], list[float]]:
     """(l̇_d, k̇_d) of :func:`postural_inputs`."""
@@ -119,8 +155,9 @@ def _postural_rates(
     com = dynamics.com_position_in_world_m.tolist()
     rx, ry, rz = com
     lx, ly, lz, kx, ky, kz = dynamics.centroidal_momentum.tolist()
-    sx, sy, sz = config.com_stiffness
-    dx, dy, dz = config.com_damping
+    omega2 = omega_radps * omega_radps
+    sx, sy, sz = (omega2 * s for s in config.com_stiffness_omega2)
+    dx, dy, dz = (omega_radps * d for d in config.com_damping_omega)
     l_rate = [
         sx * mass * (tx - rx) - dx * lx,
         sy * mass * (ty - ry) - dy * ly,
@@ -128,7 +165,7 @@ def _postural_rates(
     ]
     if support_polygon is not None and config.clamp_to_support_polygon:
         l_rate[:2] = clamp_horizontal_rate(l_rate, com, mass, support_polygon).tolist()
-    ax, ay, az = config.angular_damping
+    ax, ay, az = (omega_radps * a for a in config.angular_damping_omega)
     k_rate = [-ax * kx, -ay * ky, -az * kz]
     return l_rate, k_rate
 
@@ -167,8 +204,8 @@ def settle_foot(
     dynamics: DynamicsSnapshot,
     foot: str,
     support_foot: str,
-    stance_offset_in_support: np.ndarray | None = None,
-    reach_m: float = SETTLE_REACH_M,
+    stance_offset_in_support: np.ndarray | None,
+    reach_m: float,
 ) -> SwingFootTarget:
     """Swing target that puts ``foot`` down, level with the support foot's heading, at rest.
 

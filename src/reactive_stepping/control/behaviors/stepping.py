@@ -35,6 +35,7 @@ import numpy as np
 
 from ...frozen import frozen_from_fields
 from ...model.dynamics import STANDARD_GRAVITY, DynamicsSnapshot
+from ...model.sizes import RobotSizes
 from ..config import ControllerConfig
 from ..geometry.desired_cop import desired_cop
 from ..geometry.support_polygon import soles_polygon
@@ -111,7 +112,7 @@ def sole_corners_xyz(
 
 def within_step_length(target_xy: np.ndarray, support_xy: np.ndarray, limit_m: float) -> np.ndarray:
     """``target_xy`` moved toward ``support_xy`` until at most ``limit_m`` from it (the legs'
-    reach, SteppingConfig.max_step_length_m)."""
+    reach, SteppingConfig.max_step_length_leg_lengths)."""
     reach = target_xy - support_xy
     distance = math.sqrt(float(reach @ reach))
     return support_xy + reach * (limit_m / distance) if distance > limit_m else target_xy.copy()
@@ -153,15 +154,16 @@ def reach_miss_m(
     support: str,
     corners_in_sole: dict[str, np.ndarray],
     config: ControllerConfig,
+    sizes: RobotSizes,
 ) -> float:
     """How far the capture point will lie beyond the step reach of ``support`` once a step on
     that foot alone is over (negative: within reach), by the linear inverted pendulum.
 
-    With ξ = r + ṙ/ω the capture point (ground plane, ω = √(g / r_z)) and c the point of the
-    support sole nearest it (the CoP can go no farther), ξ moves away from c as
-    ξ(T) = c + (ξ − c) e^{ωT} while the foot swings; T = κ/ω with κ =
-    ``stepping.step_time_constants``. The swing foot lands at most ``max_step_length_m`` from
-    the support sole's centre p, so the step captures the body if |ξ(T) − p| ≤ l_max:
+    With ξ = r + ṙ/ω the capture point (ground plane, ω = √(g / r_z)) and c the point of the support
+    sole nearest it (the CoP can go no farther), ξ moves away from c as ξ(T) = c + (ξ − c) e^{ωT}
+    while the foot swings; T = κ/ω with κ = ``stepping.step_time_constants``. The swing foot lands
+    at most l_max (``stepping.max_step_length_leg_lengths`` × the leg length) from the support
+    sole's centre p, so the step captures the body if |ξ(T) − p| ≤ l_max:
 
         miss = |c + (ξ − c) e^κ − p| − l_max.
     """
@@ -177,7 +179,8 @@ def reach_miss_m(
     growth = math.exp(config.stepping.step_time_constants)
     later = nearest + (capture - nearest) * growth
     offset = later - kin.position_in_world_m[:2]
-    return math.sqrt(float(offset @ offset)) - config.stepping.max_step_length_m
+    l_max = config.stepping.max_step_length_leg_lengths * sizes.leg_length_m
+    return math.sqrt(float(offset @ offset)) - l_max
 
 
 def _momentum_inputs(
@@ -247,27 +250,36 @@ class ReactiveStep:
     def __init__(
         self,
         config: ControllerConfig,
+        sizes: RobotSizes,
         corners_in_sole: dict[str, np.ndarray],
         swing_foot: str,
         support_foot: str,
         standing_com_height_m: float,
         leg_reach_m: dict[str, float] | None = None,
         min_width_m: float = 0.0,
+        airborne: bool = False,
     ) -> None:
+        """``airborne``: the swing foot is already off the ground (a step from single
+        support): the step starts in its lifting phase."""
         self.config = config
         #: s_des is kept at least this far to the swing foot's side of the support foot (a
-        #: closing step: the standing stance width; see also ``stepping.min_step_width_m``).
-        self.min_width_m = max(min_width_m, config.stepping.min_step_width_m)
+        #: closing step: the standing stance width; see also
+        #: ``stepping.min_step_width_stance_widths``).
+        self.min_width_m = max(
+            min_width_m, config.stepping.min_step_width_stance_widths * sizes.stance_width_m
+        )
+        #: the robot's sizes, the units of the relative settings (control/config.py).
+        self.sizes = sizes
         #: per foot, the swing leg's usable length L, hip to sole (see :meth:`_com_star`).
         self.leg_reach_m = leg_reach_m or {}
         self.standing_com_height_m = standing_com_height_m
         self.corners_in_sole = corners_in_sole
         self.swing_foot = swing_foot
         self.support_foot = support_foot
-        self.phase = Phase.PREPARATORY
+        self.phase = Phase.LIFTING if airborne else Phase.PREPARATORY
         self._previous_target: tuple[float, list[float]] | None = None
         self._target_velocity = [0.0, 0.0, 0.0]
-        self._left_ground = False  # the swing foot has been unloaded since the lift began
+        self._left_ground = airborne  # the swing foot has been unloaded since the lift began
         self._liftoff_xy: np.ndarray | None = None  # swing sole's ground point at lift-off
         self._avoid_side = 0  # side of the collision triangle chosen for this step
         self._external_wrench: np.ndarray | None = None  # this tick's estimate (see tick)
@@ -305,19 +317,23 @@ class ReactiveStep:
     def choose_swing_foot(
         dynamics: DynamicsSnapshot,
         config: ControllerConfig,
+        sizes: RobotSizes,
         corners_in_sole: dict[str, np.ndarray],
         external_wrench: np.ndarray | None = None,
     ) -> tuple[str, str]:
         """(swing, support) by ``stepping.swing_foot_rule``: "farther", the foot farther from the
         target stepping point (paper); "nearer"; or "no_crossover", the farther foot unless that
         step would cross over the other foot, then the nearer one (a side step)."""
-        choice = ReactiveStep.swing_choice(dynamics, config, corners_in_sole, external_wrench)
+        choice = ReactiveStep.swing_choice(
+            dynamics, config, sizes, corners_in_sole, external_wrench
+        )
         return choice.swing, choice.support
 
     @staticmethod
     def swing_choice(
         dynamics: DynamicsSnapshot,
         config: ControllerConfig,
+        sizes: RobotSizes,
         corners_in_sole: dict[str, np.ndarray],
         external_wrench: np.ndarray | None = None,
         stance_width_m: float = 0.0,
@@ -338,6 +354,7 @@ class ReactiveStep:
             dynamics.centroidal_momentum,
             dynamics.mass_kg,
             config.indicators.target,
+            sizes.natural_frequency_radps,
             external_wrench,
         )
         distance = {
@@ -353,7 +370,7 @@ class ReactiveStep:
         rule = config.stepping.swing_foot_rule
         if rule == "nearer":
             return SwingChoice(nearer, farther, True, False)
-        margin = config.stepping.crossover_margin_m
+        margin = config.stepping.crossover_margin_sole_widths * sizes.sole_width_m
         angle = config.stepping.crossover_min_angle_deg
         if rule == "no_crossover" and _crosses_over(
             dynamics, farther, nearer, target, margin, angle
@@ -365,7 +382,7 @@ class ReactiveStep:
             landing = within_step_length(
                 target[:2],
                 dynamics.feet[farther].position_in_world_m[:2],
-                config.stepping.max_step_length_m,
+                config.stepping.max_step_length_leg_lengths * sizes.leg_length_m,
             )
             kin = dynamics.feet[nearer]
             sole = soles_polygon(
@@ -392,11 +409,11 @@ class ReactiveStep:
                         )
                     )
                     half_width = float(np.max(corners_in_sole[farther][:, 1]))
-                    side = reach_miss_m(dynamics, farther, corners_in_sole, config)
+                    side = reach_miss_m(dynamics, farther, corners_in_sole, config, sizes)
                     if (
                         apart > stance_width_m + half_width
                         and side > 0.0
-                        and reach_miss_m(dynamics, nearer, corners_in_sole, config) < side
+                        and reach_miss_m(dynamics, nearer, corners_in_sole, config, sizes) < side
                     ):
                         return SwingChoice(farther, nearer, True, True)
                 return SwingChoice(nearer, farther, True, False)
@@ -414,11 +431,14 @@ class ReactiveStep:
         """s_proj: on the ray from the CoM toward s_des, at L = factor × |r_G − p_support|.
 
         Two safeguards of this project (see SteppingConfig): the point is kept at most
-        ``max_swing_height_m`` above the ground, and in landing, if the point at distance L is
-        still above the ground, the ray is followed down to ``landing_press_m`` below the
+        the maximum swing height above the ground, and in landing, if the point at distance L
+        is still above the ground, the ray is followed down to the landing press below the
         ground, just past s_des.
         """
         cfg = self.config.stepping
+        leg_m = self.sizes.leg_length_m
+        press_m = cfg.landing_press_leg_lengths * leg_m
+        max_height_m = cfg.max_swing_height_leg_lengths * leg_m
         factor = cfg.lift_length_factor if phase is Phase.LIFTING else cfg.land_length_factor
         # |x| as sqrt(x · x), what np.linalg.norm computes, without its overhead (speed).
         to_support = com - support_pos
@@ -426,23 +446,23 @@ class ReactiveStep:
         ray = target - com
         distance = max(math.sqrt(ray.dot(ray)), 1e-9)
         if phase is Phase.LANDING and cfg.landing_reaches_ground:
-            # At least to the ground, and on along the ray to landing_press_m below it: a target
+            # At least to the ground, and on along the ray to press_m below it: a target
             # on the ground surface itself leaves the sole resting there unloaded, sliding after
             # a receding s_des, and never touching down.
             drop = float(com[2] - target[2])
-            press = (drop + cfg.landing_press_m) / drop if drop > 1e-6 else 1.0
+            press = (drop + press_m) / drop if drop > 1e-6 else 1.0
             length = max(length, distance * press)
         s_proj = com + length * ray / distance
         # Not deep into the floor (the paper's L can reach past s_des, below the ground); in
         # landing a little below it, so that the sole presses on the ground and loads rather
         # than coming to rest on it unloaded (a touchdown is detected by force sensing).
-        floor = -cfg.landing_press_m if phase is Phase.LANDING else 0.0
-        s_proj[2] = min(max(s_proj[2], floor), cfg.max_swing_height_m)
+        floor = -press_m if phase is Phase.LANDING else 0.0
+        s_proj[2] = min(max(s_proj[2], floor), max_height_m)
         if phase is Phase.LANDING and swing_pos is not None and cfg.landing_descent_slope > 0.0:
             # Come down only near the target: height at most slope × horizontal distance to go.
             to_go = s_proj[:2] - swing_pos[:2]
             remaining = math.sqrt(to_go.dot(to_go))
-            floor = min(cfg.landing_descent_slope * remaining, cfg.max_swing_height_m)
+            floor = min(cfg.landing_descent_slope * remaining, max_height_m)
             s_proj[2] = max(s_proj[2], floor)
         return s_proj
 
@@ -459,28 +479,32 @@ class ReactiveStep:
         """Lifting is over: the swing foot is within the switch distance of s_proj (paper), or,
         with ``switch_on_height``, has risen to within that distance of s_proj's height."""
         cfg = self.config.stepping
+        switch_m = cfg.landing_switch_distance_sole_lengths * self.sizes.sole_length_m
         offset = swing_pos - s_proj
-        if math.sqrt(offset.dot(offset)) < cfg.landing_switch_distance_m:
+        if math.sqrt(offset.dot(offset)) < switch_m:
             return True
-        return cfg.switch_on_height and swing_pos[2] >= s_proj[2] - cfg.landing_switch_distance_m
+        return cfg.switch_on_height and swing_pos[2] >= s_proj[2] - switch_m
 
     def _momentum_rates(
         self, dynamics: DynamicsSnapshot, com_target: Sequence[float], stiffness: Sequence[float]
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Eq. 1-2 with k_d = 0, l_d = l horizontally and l_d,z = 0 (vertical damping)."""
+        """Eq. 1-2 with k_d = 0, l_d = l horizontally and l_d,z = 0 (vertical damping);
+        ``stiffness`` Γ_lp in ω² (x, y, z)."""
         cfg = self.config.stepping
+        omega = self.sizes.natural_frequency_radps
+        omega2 = omega * omega
         mass = dynamics.mass_kg
         # Plain floats, element by element the arithmetic of the vector form (speed).
         rx, ry, rz = dynamics.com_position_in_world_m.tolist()
         _, _, lz, kx, ky, kz = dynamics.centroidal_momentum.tolist()
         tx, ty, tz = com_target
-        sx, sy, sz = stiffness
-        dx, dy, dz = cfg.angular_damping
+        sx, sy, sz = (omega2 * s for s in stiffness)
+        dx, dy, dz = (omega * d for d in cfg.angular_damping_omega)
         l_rate = np.array(
             [
                 sx * mass * (tx - rx),
                 sy * mass * (ty - ry),
-                sz * mass * (tz - rz) - cfg.vertical_damping * lz,
+                sz * mass * (tz - rz) - cfg.vertical_damping_omega * omega * lz,
             ]
         )
         return l_rate, np.array([-dx * kx, -dy * ky, -dz * kz])
@@ -526,13 +550,14 @@ class ReactiveStep:
         if self.phase is Phase.PREPARATORY:
             if cfg.rechoose_swing_in_preparatory:
                 self.swing_foot, self.support_foot = self.choose_swing_foot(
-                    dynamics, self.config, self.corners_in_sole, external_wrench
+                    dynamics, self.config, self.sizes, self.corners_in_sole, external_wrench
                 )
             lift = desired_cop(
                 com,
                 dynamics.centroidal_momentum,
                 dynamics.mass_kg,
                 self.config.indicators.lift,
+                self.sizes.natural_frequency_radps,
                 external_wrench,
             )
             both = (dynamics.feet[self.swing_foot], dynamics.feet[self.support_foot])
@@ -551,14 +576,14 @@ class ReactiveStep:
                 )
                 if np.dot(lateral, to_support) < 0.0:
                     lateral = -lateral
-                alpha = cfg.alpha_m
+                alpha = cfg.alpha_stance_widths * self.sizes.stance_width_m
                 return self._double_support(
                     dynamics,
                     [
                         c + alpha * s
                         for c, s in zip(self._com_star(dynamics), lateral.tolist(), strict=True)
                     ],
-                    cfg.preparatory_com_stiffness,
+                    cfg.preparatory_com_stiffness_omega2,
                     upper_body_accelerations,
                     touchdown=False,
                 )
@@ -568,10 +593,11 @@ class ReactiveStep:
         lowest = float(
             np.min(sole_corners_xyz(dynamics, self.corners_in_sole, self.swing_foot)[:, 2])
         )
+        leg_m = self.sizes.leg_length_m
         self._left_ground = self._left_ground or (
-            not swing_loaded and lowest > self.config.stepping.liftoff_clearance_m
+            not swing_loaded and lowest > cfg.liftoff_clearance_leg_lengths * leg_m
         )
-        on_ground = lowest <= self.config.stepping.touchdown_height_m
+        on_ground = lowest <= cfg.touchdown_height_leg_lengths * leg_m
         if (
             self.phase is Phase.LANDING
             and self._left_ground
@@ -582,7 +608,7 @@ class ReactiveStep:
             return self._double_support(
                 dynamics,
                 self._com_star(dynamics),
-                cfg.com_stiffness,
+                cfg.com_stiffness_omega2,
                 upper_body_accelerations,
                 touchdown=True,
             )
@@ -590,7 +616,7 @@ class ReactiveStep:
         raw_target, target, s_proj, avoided = self._swing_geometry(dynamics)
         heading = level_heading_rotation([dynamics.feet[self.support_foot].rotation_in_world])
         l_rate, k_rate = self._momentum_rates(
-            dynamics, self._com_star(dynamics, target), cfg.com_stiffness
+            dynamics, self._com_star(dynamics, target), cfg.com_stiffness_omega2
         )
         # The dataclasses below are built with frozen_from_fields: what their __init__ makes,
         # without its per-field cost (speed).
@@ -620,13 +646,17 @@ class ReactiveStep:
             dynamics.centroidal_momentum,
             dynamics.mass_kg,
             self.config.indicators.target,
+            self.sizes.natural_frequency_radps,
             self._external_wrench,
         )
         target = raw_target.copy()
         avoided = False
         support_pos = dynamics.feet[self.support_foot].position_in_world_m
         swing_pos = dynamics.feet[self.swing_foot].position_in_world_m
-        target[:2] = within_step_length(target[:2], support_pos[:2], cfg.max_step_length_m)
+        leg_m = self.sizes.leg_length_m
+        target[:2] = within_step_length(
+            target[:2], support_pos[:2], cfg.max_step_length_leg_lengths * leg_m
+        )
         if self.min_width_m > 0.0 and cfg.swing_foot_rule == "no_crossover":
             target[:2] = self._keep_on_swing_side(dynamics, target[:2], self.min_width_m)
         if self._liftoff_xy is None:
@@ -641,8 +671,8 @@ class ReactiveStep:
                     xy,
                     apex,
                     support_pos[:2],
-                    cfg.collision_height_m,
-                    cfg.collision_half_base_m,
+                    cfg.collision_height_leg_lengths * leg_m,
+                    cfg.collision_half_base_leg_lengths * leg_m,
                     self._avoid_side,
                 )
             half_length, half_width = self._sole_half_sizes[self.support_foot]
@@ -652,7 +682,7 @@ class ReactiveStep:
                 dynamics.feet[self.support_foot].rotation_in_world,
                 half_length,
                 half_width,
-                cfg.landing_clearance_m,
+                cfg.landing_clearance_sole_widths * self.sizes.sole_width_m,
             )
             avoided = avoided or cleared
             target[:2] = xy
@@ -682,7 +712,7 @@ class ReactiveStep:
         heading = _lateral_axis(dynamics.feet[self.support_foot].rotation_in_world)
         heading = np.array([heading[1], -heading[0]])
         half_length, half_width = self._sole_half_sizes[self.support_foot]
-        clearance = cfg.landing_clearance_m
+        clearance = cfg.landing_clearance_sole_widths * self.sizes.sole_width_m
         swing_along = float(heading @ (swing_xy - origin))
         target_along = float(heading @ (target_xy - origin))
         target_across = float(lateral @ (target_xy - origin))

@@ -1,6 +1,6 @@
 """The supervisor (paper Sec. III, Fig. 3): postural balance or a reactive step.
 
-Stepping is triggered when the trigger indicator (d_l = d_k = 4) leaves the support polygon of
+Stepping is triggered when the trigger indicator (d_l = d_k = 1.14 ω) leaves the support polygon of
 the feet in contact; after each touchdown the same test decides again, another step or postural
 balance, so that a strong push produces as many steps as it needs.
 """
@@ -20,10 +20,12 @@ def needs_step(
     support_feet: tuple[str, ...],
     corners_in_sole: dict[str, np.ndarray],
     config: ControllerConfig,
+    omega_radps: float,
     external_wrench: np.ndarray | None = None,
 ) -> bool:
     """Whether the trigger indicator lies outside the support polygon of ``support_feet``
-    (``external_wrench``: the estimated disturbance still acting, or None)."""
+    (``omega_radps``: the robot's ω; ``external_wrench``: the estimated disturbance still
+    acting, or None)."""
     if not support_feet:
         return False
     trigger = desired_cop(
@@ -31,6 +33,7 @@ def needs_step(
         dynamics.centroidal_momentum,
         dynamics.mass_kg,
         config.indicators.trigger,
+        omega_radps,
         external_wrench,
     )
     feet = dynamics.feet

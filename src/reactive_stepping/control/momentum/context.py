@@ -31,6 +31,9 @@ class RobotConstants:
         inverse_torque_limits: 1 / τ_max (nv − 6,).
         ankle_indices: per foot, the indices in v of its leg's joints below the knee (empty
             where the description names no knee).
+        natural_frequency_radps: the robot's ω = √(g / z₀), the unit of the task gains
+            (``_omega2``: × ω², ``_omega``: × ω; control/config.py).
+        gravity_mps2: |g|, the unit of ``_g`` accelerations.
     """
 
     upper_body_indices: np.ndarray
@@ -43,6 +46,8 @@ class RobotConstants:
     velocity_limited: np.ndarray
     inverse_torque_limits: np.ndarray
     ankle_indices: dict[str, np.ndarray]
+    natural_frequency_radps: float
+    gravity_mps2: float
 
     @classmethod
     def of(cls, model: RobotModel) -> RobotConstants:
@@ -65,6 +70,8 @@ class RobotConstants:
                 )
                 for foot in model.description.feet
             },
+            natural_frequency_radps=model.sizes.natural_frequency_radps,
+            gravity_mps2=model.sizes.gravity_mps2,
         )
 
 

@@ -114,8 +114,12 @@ class MomentumController:
         self._known_feet = set(model.description.foot_names)
         mu = model.description.friction_coefficient * self.config.friction_margin
         edges = friction_pyramid_edges(mu, self.config.friction_basis_per_corner)
+        sizes = model.sizes
+        margin_m = self.config.cop_margin_sole_widths * sizes.sole_width_m
+        #: each supporting foot's least normal force, N.
+        self.min_normal_force_n = self.config.min_normal_force_weights * sizes.weight_n
         self._soles = {
-            f.name: SoleBasis.of(inset_sole_corners(f, self.config.cop_margin_m), edges)
+            f.name: SoleBasis.of(inset_sole_corners(f, margin_m), edges)
             for f in model.description.feet
         }
         self._stage1_solver = QPSolver(self.config.solver)
@@ -161,7 +165,7 @@ class MomentumController:
     ) -> tuple[TickContext, float]:
         """(the tick's context, stage 1's solver time in s)."""
         basis: ContactBasis = contact_basis(
-            dynamics, inputs.support_feet, self._soles, self.config.min_normal_force_n
+            dynamics, inputs.support_feet, self._soles, self.min_normal_force_n
         )
         start = time.perf_counter()
         admissible = admissible_momentum_rate(

@@ -1,7 +1,8 @@
 """Unilateral, friction-bounded contact (paper stage 1): ρ ≥ ρ₀ ≥ 0.
 
 Every basis force pushes (ρ ≥ 0: each foot's CoP stays inside its inset sole and its force inside
-the friction pyramid), and each supporting foot carries at least ``min_normal_force_n`` (ρ₀), so
+the friction pyramid), and each supporting foot carries at least the minimum normal force
+(``momentum.min_normal_force_weights`` × the weight: ρ₀), so
 that no supporting sole is planned to unload and tip about an edge."""
 
 from __future__ import annotations

@@ -2,6 +2,8 @@
 
     ω̇_pelvis = Rᵀ (K_p log(R_d Rᵀ) − K_d ω),     R_d = level, yaw = the feet's mean heading,
 
+(K_p in ω², K_d in ω of the robot's pendulum frequency)
+
 where ω̇_pelvis = v̇[3:6] is the free flyer's angular acceleration in the pelvis frame and
 ω = R v[3:6] its angular velocity in the world. Not in the paper (whose k_d = 0 damps rotation
 but restores no attitude); with the upper-body pose task it holds the trunk upright.
@@ -38,8 +40,10 @@ def objective(context: TickContext) -> Objective | None:
     rotation = dynamics.base_rotation_in_world
     desired = level_heading_rotation([k.rotation_in_world for k in dynamics.feet.values()])
     omega_world = rotation @ dynamics.v[3:6]
+    omega = context.robot.natural_frequency_radps
     target = rotation.T @ (
-        cfg.pelvis_kp * rotation_error(desired, rotation) - cfg.pelvis_kd * omega_world
+        cfg.pelvis_kp_omega2 * omega * omega * rotation_error(desired, rotation)
+        - cfg.pelvis_kd_omega * omega * omega_world
     )
     return Objective(
         "pelvis_orientation", None, target, uniform(3, cfg.pelvis_weight), _BASE_ANGULAR

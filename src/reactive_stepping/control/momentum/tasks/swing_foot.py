@@ -2,6 +2,8 @@
 
     a_sw = [K_p (p_d − p) + K_d (v_d − v);  K_p,R log(R_d Rᵀ) + K_d,R (ω_d − ω)]
 
+(K_p in ω², K_d in ω of the robot's pendulum frequency; a_max in g and ω²: control/config.py)
+
 (LOCAL_WORLD_ALIGNED: the sole origin's linear acceleration and the angular one, world axes).
 Linear and angular parts are each clipped to a maximum norm a_max: a PD on a far target would
 ask for hundreds of m/s², met only by flailing the rest of the body. While the PD asks the foot
@@ -51,17 +53,21 @@ def objective(context: TickContext) -> Objective | None:
     if swing is None:
         return None
     cfg = context.config
+    omega = context.robot.natural_frequency_radps
+    omega2 = omega * omega
     kin = context.dynamics.feet[swing.foot]
-    linear = cfg.swing_kp * (swing.position_in_world_m - kin.position_in_world_m) + cfg.swing_kd * (
-        swing.velocity_in_world[:3] - kin.velocity_in_world[:3]
-    )
-    angular = cfg.swing_rotation_kp * rotation_error(
+    linear = cfg.swing_kp_omega2 * omega2 * (
+        swing.position_in_world_m - kin.position_in_world_m
+    ) + cfg.swing_kd_omega * omega * (swing.velocity_in_world[:3] - kin.velocity_in_world[:3])
+    angular = cfg.swing_rotation_kp_omega2 * omega2 * rotation_error(
         swing.rotation_in_world, kin.rotation_in_world
-    ) + cfg.swing_rotation_kd * (swing.velocity_in_world[3:] - kin.velocity_in_world[3:])
+    ) + cfg.swing_rotation_kd_omega * omega * (
+        swing.velocity_in_world[3:] - kin.velocity_in_world[3:]
+    )
     desired = np.concatenate(
         [
-            clip_rise_first(linear, cfg.swing_max_acceleration_mps2),
-            clip_norm(angular, cfg.swing_max_angular_acceleration_radps2),
+            clip_rise_first(linear, cfg.swing_max_acceleration_g * context.robot.gravity_mps2),
+            clip_norm(angular, cfg.swing_max_angular_acceleration_omega2 * omega2),
         ]
     )
     return Objective(
