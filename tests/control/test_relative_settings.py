@@ -103,14 +103,19 @@ def test_every_unit_suffix_is_known():
             if any(name.endswith(s) for s in UNITS) or name.endswith(independent):
                 continue
             value = getattr(node, name)
-            assert not isinstance(value, float) or "weight" in name or name in {
-                "respected_weight",
-                "force_regularization",
-                "acceleration_regularization",
-                "friction_margin",
-                "step_time_constants",
-                "max_lowering_leg_lengths",
-            }, f"{group.name}.{name} has no unit suffix"
+            assert (
+                not isinstance(value, float)
+                or "weight" in name
+                or name
+                in {
+                    "respected_weight",
+                    "force_regularization",
+                    "acceleration_regularization",
+                    "friction_margin",
+                    "step_time_constants",
+                    "max_lowering_leg_lengths",
+                }
+            ), f"{group.name}.{name} has no unit suffix"
 
 
 @pytest.mark.parametrize("robot", ["g1", "talos"])

@@ -396,3 +396,58 @@ def test_a_closing_step_lands_at_the_stance_width_on_its_own_side(model, corners
     assert tick.target_step_in_world_m[0] == pytest.approx(
         tick.raw_target_step_in_world_m[0], abs=1e-9
     )
+
+
+def _lunge(hip_height_m: float, offset_m: float) -> DynamicsSnapshot:
+    """Two soles on the ground ``offset_m`` ahead of and behind their hips (both hips at
+    ``hip_height_m``), the CoM 0.05 m above the hips."""
+    feet = {
+        "left": SimpleNamespace(
+            position_in_world_m=np.array([-offset_m, 0.1, 0.0]),
+            hip_position_in_world_m=np.array([0.0, 0.1, hip_height_m]),
+        ),
+        "right": SimpleNamespace(
+            position_in_world_m=np.array([offset_m, -0.1, 0.0]),
+            hip_position_in_world_m=np.array([0.0, -0.1, hip_height_m]),
+        ),
+    }
+    return cast(
+        DynamicsSnapshot,
+        SimpleNamespace(
+            feet=feet, com_position_in_world_m=np.array([0.0, 0.0, hip_height_m + 0.05])
+        ),
+    )
+
+
+def test_the_com_is_lowered_until_the_legs_reach_with_the_pelvis_upright():
+    """Legs of reach 0.7 m, soles 0.3 m ahead of and behind the hips: the hips can stand at
+    most √(0.7² − 0.3²) = 0.632 m high, so the CoM is held 0.05 m above that, not at its
+    standing height; within reach nothing changes, and the drop is capped."""
+    from reactive_stepping.control.behaviors.postural import reachable_com_height_m
+
+    reach = {"left": 0.7, "right": 0.7}
+    feet = ("left", "right")
+    lunge = _lunge(0.66, 0.3)
+    expected = np.sqrt(0.7**2 - 0.3**2) + 0.05
+    assert reachable_com_height_m(lunge, feet, reach, 0.71, 1.0) == pytest.approx(expected)
+    assert reachable_com_height_m(lunge, feet, reach, 0.71, 0.01) == pytest.approx(0.70)
+    # The same height whatever the hips' height now: the CoM is kept where it is on them.
+    lower = _lunge(0.62, 0.3)
+    assert reachable_com_height_m(lower, feet, reach, 0.71, 1.0) == pytest.approx(expected)
+    standing = _lunge(0.66, 0.05)
+    assert reachable_com_height_m(standing, feet, reach, 0.71, 1.0) == 0.71
+
+
+def test_a_step_from_single_support_starts_in_its_lifting_phase(model, corners):
+    """With one foot already in the air the step skips the weight shift, and the swing foot
+    counts as having left the ground."""
+    step = ReactiveStep(
+        ControllerConfig(), model.sizes, corners, "right", "left", 0.8, airborne=True
+    )
+    assert step.phase is Phase.LIFTING
+    dynamics = moving(model, (0.8, 0.0, 0.0))
+    upper = np.zeros(len(model.description.upper_body_joints))
+    tick = step.tick(dynamics, {"left": True, "right": False}, upper)
+    assert tick.phase in (Phase.LIFTING, Phase.LANDING)
+    assert tick.inputs.support_feet == ("left",)
+    assert tick.inputs.swing is not None and tick.inputs.swing.foot == "right"

@@ -26,28 +26,24 @@ except RobotDescriptionError:
     pytest.skip("example-robot-data is not installed (extra 'robots')", allow_module_level=True)
 
 RUN_S = 6.0
-#: The G1 pushed forward at 0.9 m/s falls after five steps (a 0.53 m first step, then a 0.18 m
-#: one; docs/robots.md); it recovers backward, sideways and on the diagonals. Strict: a fix
-#: makes the test fail until the marker goes.
-G1_FORWARD_FALLS = pytest.mark.xfail(
-    reason="the G1 falls from a 0.9 m/s forward push (issue 14)", strict=True
-)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    ("robot", "delta_v_mps", "direction_deg"),
+    ("robot", "delta_v_mps", "direction_deg", "min_steps"),
     [
-        ("talos", 0.9, 0.0),
-        ("talos", 0.9, 180.0),
-        ("talos", 0.6, 90.0),
-        ("g1", 0.9, 180.0),
-        ("g1", 0.6, 90.0),
-        pytest.param("g1", 0.9, 0.0, marks=G1_FORWARD_FALLS),
+        ("talos", 0.9, 0.0, 1),
+        ("talos", 0.9, 180.0, 1),
+        ("talos", 0.6, 90.0, 1),
+        ("g1", 0.9, 0.0, 1),
+        ("g1", 0.9, 180.0, 1),
+        ("g1", 0.7, 45.0, 1),
+        # The G1 holds 0.6 m/s sideways without a step since its settings follow its size.
+        ("g1", 0.6, 90.0, 0),
     ],
 )
 def test_a_push_that_needs_a_step_is_recovered_upright(
-    robot: str, delta_v_mps: float, direction_deg: float
+    robot: str, delta_v_mps: float, direction_deg: float, min_steps: int
 ) -> None:
     force_n = delta_v_mps * robot_sizes(robot).mass_kg / 0.5
     push = Push(force_n, 0.5, direction_deg, 0.5, body=load_robot(robot).trunk_body)
@@ -58,6 +54,6 @@ def test_a_push_that_needs_a_step_is_recovered_upright(
     )
     result = summary(outcome)
     assert result["recovered"], {k: v for k, v in result.items() if "tilt" in k or k == "fell"}
-    assert result["steps"] >= 1
+    assert result["steps"] >= min_steps
     assert counter.fraction_at_stop <= 0.01, counter.ticks_at_stop_by_joint
     assert counter.max_torque_ratio <= 1.0 + 1e-9

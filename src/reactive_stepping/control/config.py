@@ -178,9 +178,10 @@ class PosturalConfig:
     is put down where it is if within this distance of the support foot, else moved toward its
     standing place beside it until within it: 0.622 leg lengths (0.45 m).
 
-    lower_to_reach / max_lowering_leg_lengths: the CoM height held is lowered until both
-    supporting legs reach their soles (``stepping.leg_reach_fraction`` of the straight leg)
-    with the pelvis upright, by at most this many leg lengths
+    lower_to_reach / leg_reach_fraction / max_lowering_leg_lengths: the CoM height held is
+    lowered until both supporting legs reach their soles (this fraction of the straight leg,
+    hip to sole: 0.99 is a knee bent by about 16° with equal thigh and shank, L cos(θ/2)) with
+    the pelvis upright, by at most this many leg lengths
     (:func:`.behaviors.postural.reachable_com_height_m`). After a long step the robot stands in
     a lunge, where the standing height can only be held with the pelvis pitched: the G1 after
     a 0.44 m forward step stood with its pelvis at 4.3° and its trunk at 5.3°, not upright.
@@ -193,6 +194,7 @@ class PosturalConfig:
     clamp_to_support_polygon: bool = True
     settle_reach_leg_lengths: float = 0.622
     lower_to_reach: bool = True
+    leg_reach_fraction: float = 0.99
     max_lowering_leg_lengths: float = 0.05
 
 
@@ -462,6 +464,7 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "stepping.land_length_factor": (0.0, float("inf"), True),
     "stepping.max_step_length_leg_lengths": (0.0, float("inf"), True),
     "stepping.leg_reach_fraction": (0.0, 1.0, True),
+    "postural.leg_reach_fraction": (0.0, 1.0, True),
     "stepping.crossover_min_angle_deg": (0.0, 180.0, False),
     "stepping.touchdown_max_tilt_deg": (0.0, 90.0, True),
     "indicators.external_wrench_time_constant_s": (0.001, 10.0, False),

@@ -183,6 +183,11 @@ class BalanceController:
             f: self.config.stepping.leg_reach_fraction * length
             for f, length in model.straight_leg_lengths_m().items()
         }
+        #: per foot, the leg's reach that postural balance lowers the CoM to (hip to sole).
+        self.postural_reach_m = {
+            f: self.config.postural.leg_reach_fraction * length
+            for f, length in model.straight_leg_lengths_m().items()
+        }
         self.step_in_progress: ReactiveStep | None = None
         indicators = self.config.indicators
         self.disturbance = (
@@ -248,7 +253,7 @@ class BalanceController:
                 height_m = reachable_com_height_m(
                     dynamics,
                     in_contact,
-                    self.leg_reach_m,
+                    self.postural_reach_m,
                     height_m,
                     postural.max_lowering_leg_lengths * self.model.sizes.leg_length_m,
                 )
