@@ -372,7 +372,9 @@ class SteppingConfig:
             contact's ground height), the trigger indicator is tested against the other foot's
             sole, and a reactive step of the airborne foot starts from its lifting phase. Without
             it a trailing foot that popped up blocked every step (issue 14: the G1 balanced on
-            one foot until it fell); postural balance only put it down where it was.
+            one foot until it fell); postural balance only put it down where it was. On by default:
+            on the first 300 runs of the seed-10 campaign 235 recovered against 230 without
+            (60 falls against 63), and the G1's 0.9 m/s backward push is recovered (it fell).
         touchdown_max_tilt_deg / touchdown_height_leg_lengths: touchdown needs the swing foot
             loaded
             (force sensing), its sole tilted less than this from level and its lowest corner
@@ -417,7 +419,7 @@ class SteppingConfig:
     liftoff_clearance_leg_lengths: float = 0.0138
     touchdown_height_leg_lengths: float = 0.0138
     landing_press_leg_lengths: float = 0.0276
-    step_from_single_support: bool = False
+    step_from_single_support: bool = True
 
 
 @dataclass(frozen=True)
