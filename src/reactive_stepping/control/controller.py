@@ -349,11 +349,14 @@ class BalanceController:
         foot steps, from its lifting phase)."""
         if self.kind != "stepping":
             return None
+        airborne = len(in_contact) < len(self._foot_names)
+        if airborne and not (
+            self.config.stepping.step_from_single_support
+            and len(self._foot_names) == 2
+            and len(in_contact) == 1
+        ):
+            return None
         sizes = self.model.sizes
-        if len(in_contact) < len(self._foot_names):
-            return self._maybe_start_step_in_flight(
-                dynamics, in_contact, contacts, upper, time_s, external
-            )
         if not needs_step(
             dynamics,
             in_contact,
@@ -363,6 +366,12 @@ class BalanceController:
             external,
         ):
             return None
+        if airborne:  # the airborne foot steps, from its lifting phase
+            support = in_contact[0]
+            swing = next(f for f in self._foot_names if f != support)
+            return self._start_step(
+                dynamics, contacts, upper, time_s, swing, support, external, airborne=True
+            )
         choice = ReactiveStep.swing_choice(
             dynamics, self.config, sizes, self.corners_in_sole, external, self.stance_width_m
         )
@@ -379,47 +388,6 @@ class BalanceController:
             self.stance_width_m if choice.closing else 0.0,
         )
 
-    def _maybe_start_step_in_flight(
-        self,
-        dynamics: DynamicsSnapshot,
-        in_contact: tuple[str, ...],
-        contacts: dict[str, bool],
-        upper: np.ndarray,
-        time_s: float,
-        external: np.ndarray | None,
-    ) -> StepTick | None:
-        """A reactive step of the one airborne foot of two, when the trigger indicator leaves
-        the other foot's sole (``stepping.step_from_single_support``)."""
-        if (
-            not self.config.stepping.step_from_single_support
-            or len(self._foot_names) != 2
-            or len(in_contact) != 1
-        ):
-            return None
-        sizes = self.model.sizes
-        if not needs_step(
-            dynamics,
-            in_contact,
-            self.corners_in_sole,
-            self.config,
-            sizes.natural_frequency_radps,
-            external,
-        ):
-            return None
-        support = in_contact[0]
-        swing = next(f for f in self._foot_names if f != support)
-        self.step_in_progress = ReactiveStep(
-            self.config,
-            sizes,
-            self.corners_in_sole,
-            swing,
-            support,
-            self.standing_com_height_m,
-            self.leg_reach_m,
-            airborne=True,
-        )
-        return self.step_in_progress.tick(dynamics, contacts, upper, time_s, external)
-
     def _start_step(
         self,
         dynamics: DynamicsSnapshot,
@@ -430,9 +398,11 @@ class BalanceController:
         support: str,
         external: np.ndarray | None = None,
         min_width_m: float = 0.0,
+        airborne: bool = False,
     ) -> StepTick:
         """Start a reactive step of ``swing`` on ``support`` (the supervisor has decided) and run
-        its first tick (``min_width_m``: a closing step's width, ReactiveStep)."""
+        its first tick (``min_width_m``: a closing step's width; ``airborne``: the swing foot is
+        already off the ground; ReactiveStep)."""
         self.step_in_progress = ReactiveStep(
             self.config,
             self.model.sizes,
@@ -442,5 +412,6 @@ class BalanceController:
             self.standing_com_height_m,
             self.leg_reach_m,
             min_width_m,
+            airborne,
         )
         return self.step_in_progress.tick(dynamics, contacts, upper, time_s, external)
