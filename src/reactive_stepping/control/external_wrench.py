@@ -98,7 +98,12 @@ def contact_wrench_about_com(
     total = np.zeros(6)
     for name, reading in feet.items():
         f = reading.force_in_world_n
-        arm = dynamics.feet[name].position_in_world_m - r
+        # (p_i − r) × f_i from floats: what np.cross computes, bit for bit, without its ~25 µs
+        # of overhead per call (speed: two calls were 7 % of the tick).
+        ax, ay, az = (dynamics.feet[name].position_in_world_m - r).tolist()
+        fx, fy, fz = f.tolist()
         total[:3] += f
-        total[3:] += reading.torque_at_sole_in_world_nm + np.cross(arm, f)
+        total[3:] += reading.torque_at_sole_in_world_nm + np.array(
+            [ay * fz - az * fy, az * fx - ax * fz, ax * fy - ay * fx]
+        )
     return total
