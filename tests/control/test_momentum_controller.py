@@ -304,6 +304,32 @@ def test_a_knee_straightening_fast_onto_its_stop_is_braked(model, controller):
         assert result.joint_accelerations[k] >= needed - 1e-6, (foot, result.relaxed)
 
 
+def test_upper_body_joints_stop_their_own_margin_short_of_their_stops(model):
+    """At rest, a clavicle 0.05 rad short of its stop and a knee 0.05 rad short of straight,
+    with ``upper_body_joint_limit_margin_rad`` = 0.06: the clavicle is past its margin and
+    pushed back at (0.05 − 0.06) / T_p within T_a; the knee keeps the legs' 0.03 rad and may
+    still approach."""
+    config = MomentumControllerConfig(upper_body_joint_limit_margin_rad=0.06)
+    controller = MomentumController(model, config)
+    cfg = controller.config
+    assert cfg.joint_limit_margin_rad < 0.05
+    q = model.standing_configuration()
+    upper = model.joint_position_limits_rad[1]
+    clavicle = model.joint_velocity_index("left_clavicle_yaw")
+    knee = model.joint_velocity_index("left_knee")
+    q[clavicle + 1] = upper[clavicle - 6] - 0.05
+    q[knee + 1] = 0.05
+    dynamics = model.compute(q, np.zeros(model.nv))
+    inputs = make_inputs(
+        model, ADMISSIBLE_LINEAR_N, ADMISSIBLE_ANGULAR_NM, RespectedMomentum.LINEAR
+    )
+    bounds = joint_position.bounds(controller.context(dynamics, inputs))
+    back = (0.05 - cfg.upper_body_joint_limit_margin_rad) / cfg.joint_limit_time_constant_s
+    assert bounds.upper[clavicle - 6] == pytest.approx(back / cfg.joint_limit_response_s)
+    assert bounds.upper[clavicle - 6] < 0.0
+    assert bounds.lower[knee - 6] < 0.0  # may still straighten toward 0.03 rad
+
+
 def test_knees_are_kept_on_their_flexed_side_of_straight(model):
     """The QP's knee range ends at straight (0) on the side away from the standing bend; the
     other joints keep their stops (the bundled robot's knee stop is at straight already)."""

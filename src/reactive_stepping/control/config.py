@@ -97,6 +97,14 @@ class MomentumControllerConfig:
             joint position limit of the QP (momentum/limits/joint_position.py): joints stop this
             far short of their stops, approaching them no faster than a first-order decay of this
             time constant, the velocity bound met within the response time.
+        upper_body_joint_limit_margin_rad: the margin of the upper-body joints (arms, waist,
+            neck), which can be set apart from the legs'. The realised motion overshoots the
+            planned approach by up to ~0.03 rad (Talos pushed forward at 0.9 m/s: its shoulder
+            decelerates at half the planned rate, then the touchdown's jolt carries it onto
+            its stop), so at 0.03 an arm sits on its stop on 1.1-1.3 % of the ticks of two
+            strong pushes; 0.06 brings them to 0.3 % and 0 %, but recovers 229 of the seed-10
+            campaign's first 300 runs against 235 (the arms' range is used to recover double
+            pushes), so the default stays the legs' 0.03 (docs/stepping-robustness.md, stop 23).
         joint_limit_braking_fraction: the share β of a joint's torque limit that the joint
             position limit counts on for braking its own inertia before the stop (0.5).
         ankle_torque_fraction: stage 1 keeps the supporting ankles' torques within this share
@@ -148,6 +156,7 @@ class MomentumControllerConfig:
     posture_kp_omega2: float = 2.03
     posture_kd_omega: float = 2.85
     joint_limit_margin_rad: float = 0.03
+    upper_body_joint_limit_margin_rad: float = 0.03
     joint_limit_time_constant_s: float = 0.05
     joint_limit_response_s: float = 0.02
     joint_limit_braking_fraction: float = 0.5

@@ -33,7 +33,8 @@ from ..problem import Bounds
 def bounds(context: TickContext) -> Bounds:
     cfg, robot = context.config, context.robot
     theta, theta_dot = context.joint_positions_rad, context.joint_velocities_radps
-    margin = cfg.joint_limit_margin_rad
+    margin = np.full(theta.shape, cfg.joint_limit_margin_rad)
+    margin[robot.upper_body_indices - 6] = cfg.upper_body_joint_limit_margin_rad
     to_upper = robot.joint_upper_rad - margin - theta
     to_lower = theta - robot.joint_lower_rad - margin
     joint_inertia = np.diagonal(context.dynamics.mass_matrix)[6:]
