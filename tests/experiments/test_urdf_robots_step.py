@@ -27,9 +27,10 @@ except RobotDescriptionError:
 
 RUN_S = 6.0
 #: Since the settings follow each robot's sizes (stop 22), Talos pushed sideways at 0.6 m/s
-#: falls: after two side steps its feet stand 0.62 m apart, and the trailing foot's closing
-#: step lifts with the CoM 0.11 m inside the other foot (docs/robots.md). Strict: a fix makes
-#: the test fail until the marker goes.
+#: falls: after two side steps its feet stand 0.62 m apart, wider than its roll joints allow with
+#: the body over one foot; its joint limits softened, it drifts forward, and the trailing foot's
+#: inward step lifts with the CoM 0.11 m inside the other foot (docs/robots.md, stop 23). Strict:
+#: a fix makes the test fail until the marker goes.
 TALOS_SIDEWAYS_FALLS = pytest.mark.xfail(
     reason="Talos falls from a 0.6 m/s sideways push (issue 14, stop 22)", strict=True
 )
