@@ -99,7 +99,7 @@ def contact_wrench_about_com(
     for name, reading in feet.items():
         f = reading.force_in_world_n
         # (p_i − r) × f_i from floats: what np.cross computes, bit for bit, without its ~25 µs
-        # of overhead per call (speed: two calls were 7 % of the tick).
+        # of overhead per call (speed: the two calls were about 5 % of the tick).
         ax, ay, az = (dynamics.feet[name].position_in_world_m - r).tolist()
         fx, fy, fz = f.tolist()
         total[:3] += f
