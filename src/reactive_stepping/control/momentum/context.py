@@ -110,6 +110,8 @@ class TickContext:
     robot: RobotConstants
     variables: Variables
     basis: ContactBasis
+    #: m per joint (nv − 6,), the joint-position limit's margins (limits/joint_position.py).
+    joint_margins_rad: np.ndarray
     #: stage 1's (ρ, ḣ_a), None without support (or if stage 1 failed).
     admissible: tuple[np.ndarray, np.ndarray] | None = None
 

@@ -40,6 +40,7 @@ from .contact import (
 from .context import RobotConstants, TickContext
 from .inverse_dynamics import InverseDynamicsResult, inverse_dynamics
 from .limits import HARD, RELAXABLE
+from .limits.joint_position import joint_margins_rad
 from .problem import Bounds, Constraint, Objective, Variables, assemble, soften
 from .solver import QPSolver
 from .tasks import TASKS
@@ -122,6 +123,7 @@ class MomentumController:
             f.name: SoleBasis.of(inset_sole_corners(f, margin_m), edges)
             for f in model.description.feet
         }
+        self._joint_margins_rad = joint_margins_rad(self.config, self.robot)
         self._stage1_solver = QPSolver(self.config.solver)
         self._stage2_solver = QPSolver(self.config.solver)
         #: the last stage-2 solution kept clear of its inequality rows (see :meth:`_solve`)
@@ -184,6 +186,7 @@ class MomentumController:
             robot=self.robot,
             variables=Variables(self.model.nv, basis.size),
             basis=basis,
+            joint_margins_rad=self._joint_margins_rad,
             admissible=admissible,
         )
         return context, stage1_s

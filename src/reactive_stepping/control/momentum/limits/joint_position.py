@@ -26,15 +26,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..context import TickContext
+from ...config import MomentumControllerConfig
+from ..context import RobotConstants, TickContext
 from ..problem import Bounds
 
 
 def bounds(context: TickContext) -> Bounds:
     cfg, robot = context.config, context.robot
     theta, theta_dot = context.joint_positions_rad, context.joint_velocities_radps
-    margin = np.full(theta.shape, cfg.joint_limit_margin_rad)
-    margin[robot.upper_body_indices - 6] = cfg.upper_body_joint_limit_margin_rad
+    margin = context.joint_margins_rad
     to_upper = robot.joint_upper_rad - margin - theta
     to_lower = theta - robot.joint_lower_rad - margin
     joint_inertia = np.diagonal(context.dynamics.mass_matrix)[6:]
@@ -48,6 +48,14 @@ def bounds(context: TickContext) -> Bounds:
         (-down - theta_dot) / response,
         (up - theta_dot) / response,
     )
+
+
+def joint_margins_rad(config: MomentumControllerConfig, robot: RobotConstants) -> np.ndarray:
+    """m per joint (nv − 6,): ``joint_limit_margin_rad``, and
+    ``upper_body_joint_limit_margin_rad`` for the upper-body joints (once per controller)."""
+    margin = np.full(robot.joint_indices.size, config.joint_limit_margin_rad)
+    margin[robot.upper_body_indices - 6] = config.upper_body_joint_limit_margin_rad
+    return margin
 
 
 def _speed_limit(distance: np.ndarray, braking: np.ndarray, time_constant_s: float) -> np.ndarray:
