@@ -379,6 +379,35 @@ def test_the_trailing_foot_closes_in_when_a_side_step_would_leave_it_alone(corne
     )
 
 
+def test_the_trailing_foot_closes_in_before_a_stance_wider_than_the_legs_stand_in(corners):
+    """After a first side step the left foot stands 0.38 m from the right one and the body
+    moves left at 0.65 m/s (a robot with longer legs: l_max = 0.746 m, as Talos's, so the
+    pendulum stays within the right foot's reach). The left foot's second side step would
+    land about 0.6 m from the right foot, wider than the legs stand in with the CoM over one
+    sole (RobotSizes.widest_stance_m, here 0.39 m): the right foot closes in instead. Without
+    that size (inf), or with the option off, the left foot steps out again."""
+    config = ControllerConfig()
+    long_legs = dataclasses.replace(SIZES, leg_length_m=0.9)
+    narrow = dataclasses.replace(long_legs, widest_stance_m=0.39)
+    dynamics = _stance((0.0, 0.28), (0.0, -0.10), (0.0, 0.15), (0.0, 0.65))
+    assert reach_miss_m(dynamics, "right", corners, config, long_legs) < 0.0
+    side_step = ("left", "right", True, False)
+    assert ReactiveStep.swing_choice(dynamics, config, long_legs, corners, None, 0.18) == side_step
+    closing = ("right", "left", True, True)
+    assert ReactiveStep.swing_choice(dynamics, config, narrow, corners, None, 0.18) == closing
+    off = apply_overrides(config, {"stepping.closing_before_widest_stance": False})
+    assert ReactiveStep.swing_choice(dynamics, off, narrow, corners, None, 0.18) == side_step
+    # From the standing stance the first side step is taken whatever its width.
+    standing = _stance((0.0, 0.09), (0.0, -0.09), (0.0, 0.0), (0.0, 0.9))
+    tight = dataclasses.replace(SIZES, widest_stance_m=0.19)
+    assert ReactiveStep.swing_choice(standing, config, tight, corners, None, 0.18) == (
+        "left",
+        "right",
+        True,
+        False,
+    )
+
+
 def test_a_closing_step_lands_at_the_stance_width_on_its_own_side(model, corners):
     """A closing step's target is kept at the standing stance width on the swing foot's side
     of the support foot, and the collision triangle (made for targets beyond the support foot)

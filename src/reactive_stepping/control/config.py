@@ -316,6 +316,14 @@ class SteppingConfig:
             standing stance width from it. A side step that lifts the only loaded foot while
             the other stands unloaded far behind drops the body onto that foot. Only a foot
             standing more than half a sole width wider than the stance width closes in.
+        closing_before_widest_stance: with ``closing_steps``, the farther foot also closes in
+            when the nearer foot's side step would land farther from it, across the nearer
+            foot's heading, than the robot's widest stance (``RobotSizes.widest_stance_m``: the
+            widest the legs stand in with the CoM over one sole, every joint in its range; 0.39 m
+            on the paper robot, 0.29 m on the G1, 0.42 m on Talos): from a wider stance no foot
+            lifts for the next step without a hip or ankle roll on its stop (Talos pushed
+            sideways: two side steps of 0.18 and 0.20 m left the feet 0.60 m apart and it fell;
+            docs/stepping-robustness.md, change 15).
         step_time_constants: the time a side step takes, trigger to touchdown, in units of
             the pendulum's time constant 1/ω: 0.6, 0.17 s on the paper robot (measured: its side
             steps swing for 0.12-0.14 s after a preparatory shift of 0.02-0.05 s).
@@ -404,6 +412,7 @@ class SteppingConfig:
     rechoose_swing_in_preparatory: bool = False
     min_step_width_stance_widths: float = 0.0
     closing_steps: bool = True
+    closing_before_widest_stance: bool = True
     step_time_constants: float = 0.6
     max_step_length_leg_lengths: float = 0.829
     swing_foot_rule: str = "no_crossover"

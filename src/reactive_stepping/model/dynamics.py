@@ -26,6 +26,7 @@ the joint layout against the MJCF body by body, so ``v[6 + k]`` is ``joint_names
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -39,11 +40,14 @@ from ..errors import InvalidInputError, RobotDescriptionError, UnknownNameError
 from ..frozen import frozen_from_fields
 from .description import RobotDescription
 from .sizes import RobotSizes
+from .standing import widest_stance_m
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _COMPOSITE_PREFIX = "Composite_"
 # Soles closer than this to flat/level count as lying flat on the ground.
 _FLAT_TOLERANCE = 1e-9
+#: RobotModel._widest_stance_m's results, by model file, standing pose and feet.
+_WIDEST_STANCE_M: dict[tuple[object, ...], float] = {}
 BASE_NQ = 7
 #: g (m/s²), the one gravity constant of the package (world z up; Pinocchio's and MuJoCo's).
 STANDARD_GRAVITY = 9.81
@@ -350,7 +354,29 @@ class RobotModel:
             sole_length_m=2.0 * min(f.sole_half_length_m for f in self.description.feet),
             sole_width_m=2.0 * min(f.sole_half_width_m for f in self.description.feet),
             gravity_mps2=float(np.linalg.norm(model.gravity.linear)),
+            widest_stance_m=self._widest_stance_m(),
         )
+
+    def _widest_stance_m(self) -> float:
+        """:func:`.standing.widest_stance_m` of this robot, computed once per process for each
+        model file and standing pose (about a second)."""
+        feet = self.description.feet
+        if len(feet) != 2:
+            return math.inf
+        key = (
+            str(self.description.mjcf_path),
+            self._standing_q.tobytes(),
+            tuple((f.sole_site, f.leg_joints, f.sole_half_width_m) for f in feet),
+        )
+        if key not in _WIDEST_STANCE_M:
+            _WIDEST_STANCE_M[key] = widest_stance_m(
+                self._model,
+                self._standing_q,
+                [f.sole_site for f in feet],
+                [[BASE_NQ + self._joint_index[j] for j in f.leg_joints] for f in feet],
+                [f.sole_half_width_m for f in feet],
+            )
+        return _WIDEST_STANCE_M[key]
 
     # ---------------------------------------------------------------------------------- compute
     def compute(self, q: np.ndarray, v: np.ndarray, *, hand_over: bool = False) -> DynamicsSnapshot:

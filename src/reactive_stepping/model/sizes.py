@@ -10,6 +10,10 @@ built from a URDF, gets the same definitions:
 - ``stance_width_m``: distance between the two sole centres, standing;
 - ``sole_length_m``, ``sole_width_m``: the sole rectangle (the smallest over the feet);
 - ``mass_kg``: total mass; ``gravity_mps2``: |g| of the model;
+- ``widest_stance_m``: the widest stance (distance between the sole centres, side by side) in
+  which the legs hold both soles flat, the upright base and the CoM at z₀ over the inner edge of
+  one sole with every joint in its range (:func:`~.standing.widest_stance_m`; the legs' roll
+  range sets it): from a wider stance one foot cannot be lifted without a joint at its stop;
 - ``natural_frequency_radps``: ω = √(g / z₀) (the linear inverted pendulum's), and
   ``time_constant_s`` = 1/ω; ``weight_n`` = m g.
 """
@@ -31,6 +35,7 @@ class RobotSizes:
     sole_length_m: float
     sole_width_m: float
     gravity_mps2: float = 9.81
+    widest_stance_m: float = math.inf
 
     @property
     def natural_frequency_radps(self) -> float:

@@ -17,7 +17,8 @@ infinity norm is checked against :data:`TOLERANCE`).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import math
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -112,25 +113,7 @@ def solve_standing_pose(
             ]
         )
 
-    x = q0[unknown].copy()
-    r = residual(x)
-    for _ in range(_MAX_ITERATIONS):
-        if np.max(np.abs(r)) < 0.1 * TOLERANCE:
-            break
-        jacobian = np.empty((r.size, x.size))
-        for k in range(x.size):
-            step = np.zeros(x.size)
-            step[k] = _FD_STEP
-            jacobian[:, k] = (residual(x + step) - residual(x - step)) / (2.0 * _FD_STEP)
-        dx = np.linalg.lstsq(jacobian, -r, rcond=None)[0]
-        scale = 1.0
-        while True:  # backtracking: accept the first step that reduces the residual
-            candidate = x + scale * dx
-            r_candidate = residual(candidate)
-            if np.linalg.norm(r_candidate) < np.linalg.norm(r) or scale < 1e-6:
-                break
-            scale *= 0.5
-        x, r = candidate, r_candidate
+    x, r = _newton(residual, q0[unknown].copy())
     worst = float(np.max(np.abs(r)))
     if worst > TOLERANCE:
         raise RobotDescriptionError(
@@ -152,3 +135,116 @@ def solve_standing_pose(
             f"{stance_width_m:g} m puts joints outside their ranges: {outside}"
         )
     return {name: float(q[i]) for name, i in index.items()}
+
+
+def _newton(
+    residual: Callable[[np.ndarray], np.ndarray], x: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """x with residual(x) ≈ 0 and that residual: Newton's method, the Jacobian by central
+    differences, the least-norm step, backtracking until the residual's norm decreases."""
+    r = residual(x)
+    for _ in range(_MAX_ITERATIONS):
+        if np.max(np.abs(r)) < 0.1 * TOLERANCE:
+            break
+        jacobian = np.empty((r.size, x.size))
+        for k in range(x.size):
+            step = np.zeros(x.size)
+            step[k] = _FD_STEP
+            jacobian[:, k] = (residual(x + step) - residual(x - step)) / (2.0 * _FD_STEP)
+        dx = np.linalg.lstsq(jacobian, -r, rcond=None)[0]
+        scale = 1.0
+        while True:  # backtracking: accept the first step that reduces the residual
+            candidate = x + scale * dx
+            r_candidate = residual(candidate)
+            if np.linalg.norm(r_candidate) < np.linalg.norm(r) or scale < 1e-6:
+                break
+            scale *= 0.5
+        x, r = candidate, r_candidate
+    return x, r
+
+
+def widest_stance_m(
+    model: pin.Model,
+    q_standing: np.ndarray,
+    sole_frames: Sequence[str],
+    leg_joint_indices: Sequence[Sequence[int]],
+    sole_half_widths_m: Sequence[float],
+    resolution_m: float = 1e-3,
+) -> float:
+    """The widest stance the legs stand in with the body over one foot.
+
+    The distance w between the sole centres, side by side (equal x), such that the legs' joints
+    put both soles flat on the ground, the base upright where it stands in ``q_standing``, the
+    CoM at its standing height z₀ above the soles, above the soles' midpoint in x and above the
+    inner edge of one sole in y (the least the CoM must move to stand on that foot alone:
+    y_G = y_support ∓ the sole's half width), with every joint within its range. The leg joints
+    are the unknowns (Newton's method as in :func:`solve_standing_pose`), the other joints keep
+    their standing angles; w is found by bisection from the standing width (to
+    ``resolution_m``), continuing each solve from the last feasible one, and the result is the
+    smaller over the two choices of the foot stood on. A stance this wide or wider cannot be
+    left by lifting the other foot without a joint at its stop.
+
+    Args:
+        model: Pinocchio model with a free flyer as joint 1.
+        q_standing: its standing configuration (both soles flat on z = 0).
+        sole_frames: the two sole frames, left (+y) first.
+        leg_joint_indices: each leg's joints as indices in ``q`` (one coordinate each).
+        sole_half_widths_m: each sole's half width.
+        resolution_m: the bisection's resolution.
+    """
+    data = model.createData()
+    frames = [model.getFrameId(f) for f in sole_frames]
+    unknown = np.array([i for leg in leg_joint_indices for i in leg], dtype=int)
+    com = pin.centerOfMass(model, data, q_standing)
+    pin.updateFramePlacements(model, data)
+    ground = float(data.oMf[frames[0]].translation[2])
+    height = float(com[2]) - ground
+    standing = abs(float(data.oMf[frames[0]].translation[1] - data.oMf[frames[1]].translation[1]))
+    lower, upper = model.lowerPositionLimit[unknown], model.upperPositionLimit[unknown]
+
+    def solve(width: float, support: int, x0: np.ndarray) -> np.ndarray | None:
+        inner = sole_half_widths_m[support] if support == 0 else -sole_half_widths_m[support]
+
+        def residual(x: np.ndarray) -> np.ndarray:
+            q = q_standing.copy()
+            q[unknown] = x
+            c = pin.centerOfMass(model, data, q)
+            pin.updateFramePlacements(model, data)
+            pl = data.oMf[frames[0]].translation
+            pr = data.oMf[frames[1]].translation
+            stood = data.oMf[frames[support]].translation
+            return np.concatenate(
+                [
+                    pin.log3(data.oMf[frames[0]].rotation),
+                    pin.log3(data.oMf[frames[1]].rotation),
+                    [
+                        pl[0] - pr[0],
+                        0.5 * (pl[0] + pr[0]) - c[0],
+                        pl[1] - pr[1] - width,
+                        c[1] - (stood[1] - inner),
+                        pl[2] - pr[2],
+                        c[2] - pl[2] - height,
+                    ],
+                ]
+            )
+
+        x, r = _newton(residual, x0.copy())
+        if float(np.max(np.abs(r))) > TOLERANCE or np.any(x < lower) or np.any(x > upper):
+            return None
+        return x
+
+    widest = math.inf
+    for support in (0, 1):
+        x = solve(standing, support, q_standing[unknown])
+        if x is None:
+            return standing
+        low, high = standing, standing + 4.0 * height
+        while high - low > resolution_m:
+            mid = 0.5 * (low + high)
+            found = solve(mid, support, x)
+            if found is None:
+                high = mid
+            else:
+                low, x = mid, found
+        widest = min(widest, low)
+    return widest

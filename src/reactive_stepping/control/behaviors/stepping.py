@@ -409,13 +409,28 @@ class ReactiveStep:
                         )
                     )
                     half_width = float(np.max(corners_in_sole[farther][:, 1]))
-                    side = reach_miss_m(dynamics, farther, corners_in_sole, config, sizes)
-                    if (
-                        apart > stance_width_m + half_width
-                        and side > 0.0
-                        and reach_miss_m(dynamics, nearer, corners_in_sole, config, sizes) < side
-                    ):
-                        return SwingChoice(farther, nearer, True, True)
+                    if apart > stance_width_m + half_width:
+                        side = reach_miss_m(dynamics, farther, corners_in_sole, config, sizes)
+                        if (
+                            side > 0.0
+                            and reach_miss_m(dynamics, nearer, corners_in_sole, config, sizes)
+                            < side
+                        ):
+                            return SwingChoice(farther, nearer, True, True)
+                        # A side step that would leave the feet wider apart than the legs
+                        # stand in with the body over one foot (RobotSizes.widest_stance_m):
+                        # from there the next step cannot lift either foot without a leg's
+                        # roll joints on their stops; the farther foot closes in first.
+                        wide = abs(
+                            float(
+                                lateral @ (landing - dynamics.feet[farther].position_in_world_m[:2])
+                            )
+                        )
+                        if (
+                            config.stepping.closing_before_widest_stance
+                            and wide > sizes.widest_stance_m
+                        ):
+                            return SwingChoice(farther, nearer, True, True)
                 return SwingChoice(nearer, farther, True, False)
             return SwingChoice(farther, nearer, not config.stepping.skip_useless_steps, False)
         return SwingChoice(farther, nearer, True, False)
