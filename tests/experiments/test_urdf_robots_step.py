@@ -26,14 +26,6 @@ except RobotDescriptionError:
     pytest.skip("example-robot-data is not installed (extra 'robots')", allow_module_level=True)
 
 RUN_S = 6.0
-#: Since the settings follow each robot's sizes (stop 22), Talos pushed sideways at 0.6 m/s
-#: falls: after two side steps its feet stand 0.62 m apart, wider than its roll joints allow with
-#: the body over one foot; its joint limits softened, it drifts forward, and the trailing foot's
-#: inward step lifts with the CoM 0.11 m inside the other foot (docs/robots.md, stop 23). Strict:
-#: a fix makes the test fail until the marker goes.
-TALOS_SIDEWAYS_FALLS = pytest.mark.xfail(
-    reason="Talos falls from a 0.6 m/s sideways push (issue 14, stop 22)", strict=True
-)
 #: Talos pushed forward at 0.9 m/s recovers, but its left shoulder (arm_left_1) is held at its
 #: stop on 1.13 % of the ticks, over the 1 % asked.
 TALOS_FORWARD_SHOULDER = pytest.mark.xfail(
@@ -48,7 +40,9 @@ TALOS_FORWARD_SHOULDER = pytest.mark.xfail(
         pytest.param("talos", 0.9, 0.0, 1, marks=TALOS_FORWARD_SHOULDER),
         ("talos", 0.9, 180.0, 1),
         ("talos", 0.7, 45.0, 1),
-        pytest.param("talos", 0.6, 90.0, 1, marks=TALOS_SIDEWAYS_FALLS),
+        # A side step, then the trailing foot closes in before a second side step would leave
+        # the feet wider apart than Talos's roll joints stand in (it fell that way until stop 24).
+        ("talos", 0.6, 90.0, 2),
         ("g1", 0.9, 0.0, 1),
         ("g1", 0.9, 180.0, 1),
         ("g1", 0.7, 45.0, 1),
