@@ -181,7 +181,8 @@ def widest_stance_m(
     are the unknowns (Newton's method as in :func:`solve_standing_pose`), the other joints keep
     their standing angles; w is found by bisection from the standing width (to
     ``resolution_m``), continuing each solve from the last feasible one, and the result is the
-    smaller over the two choices of the foot stood on. A stance this wide or wider cannot be
+    smaller over the two choices of the foot stood on (the standing width itself if the legs
+    cannot hold the CoM over an inner edge even there). A stance this wide or wider cannot be
     left by lifting the other foot without a joint at its stop.
 
     Args:
