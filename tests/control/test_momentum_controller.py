@@ -579,3 +579,22 @@ def test_a_rising_swing_foot_is_not_starved_by_a_far_target():
     np.testing.assert_array_equal(clip_rise_first(small, 100.0), small)
     falling = clip_rise_first(np.array([300.0, 0.0, -400.0]), 100.0)
     np.testing.assert_allclose(falling, [60.0, 0.0, -80.0])
+
+
+def test_the_joint_limit_bounds_hold_the_expected_realised_acceleration(model, controller):
+    """With a bias b (the realised accelerations' lately observed gap to the plan), the bounds
+    are the unbiased ones minus b, and the plan θ̈ keeps θ̈ + b within the unbiased bounds."""
+    dynamics = perturbed_dynamics(model, 0)
+    inputs = make_inputs(
+        model, ADMISSIBLE_LINEAR_N, ADMISSIBLE_ANGULAR_NM, RespectedMomentum.LINEAR
+    )
+    plain = joint_position.bounds(controller.context(dynamics, inputs))
+    bias = np.random.default_rng(3).normal(scale=5.0, size=model.nv - 6)
+    shifted = joint_position.bounds(controller.context(dynamics, inputs, bias))
+    np.testing.assert_allclose(shifted.lower, plain.lower - bias, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(shifted.upper, plain.upper - bias, rtol=0, atol=1e-12)
+    result = controller.compute(dynamics, inputs, bias)
+    if not result.relaxed:
+        expected = result.joint_accelerations[6:] + bias
+        assert np.all(expected >= plain.lower - 1e-6)
+        assert np.all(expected <= plain.upper + 1e-6)

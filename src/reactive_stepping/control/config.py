@@ -107,6 +107,9 @@ class MomentumControllerConfig:
             pushes), so the default stays the legs' 0.03 (docs/stepping-robustness.md, stop 23).
         joint_limit_braking_fraction: the share β of a joint's torque limit that the joint
             position limit counts on for braking its own inertia before the stop (0.5).
+        joint_limit_bias_time_constant_s: T of the low-passed gap between the joints' realised
+            and planned accelerations (control/acceleration_bias.py), which the joint position
+            limit plans around; 0: off (the plan is taken as realised).
         ankle_torque_fraction: stage 1 keeps the supporting ankles' torques within this share
             of their limits whenever its first solution asks for more (momentum/admissible.py);
             the rest is left for the foot's own dynamics, which stage 1 does not model.
@@ -160,6 +163,7 @@ class MomentumControllerConfig:
     joint_limit_time_constant_s: float = 0.05
     joint_limit_response_s: float = 0.02
     joint_limit_braking_fraction: float = 0.5
+    joint_limit_bias_time_constant_s: float = 0.0
     ankle_torque_fraction: float = 0.9
     solver: str = "daqp"
     soft_limit_weight: float = 1.0e4
@@ -479,6 +483,7 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "momentum.joint_limit_time_constant_s": (0.0, float("inf"), True),
     "momentum.joint_limit_response_s": (0.0, float("inf"), True),
     "momentum.joint_limit_braking_fraction": (0.0, 1.0, True),
+    "momentum.joint_limit_bias_time_constant_s": (0.0, 10.0, False),
     "stepping.lift_polygon_scale": (0.0, 1.0, True),
     "stepping.lift_length_factor": (0.0, float("inf"), True),
     "stepping.land_length_factor": (0.0, float("inf"), True),

@@ -17,6 +17,7 @@ from ..errors import ControllerError, InvalidInputError
 from ..frozen import LazyFields, frozen_from_fields, frozen_with_lazy_fields
 from ..model.dynamics import DynamicsSnapshot, RobotModel
 from ..model.state import RobotState, checked_to_pinocchio
+from .acceleration_bias import AccelerationBias
 from .behaviors.postural import postural_inputs, reachable_com_height_m
 from .behaviors.stepping import Phase, ReactiveStep, StepTick, sole_corners_xyz
 from .behaviors.supervisor import needs_step
@@ -189,6 +190,8 @@ class BalanceController:
             for f, length in model.straight_leg_lengths_m().items()
         }
         self.step_in_progress: ReactiveStep | None = None
+        bias_s = self.config.momentum.joint_limit_bias_time_constant_s
+        self.acceleration_bias = AccelerationBias(bias_s) if bias_s > 0.0 else None
         indicators = self.config.indicators
         self.disturbance = (
             ExternalWrenchObserver(
@@ -205,6 +208,8 @@ class BalanceController:
         self.contacts.reset(True)
         self.step_in_progress = None
         self.momentum.reset()
+        if self.acceleration_bias is not None:
+            self.acceleration_bias.reset()
         if self.disturbance is not None:
             self.disturbance.reset()
 
@@ -273,7 +278,16 @@ class BalanceController:
         else:
             inputs = tick.inputs
             phase = tick.phase
-        result = self.momentum.compute(dynamics, inputs)
+        bias = None
+        if self.acceleration_bias is not None:
+            bias = self.acceleration_bias.update(state.time_s, dynamics.v[6:])
+        result = self.momentum.compute(dynamics, inputs, bias)
+        if self.acceleration_bias is not None:
+            self.acceleration_bias.planned(
+                state.time_s,
+                dynamics.v[6:],
+                None if result.fallback else result.joint_accelerations[6:],
+            )
         t2 = time.perf_counter()
         times = {**result.stage_times_us, "dynamics": (t1 - t0) * 1e6, "total": (t2 - t0) * 1e6}
         contact = result.contact

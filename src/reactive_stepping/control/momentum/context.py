@@ -114,6 +114,9 @@ class TickContext:
     joint_margins_rad: np.ndarray
     #: stage 1's (ρ, ḣ_a), None without support (or if stage 1 failed).
     admissible: tuple[np.ndarray, np.ndarray] | None = None
+    #: b (nv − 6,): how far the joints' realised accelerations have run from the planned ones
+    #: lately (control/acceleration_bias.py), or None: the joint-position limit plans θ̈ + b.
+    joint_acceleration_bias: np.ndarray | None = None
 
     @property
     def joint_positions_rad(self) -> np.ndarray:

@@ -158,12 +158,20 @@ class MomentumController:
         if not np.isfinite(np.concatenate(values, axis=None)).all():
             raise ControllerError("momentum-controller inputs contain NaN or infinite values")
 
-    def context(self, dynamics: DynamicsSnapshot, inputs: MomentumInputs) -> TickContext:
+    def context(
+        self,
+        dynamics: DynamicsSnapshot,
+        inputs: MomentumInputs,
+        joint_acceleration_bias: np.ndarray | None = None,
+    ) -> TickContext:
         """The tick's :class:`TickContext` (tasks and limits read it), stage 1 solved."""
-        return self._context(dynamics, inputs)[0]
+        return self._context(dynamics, inputs, joint_acceleration_bias)[0]
 
     def _context(
-        self, dynamics: DynamicsSnapshot, inputs: MomentumInputs
+        self,
+        dynamics: DynamicsSnapshot,
+        inputs: MomentumInputs,
+        joint_acceleration_bias: np.ndarray | None = None,
     ) -> tuple[TickContext, float]:
         """(the tick's context, stage 1's solver time in s)."""
         basis: ContactBasis = contact_basis(
@@ -188,6 +196,7 @@ class MomentumController:
             basis=basis,
             joint_margins_rad=self._joint_margins_rad,
             admissible=admissible,
+            joint_acceleration_bias=joint_acceleration_bias,
         )
         return context, stage1_s
 
@@ -212,11 +221,18 @@ class MomentumController:
         """Every task's objective this tick."""
         return [o for o in (task(context) for task in TASKS) if o is not None]
 
-    def compute(self, dynamics: DynamicsSnapshot, inputs: MomentumInputs) -> MomentumControlResult:
-        """Torques realising ``inputs`` as closely as the contacts and limits allow."""
+    def compute(
+        self,
+        dynamics: DynamicsSnapshot,
+        inputs: MomentumInputs,
+        joint_acceleration_bias: np.ndarray | None = None,
+    ) -> MomentumControlResult:
+        """Torques realising ``inputs`` as closely as the contacts and limits allow; with
+        ``joint_acceleration_bias`` (nv − 6,) the joint-position limit keeps θ̈ + b, the
+        accelerations expected to be realised, within its bounds."""
         self.check_inputs(inputs)
         t0 = time.perf_counter()
-        context, stage1_s = self._context(dynamics, inputs)
+        context, stage1_s = self._context(dynamics, inputs, joint_acceleration_bias)
         objectives = self.objectives(context)
         hard = [c for c in (limit(context) for limit in HARD) if c is not None]
         relaxable = [c for c in (limit(context) for limit in RELAXABLE) if c is not None]

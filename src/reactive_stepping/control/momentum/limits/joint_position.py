@@ -20,6 +20,10 @@ which no motor can brake in time: the QP becomes infeasible near the stop, the l
 and the joint hits the stop (an arm swung out at 17 rad/s after a 120 N push did). A joint already
 past the margin (an impact) is pushed back at d / T_p. A knee's range ends at straight on the
 side away from its bend, where its stop lies beyond (:func:`..context.knee_ranges`).
+
+With a bias b (``TickContext.joint_acceleration_bias``: how far the realised accelerations have
+lately run from the planned ones, control/acceleration_bias.py) the bounds hold θ̈ + b, what the
+joint is expected to do, rather than the plan θ̈.
 """
 
 from __future__ import annotations
@@ -42,12 +46,13 @@ def bounds(context: TickContext) -> Bounds:
     up = _speed_limit(to_upper, braking, cfg.joint_limit_time_constant_s)
     down = _speed_limit(to_lower, braking, cfg.joint_limit_time_constant_s)
     response = cfg.joint_limit_response_s
-    return Bounds(
-        "joint_position",
-        robot.joint_indices,
-        (-down - theta_dot) / response,
-        (up - theta_dot) / response,
-    )
+    lower = (-down - theta_dot) / response
+    upper = (up - theta_dot) / response
+    bias = context.joint_acceleration_bias
+    if bias is not None:
+        lower = lower - bias
+        upper = upper - bias
+    return Bounds("joint_position", robot.joint_indices, lower, upper)
 
 
 def joint_margins_rad(config: MomentumControllerConfig, robot: RobotConstants) -> np.ndarray:
