@@ -1,4 +1,5 @@
-"""The low-passed gap between realised and planned joint accelerations (control/acceleration_bias.py)."""
+"""The low-passed gap between realised and planned joint accelerations
+(control/acceleration_bias.py)."""
 
 from __future__ import annotations
 
