@@ -54,3 +54,16 @@ def test_a_tick_that_does_not_advance_time_changes_nothing(dt):
     first = bias.update(DT, np.array([0.01, 0.0])).copy()
     bias.planned(DT, np.array([0.01, 0.0]), np.ones(2))
     np.testing.assert_array_equal(bias.update(DT + dt, np.array([5.0, 5.0])), first)
+
+
+def test_kept_for_the_chosen_joints_only():
+    """With ``joints`` the others' b stays exactly zero; the chosen ones' b is the same as
+    without the selection."""
+    planned = np.array([-40.0, 10.0, 0.0])
+    realised = np.array([-15.0, 13.0, 3.0])
+    everywhere, some = AccelerationBias(0.02), AccelerationBias(0.02, np.array([0, 2]))
+    _run(everywhere, planned, realised, 30)
+    _run(some, planned, realised, 30)
+    assert everywhere.bias is not None and some.bias is not None
+    assert some.bias[1] == 0.0 and everywhere.bias[1] != 0.0
+    np.testing.assert_array_equal(some.bias[[0, 2]], everywhere.bias[[0, 2]])

@@ -14,6 +14,12 @@ its bounds, so that a steady bias (Talos's shoulder ran 22-25 rad/s² toward its
 plan all through a push) does not carry a joint past its margin: without it, a bias b leaves the
 velocity bound missed by b · T_a. It starts at zero, and a tick without a plan (a fall-back)
 restarts it.
+
+It can be kept for some joints only (``joints``; zero for the others): the legs' gap is mostly
+the supporting soles' contact chatter (RMS 50-150 rad/s² at the ankles, of either sign from tick
+to tick), which no bound should follow; the arms', waist's and neck's is the push and the
+touchdown carried up the body, steady over tens of milliseconds
+(``momentum.joint_limit_bias_upper_body_only``, docs/stepping-robustness.md).
 """
 
 from __future__ import annotations
@@ -22,10 +28,12 @@ import numpy as np
 
 
 class AccelerationBias:
-    """b (module docstring), one value per joint; ``time_constant_s`` T > 0."""
+    """b (module docstring), one value per joint; ``time_constant_s`` T > 0; ``joints``: the
+    indices (into the joint vector) b is kept for, None for all (zero for the others)."""
 
-    def __init__(self, time_constant_s: float) -> None:
+    def __init__(self, time_constant_s: float, joints: np.ndarray | None = None) -> None:
         self.time_constant_s = float(time_constant_s)
+        self.joints = None if joints is None else np.asarray(joints, dtype=np.intp)
         self.reset()
 
     def reset(self) -> None:
@@ -43,6 +51,10 @@ class AccelerationBias:
         if dt <= 0.0:
             return self.bias
         error = (joint_velocities_radps - velocity0) / dt - planned0
+        if self.joints is not None:
+            kept = np.zeros_like(error)
+            kept[self.joints] = error[self.joints]
+            error = kept
         if self.bias is None:
             self.bias = np.zeros_like(error)
         self.bias += (error - self.bias) * (dt / (self.time_constant_s + dt))

@@ -110,6 +110,8 @@ class MomentumControllerConfig:
         joint_limit_bias_time_constant_s: T of the low-passed gap between the joints' realised
             and planned accelerations (control/acceleration_bias.py), which the joint position
             limit plans around; 0: off (the plan is taken as realised).
+        joint_limit_bias_upper_body_only: keep that bias for the upper-body joints only (the
+            legs' gap is the soles' contact chatter, which the bounds should not follow).
         ankle_torque_fraction: stage 1 keeps the supporting ankles' torques within this share
             of their limits whenever its first solution asks for more (momentum/admissible.py);
             the rest is left for the foot's own dynamics, which stage 1 does not model.
@@ -164,6 +166,7 @@ class MomentumControllerConfig:
     joint_limit_response_s: float = 0.02
     joint_limit_braking_fraction: float = 0.5
     joint_limit_bias_time_constant_s: float = 0.0
+    joint_limit_bias_upper_body_only: bool = True
     ankle_torque_fraction: float = 0.9
     solver: str = "daqp"
     soft_limit_weight: float = 1.0e4

@@ -191,7 +191,16 @@ class BalanceController:
         }
         self.step_in_progress: ReactiveStep | None = None
         bias_s = self.config.momentum.joint_limit_bias_time_constant_s
-        self.acceleration_bias = AccelerationBias(bias_s) if bias_s > 0.0 else None
+        self.acceleration_bias = (
+            AccelerationBias(
+                bias_s,
+                model.velocity_indices(model.description.upper_body_joints) - 6
+                if self.config.momentum.joint_limit_bias_upper_body_only
+                else None,
+            )
+            if bias_s > 0.0
+            else None
+        )
         indicators = self.config.indicators
         self.disturbance = (
             ExternalWrenchObserver(
