@@ -598,3 +598,31 @@ def test_the_joint_limit_bounds_hold_the_expected_realised_acceleration(model, c
         expected = result.joint_accelerations[6:] + bias
         assert np.all(expected >= plain.lower - 1e-6)
         assert np.all(expected <= plain.upper + 1e-6)
+
+
+def test_a_bias_beyond_the_braking_a_motor_has_shifts_the_bounds_by_that_braking_only(
+    model, controller
+):
+    """b̂ = clip(b, −a_b, a_b), a_b = β τ_max / M_jj: a gap of 10⁴ rad/s² (a push on the limb
+    itself, an impact) shifts each joint's bounds by its braking deceleration; on the upper body
+    (where the controller keeps b) the QP keeps a solution without softening a limit."""
+    dynamics = perturbed_dynamics(model, 0)
+    inputs = make_inputs(
+        model, ADMISSIBLE_LINEAR_N, ADMISSIBLE_ANGULAR_NM, RespectedMomentum.LINEAR
+    )
+    context = controller.context(dynamics, inputs)
+    plain = joint_position.bounds(context)
+    braking = (
+        context.config.joint_limit_braking_fraction
+        * context.robot.torque_limits_nm
+        / np.diagonal(dynamics.mass_matrix)[6:]
+    )
+    sign = np.where(np.arange(model.nv - 6) % 2 == 0, 1.0, -1.0)
+    shifted = joint_position.bounds(controller.context(dynamics, inputs, 1.0e4 * sign))
+    np.testing.assert_allclose(shifted.upper, plain.upper - sign * braking, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(shifted.lower, plain.lower - sign * braking, rtol=1e-12, atol=1e-9)
+    upper_body = np.zeros(model.nv - 6)
+    upper = context.robot.upper_body_indices - 6
+    upper_body[upper] = 1.0e4 * sign[upper]
+    result = controller.compute(dynamics, inputs, upper_body)
+    assert not result.fallback and not result.relaxed, result.relaxed

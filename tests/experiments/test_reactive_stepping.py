@@ -21,16 +21,6 @@ from reactive_stepping.sim.disturbances import Push, box_sim_time_s, seeded_box_
 RUN_S = 4.0
 #: Upright again within this long after the push ends (issue 13's acceptance).
 SETTLE_MAX_S = 3.0
-#: 170 N forward, since the indicators see the push (stop 16): right after the first touchdown,
-#: under postural balance, the left clavicle yaw reaches its stop for 50 of 4000 ticks (1.25 %;
-#: 0.78-0.83 s) although the QP's joint-position limit held (no tick relaxed): the arm, used as
-#: a reaction wheel while k̇ is soft, is not braked in time in the simulator. With the paper's
-#: indicators (``indicators.external_wrench=false``): 0 ticks. Strict: a fix makes the test
-#: fail until the marker goes.
-CLAVICLE_ON_STOP = pytest.mark.xfail(
-    reason="170 N forward: left clavicle yaw on its stop for 1.25 % of the ticks (issue 12)",
-    strict=True,
-)
 #: The CoP measured from a foot's F/T sensor sits on the sole's edge when the foot rolls on that
 #: edge, and then reads up to ~6 mm beyond it: the formula p = o + (−τ_y, τ_x)/f_z assumes a
 #: level sole, and a 3° roll moves the force line's crossing of the sole plane that far. The
@@ -98,7 +88,9 @@ def test_stepping_recovers(force_n, direction_deg):
         (120.0, 45.0),
         (110.0, 0.0),
         (140.0, 0.0),
-        pytest.param(170.0, 0.0, marks=CLAVICLE_ON_STOP),
+        # 170 N: the left clavicle yaw sat on its stop for 1.25 % of the ticks until the
+        # joint-position limit planned around the realised motion's gap (stop 25).
+        (170.0, 0.0),
     ],
 )
 def test_no_joint_is_held_at_its_stop_and_no_motor_exceeds_its_limit(force_n, direction_deg):

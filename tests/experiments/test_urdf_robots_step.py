@@ -26,18 +26,15 @@ except RobotDescriptionError:
     pytest.skip("example-robot-data is not installed (extra 'robots')", allow_module_level=True)
 
 RUN_S = 6.0
-#: Talos pushed forward at 0.9 m/s recovers, but its left shoulder (arm_left_1) is held at its
-#: stop on 1.13 % of the ticks, over the 1 % asked.
-TALOS_FORWARD_SHOULDER = pytest.mark.xfail(
-    reason="Talos forward: arm_left_1 at its stop on 1.13 % of the ticks (issue 14)", strict=True
-)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("robot", "delta_v_mps", "direction_deg", "min_steps"),
     [
-        pytest.param("talos", 0.9, 0.0, 1, marks=TALOS_FORWARD_SHOULDER),
+        # Talos held its left shoulder on its stop for 1.13 % of the ticks until the
+        # joint-position limit planned around the realised motion's gap (stop 25).
+        ("talos", 0.9, 0.0, 1),
         ("talos", 0.9, 180.0, 1),
         ("talos", 0.7, 45.0, 1),
         # A side step, then the trailing foot closes in before a second side step would leave

@@ -109,7 +109,12 @@ class MomentumControllerConfig:
             position limit counts on for braking its own inertia before the stop (0.5).
         joint_limit_bias_time_constant_s: T of the low-passed gap between the joints' realised
             and planned accelerations (control/acceleration_bias.py), which the joint position
-            limit plans around; 0: off (the plan is taken as realised).
+            limit plans around, clipped to the joint's braking deceleration; 0: off (the plan
+            is taken as realised). 0.02 s: a push or a touchdown carries an arm on past its
+            planned braking for tens of milliseconds (Talos's shoulder, the paper robot's
+            clavicle at 170 N: on their stops 1.1-1.3 % of the ticks without it, 0 % with it;
+            0.17 % and 0.4 % for Talos at 0.01 and 0.04 s; docs/stepping-robustness.md,
+            change 16).
         joint_limit_bias_upper_body_only: keep that bias for the upper-body joints only (the
             legs' gap is the soles' contact chatter, which the bounds should not follow).
         ankle_torque_fraction: stage 1 keeps the supporting ankles' torques within this share
@@ -165,7 +170,7 @@ class MomentumControllerConfig:
     joint_limit_time_constant_s: float = 0.05
     joint_limit_response_s: float = 0.02
     joint_limit_braking_fraction: float = 0.5
-    joint_limit_bias_time_constant_s: float = 0.0
+    joint_limit_bias_time_constant_s: float = 0.02
     joint_limit_bias_upper_body_only: bool = True
     ankle_torque_fraction: float = 0.9
     solver: str = "daqp"

@@ -22,8 +22,11 @@ past the margin (an impact) is pushed back at d / T_p. A knee's range ends at st
 side away from its bend, where its stop lies beyond (:func:`..context.knee_ranges`).
 
 With a bias b (``TickContext.joint_acceleration_bias``: how far the realised accelerations have
-lately run from the planned ones, control/acceleration_bias.py) the bounds hold θ̈ + b, what the
-joint is expected to do, rather than the plan θ̈.
+lately run from the planned ones, control/acceleration_bias.py) the bounds hold θ̈ + b̂, what the
+joint is expected to do, rather than the plan θ̈, with b̂ = clip(b, −a_b, a_b): the motor can
+answer a gap no larger than the braking it is counted on for. An unclipped bias (a push on the
+arm itself, an impact: hundreds of rad/s²) asked for accelerations no torque gives, the QP had no
+solution, every joint limit was softened and the legs ran onto their stops.
 """
 
 from __future__ import annotations
@@ -50,8 +53,9 @@ def bounds(context: TickContext) -> Bounds:
     upper = (up - theta_dot) / response
     bias = context.joint_acceleration_bias
     if bias is not None:
-        lower = lower - bias
-        upper = upper - bias
+        expected = np.clip(bias, -braking, braking)
+        lower = lower - expected
+        upper = upper - expected
     return Bounds("joint_position", robot.joint_indices, lower, upper)
 
 
