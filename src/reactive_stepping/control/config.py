@@ -105,6 +105,8 @@ class MomentumControllerConfig:
             strong pushes; 0.06 brings them to 0.3 % and 0 %, but recovers 229 of the seed-10
             campaign's first 300 runs against 235 (the arms' range is used to recover double
             pushes), so the default stays the legs' 0.03 (docs/stepping-robustness.md, stop 23).
+            Those figures are from before ``joint_limit_bias_time_constant_s`` (stop 25), with
+            which no arm reaches its stop in those runs at 0.03.
         joint_limit_braking_fraction: the share β of a joint's torque limit that the joint
             position limit counts on for braking its own inertia before the stop (0.5).
         joint_limit_bias_time_constant_s: T of the low-passed gap between the joints' realised
