@@ -337,3 +337,22 @@ def test_ci_campaign_40_runs(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert code == 0, err
     _check_campaign(json.loads((tmp_path / "campaign.json").read_bytes()), 40)
     print(stdout)
+
+
+def test_a_run_that_diverged_is_recorded_as_an_error(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A diverged simulation comes back from :func:`envelope.simulate` as a record with an
+    ``error`` field (and none of the outcome's fields): an error of the campaign, not its end."""
+    diverged = {"error": "simulation diverged at t=1.2 s", "recovered": False, "survived": False}
+    diverged.update({"fell": False, "settle_time_s": None, "final_trunk_tilt_deg": None})
+    diverged["steps"] = 0
+    monkeypatch.setattr(env, "simulate", lambda scenario: dict(diverged))
+    spec = cmp.CampaignSpec(count=3, seed=SEED, sim_time_s=1.5)
+    result = cmp.campaign(spec, str(tmp_path), progress=False)
+    assert result["errors"] == 3
+    assert {r["error"] for r in result["runs"]} == {"simulation diverged at t=1.2 s"}
+    assert all(r["recovered"] is False and r["fall_time_s"] is None for r in result["runs"])
+    again = cmp.campaign(spec, str(tmp_path), progress=False)  # read back from the cache
+    assert again["runs"] == result["runs"]
+    json.loads(cmp.result_json(result))

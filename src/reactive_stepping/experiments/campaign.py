@@ -557,7 +557,8 @@ class CampaignJob:
 
 
 def simulate_job(job: CampaignJob) -> dict[str, Any]:
-    """The run's record (cached), or ``{"error": message}`` if anything went wrong."""
+    """The run's record (cached), or ``{"error": message}`` if anything went wrong (a raise, or
+    a simulation that diverged: :func:`.envelope.simulate` records that as an ``error`` field)."""
     from .envelope import cached_run
 
     try:
@@ -566,6 +567,8 @@ def simulate_job(job: CampaignJob) -> dict[str, Any]:
         message = str(exc).strip().splitlines()
         text = f"{type(exc).__name__}: {message[0] if message else ''}".strip()
         return {"error": text, "_cached": False}
+    if record.get("error"):
+        return {"error": str(record["error"]), "_cached": hit}
     return {"error": None, "record": record, "_cached": hit}
 
 
