@@ -48,6 +48,7 @@ def main() -> None:
             f"  settle {'-' if r['settle_time_s'] is None else format(r['settle_time_s'], '.2f')}"
             f"  trunk {r['final_trunk_tilt_deg']:4.1f}°  pelvis {r['final_pelvis_tilt_deg']:4.1f}°"
             f"  steps {r['steps']} [{lengths}]  swing collisions {r['swing_collisions']}"
+            f"  max |τ|/τ_max commanded {r['max_commanded_torque_ratio']:.3f}"
             f"  {r['fall_reason'] or ''}"
         )
     print(

@@ -51,7 +51,9 @@ def test_none_before_a_plan_and_a_restart_after_a_missing_plan():
 def test_a_tick_that_does_not_advance_time_changes_nothing(dt):
     bias = AccelerationBias(0.02)
     bias.planned(0.0, np.zeros(2), np.ones(2))
-    first = bias.update(DT, np.array([0.01, 0.0])).copy()
+    estimate = bias.update(DT, np.array([0.01, 0.0]))
+    assert estimate is not None
+    first = estimate.copy()
     bias.planned(DT, np.array([0.01, 0.0]), np.ones(2))
     np.testing.assert_array_equal(bias.update(DT + dt, np.array([5.0, 5.0])), first)
 

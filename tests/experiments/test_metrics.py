@@ -60,6 +60,7 @@ def _record(time_s: float, phase: Phase = Phase.POSTURAL) -> ControlRecord:
         admissible_momentum_rate=np.zeros(6),
         stage_times_us={"total": 100.0},
         saturated=False,
+        torque_ratio=0.0,
         relaxed=(),
         fallback=False,
     )

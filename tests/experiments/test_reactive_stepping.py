@@ -101,6 +101,8 @@ def test_no_joint_is_held_at_its_stop_and_no_motor_exceeds_its_limit(force_n, di
     run_scenario(Scenario(controller="stepping", sim_time_s=RUN_S, pushes=(push,)), hooks=[counter])
     assert counter.fraction_at_stop <= 0.01, counter.ticks_at_stop_by_joint
     assert counter.max_torque_ratio <= 1.0 + 1e-9
+    # no torque clipped by more than 1 % of its limit (the QP kept within them)
+    assert counter.max_commanded_torque_ratio <= 1.01
 
 
 def test_lateral_push_steps_without_touching_the_support_leg():

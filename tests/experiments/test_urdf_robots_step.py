@@ -62,3 +62,5 @@ def test_a_push_that_needs_a_step_is_recovered_upright(
     assert result["steps"] >= min_steps
     assert counter.fraction_at_stop <= 0.01, counter.ticks_at_stop_by_joint
     assert counter.max_torque_ratio <= 1.0 + 1e-9
+    # no torque clipped by more than 1 % of its limit (the QP kept within them)
+    assert counter.max_commanded_torque_ratio <= 1.01

@@ -60,6 +60,8 @@ class ControlRecord(LazyFields):
         desired_momentum_rate, admissible_momentum_rate: ḣ_d and ḣ_a (6,).
         stage_times_us: per stage, plus "dynamics" and "total".
         saturated: a torque exceeded its limit (the QP's torque limit was relaxed or missed).
+        torque_ratio: max_j |τ_j| / τ_max,j of stage 3's torques before the guard clip (≤ 1
+            within the limits; the part above 1 is what the clip took off, in τ_max).
         relaxed: the QP limits dropped this tick to make it solvable (usually none).
         fallback: the momentum controller used its numerical fallback.
     """
@@ -87,6 +89,7 @@ class ControlRecord(LazyFields):
     admissible_momentum_rate: np.ndarray
     stage_times_us: dict[str, float]
     saturated: bool
+    torque_ratio: float
     relaxed: tuple[str, ...]
     fallback: bool
 
@@ -323,6 +326,7 @@ class BalanceController:
                 "admissible_momentum_rate": contact.admissible_momentum_rate,
                 "stage_times_us": times,
                 "saturated": result.inverse_dynamics.saturated,
+                "torque_ratio": result.inverse_dynamics.torque_ratio,
                 "relaxed": result.relaxed,
                 "fallback": result.fallback,
             },

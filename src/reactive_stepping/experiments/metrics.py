@@ -258,9 +258,17 @@ def cop_violation_m(outcome: RunOutcome) -> float:
 
 
 def max_torque_ratio(outcome: RunOutcome) -> float:
-    """max_t max_j |τ_j| / τ_max,j (≤ 1 means within limits)."""
+    """max_t max_j |τ_j| / τ_max,j of the torques sent to the motors (≤ 1 means within limits;
+    the controller's guard clip keeps them there: see :func:`max_commanded_torque_ratio`)."""
     torques = outcome.log.array("torques_nm")
     return float(np.max(np.abs(torques) / outcome.torque_limits_nm)) if torques.size else 0.0
+
+
+def max_commanded_torque_ratio(outcome: RunOutcome) -> float:
+    """max_t max_j |τ_j| / τ_max,j of stage 3's torques before the guard clip: above 1, the
+    optimisation missed a torque limit (it relaxed it, or a fallback) and the clip took
+    (ratio − 1) τ_max off the largest torque."""
+    return max((r.torque_ratio for r in outcome.log.records), default=0.0)
 
 
 def survived(outcome: RunOutcome) -> bool:
@@ -437,6 +445,7 @@ def summary(outcome: RunOutcome) -> dict[str, Any]:
         "final_com_speed": float(np.linalg.norm(com_velocity[-1])) if len(com_velocity) else 0.0,
         "max_cop_outside_sole": cop_violation_m(outcome),
         "max_torque_ratio": max_torque_ratio(outcome),
+        "max_commanded_torque_ratio": max_commanded_torque_ratio(outcome),
         "torques_finite": bool(np.all(np.isfinite(torques))),
         "sim_time": log.time_s[-1] if log.time_s else 0.0,
         "wall_time": outcome.wall_time_s,

@@ -254,7 +254,7 @@ class MomentumController:
         if not np.isfinite(torques.torques_nm).all():
             fallback = True
             zero = np.zeros(limits_nm.shape)
-            torques = InverseDynamicsResult(zero, zero, float("nan"), False)
+            torques = InverseDynamicsResult(zero, zero, float("nan"), False, 0.0)
         reactions = context.basis.reactions(rho) if inputs.support_feet else {}
         admissible = context.basis.about_com @ rho if rho.size else np.zeros(6)
         admissible[2] -= dynamics.mass_kg * STANDARD_GRAVITY

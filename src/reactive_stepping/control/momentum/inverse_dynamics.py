@@ -29,12 +29,15 @@ class InverseDynamicsResult:
         unclipped_torques_nm: before the guard clip.
         base_residual: ‖(M v̇ + b − Σ Jᵀ w)[:6]‖, zero for a dynamically consistent pair.
         saturated: whether any torque exceeded its limit beyond solver tolerance.
+        torque_ratio: max_j |τ_j| / τ_max,j before the guard clip (≤ 1: within the limits;
+            above, the clip took (ratio − 1) τ_max off the largest).
     """
 
     torques_nm: np.ndarray
     unclipped_torques_nm: np.ndarray
     base_residual: float
     saturated: bool
+    torque_ratio: float
 
 
 def inverse_dynamics(
@@ -57,4 +60,5 @@ def inverse_dynamics(
         unclipped_torques_nm=raw,
         base_residual=math.sqrt(float(base @ base)),
         saturated=bool((excess > 1e-9).any()),
+        torque_ratio=float(np.max(np.abs(raw) / torque_limits_nm)) if raw.size else 0.0,
     )
