@@ -3,7 +3,9 @@
 0.5 s pushes on the trunk body with the Δv issue 14 asks for (0.9 m/s forward and backward,
 0.6 m/s sideways, 0.7 m/s on the diagonals), the shipped defaults, 6 s in MuJoCo: recovered
 upright (DESIGN §1), no joint at its stop on more than 1 % of the ticks and no torque past its
-limit, read from the simulator. Skipped without example-robot-data (the extra ``robots``).
+limit, read from the simulator, nor clipped by more than 1 % of it. The same for issue 14's
+10-box volley of seed 0 (masses scaled with the robot) and 10 s of standing under the stepping
+controller. Skipped without example-robot-data (the extra ``robots``).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from reactive_stepping.experiments.scenario import Scenario
 from reactive_stepping.model.description import load_robot
 from reactive_stepping.model.dynamics import robot_sizes
 from reactive_stepping.model.packages import package_directory
-from reactive_stepping.sim.disturbances import Push
+from reactive_stepping.sim.disturbances import Push, box_sim_time_s, seeded_box_throws
 
 try:
     package_directory("example-robot-data")
@@ -64,3 +66,36 @@ def test_a_push_that_needs_a_step_is_recovered_upright(
     assert counter.max_torque_ratio <= 1.0 + 1e-9
     # no torque clipped by more than 1 % of its limit (the QP kept within them)
     assert counter.max_commanded_torque_ratio <= 1.01
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", ["g1", "talos"])
+def test_ten_seeded_boxes_are_recovered_upright(robot: str) -> None:
+    """Issue 14: 10 boxes of seed 0, their masses scaled with the robot's, thrown at the trunk."""
+    boxes = seeded_box_throws(10, 0, robot_sizes(robot))
+    counter = JointStopCounter()
+    outcome = run_scenario(
+        Scenario(robot=robot, controller="stepping", sim_time_s=box_sim_time_s(10), boxes=boxes),
+        hooks=[counter],
+    )
+    result = summary(outcome)
+    assert result["recovered"], {k: v for k, v in result.items() if "tilt" in k or k == "fell"}
+    assert result["steps"] >= 1  # some box needs a step
+    assert counter.fraction_at_stop <= 0.01, counter.ticks_at_stop_by_joint
+    assert counter.max_torque_ratio <= 1.0 + 1e-9
+    assert counter.max_commanded_torque_ratio <= 1.01
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", ["g1", "talos"])
+def test_stands_ten_seconds_under_the_stepping_controller(robot: str) -> None:
+    """Issue 14: 10 s standing, no step, no joint at its stop, still upright at the end."""
+    counter = JointStopCounter()
+    outcome = run_scenario(
+        Scenario(robot=robot, controller="stepping", sim_time_s=10.0), hooks=[counter]
+    )
+    result = summary(outcome)
+    assert not result["fell"] and result["steps"] == 0
+    assert result["final_trunk_tilt_deg"] < 1.0 and result["final_pelvis_tilt_deg"] < 1.0
+    assert counter.ticks_at_stop == 0, counter.ticks_at_stop_by_joint
+    assert counter.max_commanded_torque_ratio <= 1.0 + 1e-6
