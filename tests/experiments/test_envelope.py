@@ -235,6 +235,22 @@ def test_timing_sweep_marks_phases_that_never_happen(monkeypatch, tmp_path):
     assert result["success"]["postural"]["standing"] == [True, True]
 
 
+def test_phase_start_is_taken_from_the_first_step_only():
+    """A first step that lifts at once has no preparatory start, even if a later step has one."""
+    timeline = [
+        {"phase": "postural", "start": 0.0, "end": 0.6},
+        {"phase": "lifting", "start": 0.6, "end": 0.7},
+        {"phase": "landing", "start": 0.7, "end": 0.8},
+        {"phase": "postural", "start": 0.8, "end": 0.9},
+        {"phase": "preparatory", "start": 0.9, "end": 0.91},
+        {"phase": "lifting", "start": 0.91, "end": 1.0},
+    ]
+    record = {"phase_timeline": timeline}
+    assert env.phase_start_s(record, "lifting") == 0.65
+    assert env.phase_start_s(record, "preparatory") is None
+    assert env.phase_start_s({"phase_timeline": timeline[:1]}, "lifting") is None
+
+
 @pytest.mark.parametrize(
     ("changes", "message"),
     [

@@ -17,7 +17,7 @@ taken at the max, the holes, and the ratio of Δv to the LIP capturability bound
 Timing sweep: success over push force × push start, the start being "standing" (the push
 alone at ``start_s``), or "preparatory" / "lifting": the middle of that phase of the first step
 a *trigger push* alone produces (a reference run per controller), the swept push then arriving
-on top of the trigger push.
+on top of the trigger push. A row whose phase the first step does not have is left empty.
 
 Every run is ``run_scenario(Scenario(...))``. Sweeps are made of independent jobs (one bisection
 per (controller, direction); one run per timing cell) whose results depend on nothing but the
@@ -689,10 +689,14 @@ class TimingSpec:
 
 
 def phase_start_s(record: dict[str, Any], phase: str) -> float | None:
-    """The middle of the first interval of ``phase`` in a run's phase timeline."""
+    """The middle of ``phase`` in the first step of a run's phase timeline; None if the run
+    takes no step or its first step has no such phase (a step may lift at once, without a
+    preparatory weight shift: a later step's phase would not be the one the row names)."""
     for interval in record["phase_timeline"]:
         if interval["phase"] == phase:
             return round(0.5 * (interval["start"] + interval["end"]), 3)
+        if interval["phase"] == "landing":  # the first step is over
+            return None
     return None
 
 
