@@ -69,7 +69,7 @@ def main() -> None:
             "ticks_at_stop_pct": round(100 * counter.fraction_at_stop, 2),
             "ticks_at_stop_by_joint": counter.ticks_at_stop_by_joint,
             "max_torque_ratio": round(counter.max_torque_ratio, 4),
-            "max_commanded_torque_ratio": round(counter.max_commanded_torque_ratio, 4),
+            "max_commanded_torque_ratio": round(result["max_commanded_torque_ratio"], 4),
         }
         print(json.dumps(line), flush=True)
 

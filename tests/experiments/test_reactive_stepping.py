@@ -14,7 +14,7 @@ import pytest
 
 from reactive_stepping.experiments.closed_loop import run_scenario
 from reactive_stepping.experiments.joint_stops import JointStopCounter
-from reactive_stepping.experiments.metrics import summary
+from reactive_stepping.experiments.metrics import max_commanded_torque_ratio, summary
 from reactive_stepping.experiments.scenario import Scenario
 from reactive_stepping.sim.disturbances import Push, box_sim_time_s, seeded_box_throws
 
@@ -98,11 +98,13 @@ def test_no_joint_is_held_at_its_stop_and_no_motor_exceeds_its_limit(force_n, di
     constraint is active on at most 1 % of the ticks, and no applied torque exceeds its limit."""
     counter = JointStopCounter()
     push = Push(force_n, 0.5, direction_deg, 0.5)
-    run_scenario(Scenario(controller="stepping", sim_time_s=RUN_S, pushes=(push,)), hooks=[counter])
+    outcome = run_scenario(
+        Scenario(controller="stepping", sim_time_s=RUN_S, pushes=(push,)), hooks=[counter]
+    )
     assert counter.fraction_at_stop <= 0.01, counter.ticks_at_stop_by_joint
     assert counter.max_torque_ratio <= 1.0 + 1e-9
     # no torque clipped by more than 1 % of its limit (the QP kept within them)
-    assert counter.max_commanded_torque_ratio <= 1.01
+    assert max_commanded_torque_ratio(outcome) <= 1.01
 
 
 def test_lateral_push_steps_without_touching_the_support_leg():

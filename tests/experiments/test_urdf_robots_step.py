@@ -10,6 +10,8 @@ controller. Skipped without example-robot-data (the extra ``robots``).
 
 from __future__ import annotations
 
+from typing import Any
+
 import pytest
 
 from reactive_stepping.errors import RobotDescriptionError
@@ -28,6 +30,23 @@ except RobotDescriptionError:
     pytest.skip("example-robot-data is not installed (extra 'robots')", allow_module_level=True)
 
 RUN_S = 6.0
+
+
+def _run(scenario: Scenario) -> tuple[dict[str, Any], JointStopCounter]:
+    """The run's summary and what the simulator said of its joint and torque limits."""
+    counter = JointStopCounter()
+    return summary(run_scenario(scenario, hooks=[counter])), counter
+
+
+def _assert_recovered_within_limits(
+    result: dict[str, Any], counter: JointStopCounter, min_steps: int
+) -> None:
+    assert result["recovered"], {k: v for k, v in result.items() if "tilt" in k or k == "fell"}
+    assert result["steps"] >= min_steps
+    assert counter.fraction_at_stop <= 0.01, counter.ticks_at_stop_by_joint
+    assert counter.max_torque_ratio <= 1.0 + 1e-9
+    # no torque clipped by more than 1 % of its limit (the QP kept within them)
+    assert result["max_commanded_torque_ratio"] <= 1.01
 
 
 @pytest.mark.slow
@@ -54,18 +73,10 @@ def test_a_push_that_needs_a_step_is_recovered_upright(
 ) -> None:
     force_n = delta_v_mps * robot_sizes(robot).mass_kg / 0.5
     push = Push(force_n, 0.5, direction_deg, 0.5, body=load_robot(robot).trunk_body)
-    counter = JointStopCounter()
-    outcome = run_scenario(
-        Scenario(robot=robot, controller="stepping", sim_time_s=RUN_S, pushes=(push,)),
-        hooks=[counter],
+    result, counter = _run(
+        Scenario(robot=robot, controller="stepping", sim_time_s=RUN_S, pushes=(push,))
     )
-    result = summary(outcome)
-    assert result["recovered"], {k: v for k, v in result.items() if "tilt" in k or k == "fell"}
-    assert result["steps"] >= min_steps
-    assert counter.fraction_at_stop <= 0.01, counter.ticks_at_stop_by_joint
-    assert counter.max_torque_ratio <= 1.0 + 1e-9
-    # no torque clipped by more than 1 % of its limit (the QP kept within them)
-    assert counter.max_commanded_torque_ratio <= 1.01
+    _assert_recovered_within_limits(result, counter, min_steps)
 
 
 @pytest.mark.slow
@@ -73,29 +84,19 @@ def test_a_push_that_needs_a_step_is_recovered_upright(
 def test_ten_seeded_boxes_are_recovered_upright(robot: str) -> None:
     """Issue 14: 10 boxes of seed 0, their masses scaled with the robot's, thrown at the trunk."""
     boxes = seeded_box_throws(10, 0, robot_sizes(robot))
-    counter = JointStopCounter()
-    outcome = run_scenario(
-        Scenario(robot=robot, controller="stepping", sim_time_s=box_sim_time_s(10), boxes=boxes),
-        hooks=[counter],
+    scenario = Scenario(
+        robot=robot, controller="stepping", sim_time_s=box_sim_time_s(10), boxes=boxes
     )
-    result = summary(outcome)
-    assert result["recovered"], {k: v for k, v in result.items() if "tilt" in k or k == "fell"}
-    assert result["steps"] >= 1  # some box needs a step
-    assert counter.fraction_at_stop <= 0.01, counter.ticks_at_stop_by_joint
-    assert counter.max_torque_ratio <= 1.0 + 1e-9
-    assert counter.max_commanded_torque_ratio <= 1.01
+    result, counter = _run(scenario)
+    _assert_recovered_within_limits(result, counter, 1)  # some box needs a step
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", ["g1", "talos"])
 def test_stands_ten_seconds_under_the_stepping_controller(robot: str) -> None:
     """Issue 14: 10 s standing, no step, no joint at its stop, still upright at the end."""
-    counter = JointStopCounter()
-    outcome = run_scenario(
-        Scenario(robot=robot, controller="stepping", sim_time_s=10.0), hooks=[counter]
-    )
-    result = summary(outcome)
+    result, counter = _run(Scenario(robot=robot, controller="stepping", sim_time_s=10.0))
     assert not result["fell"] and result["steps"] == 0
     assert result["final_trunk_tilt_deg"] < 1.0 and result["final_pelvis_tilt_deg"] < 1.0
     assert counter.ticks_at_stop == 0, counter.ticks_at_stop_by_joint
-    assert counter.max_commanded_torque_ratio <= 1.0 + 1e-6
+    assert result["max_commanded_torque_ratio"] <= 1.0 + 1e-6

@@ -3,17 +3,15 @@
 Read from the physics, not from the controller's plan: a joint is *at its stop* on a tick when
 the simulator has an active joint-limit constraint on it (MuJoCo's ``efc`` rows of type
 ``mjCNSTR_LIMIT_JOINT``), and the torque ratio is max_j |τ_j| / τ_max,j over the motors'
-applied torques. Beside them, from the controller's record, the largest ratio of the torques it
-computed before its guard clip (``ControlRecord.torque_ratio``): above 1 the clip changed the
-motion the QP planned. Issues 12 and 14 ask for at most 1 % of the ticks at a stop, an applied
-ratio ≤ 1 and no torque clipped by more than 1 % of its limit (a commanded ratio ≤ 1.01).
+applied torques. Issues 12 and 14 ask for at most 1 % of the ticks at a stop, an applied ratio
+≤ 1 and no torque clipped by more than 1 % of its limit: that last one is the controller's, from
+its records (:func:`.metrics.max_commanded_torque_ratio` ≤ 1.01).
 
 Usage::
 
     counter = JointStopCounter()
     run_scenario(scenario, hooks=[counter])
-    counter.fraction_at_stop, counter.ticks_at_stop_by_joint, counter.max_torque_ratio,
-    counter.max_commanded_torque_ratio
+    counter.fraction_at_stop, counter.ticks_at_stop_by_joint, counter.max_torque_ratio
 """
 
 from __future__ import annotations
@@ -24,18 +22,15 @@ from typing import Any
 
 @dataclass(repr=False)
 class JointStopCounter:
-    """Counts the ticks with some joint at its stop, per joint, and the largest |τ|/τ_max
-    applied by the motors and commanded by the controller before its clip."""
+    """Counts the ticks with some joint at its stop, per joint, and the largest |τ|/τ_max."""
 
     ticks: int = 0
     ticks_at_stop: int = 0
     ticks_at_stop_by_joint: dict[str, int] = field(default_factory=dict)
     max_torque_ratio: float = 0.0
-    max_commanded_torque_ratio: float = 0.0
 
     def on_step(self, sim: Any, record: Any) -> None:
         self.ticks += 1
-        self.max_commanded_torque_ratio = max(self.max_commanded_torque_ratio, record.torque_ratio)
         joints = sim.joints_at_limit()
         if joints:
             self.ticks_at_stop += 1

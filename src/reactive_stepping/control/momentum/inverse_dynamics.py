@@ -52,13 +52,13 @@ def inverse_dynamics(
     generalized -= contact_generalized_force
     raw = generalized[6:]
     clipped = np.minimum(np.maximum(raw, -torque_limits_nm), torque_limits_nm)
-    excess = np.abs(raw)
-    excess -= torque_limits_nm * (1.0 + SATURATION_TOLERANCE)
+    magnitude = np.abs(raw)
+    excess = magnitude - torque_limits_nm * (1.0 + SATURATION_TOLERANCE)
     base = generalized[:6]
     return InverseDynamicsResult(
         torques_nm=clipped,
         unclipped_torques_nm=raw,
         base_residual=math.sqrt(float(base @ base)),
         saturated=bool((excess > 1e-9).any()),
-        torque_ratio=float(np.max(np.abs(raw) / torque_limits_nm)) if raw.size else 0.0,
+        torque_ratio=float(np.max(magnitude / torque_limits_nm)) if raw.size else 0.0,
     )
